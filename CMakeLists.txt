@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.25)
+project(spmode VERSION 0.1 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SPMODE_BUILD_TESTS "Build the doctest suite" ON)
+option(SPMODE_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(SUNDIALS 6.4 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nanoflann 1.4 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(tomlplusplus REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+# The library: every src/*.cpp (one concept per file); the program lives in src/app.
+file(GLOB SPMODE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+add_library(spmode_lib STATIC ${SPMODE_SOURCES})
+target_include_directories(spmode_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_include_directories(spmode_lib SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
+target_compile_options(spmode_lib PUBLIC -Wall -Wextra -Wpedantic)
+target_link_libraries(spmode_lib PUBLIC
+  SUNDIALS::arkode_shared SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+  Eigen3::Eigen nanoflann::nanoflann ${HDF5_C_LIBRARIES}
+  tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX)
+
+file(GLOB SPMODE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/app/*.cpp)
+add_executable(spmode ${SPMODE_APP_SOURCES})
+target_link_libraries(spmode PRIVATE spmode_lib)
+
+if(SPMODE_BUILD_TESTS)
+  find_package(doctest REQUIRED)
+  include(CTest)
+  include(doctest)
+  file(GLOB SPMODE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
+  add_executable(spmode_tests ${SPMODE_TEST_SOURCES})
+  target_link_libraries(spmode_tests PRIVATE spmode_lib doctest::doctest)
+  target_compile_definitions(spmode_tests PRIVATE
+    SPMODE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SPMODE_BINARY="$<TARGET_FILE:spmode>")
+  doctest_discover_tests(spmode_tests)
+endif()
+
+if(SPMODE_BUILD_BENCH)
+  file(GLOB SPMODE_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+  foreach(src ${SPMODE_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE spmode_lib)
+  endforeach()
+endif()

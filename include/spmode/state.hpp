@@ -1,0 +1,47 @@
+#pragma once
+// The flat state array an ODE integrator sees, and its block views.
+//
+// Layout (all doubles, particle-major inside each block):
+//   x   : n * dim   positions (unwrapped; periodic images live only in the neighbour search)
+//   v   : n * 3     velocities (always 3-vectors: 1.5D/2.5D MHD)
+//   B   : n * 3     B/rho (default induction form) or B (B form), see PhysicsOptions
+//   u   : n         specific internal energy, present only for an adiabatic EOS
+#include <cstddef>
+#include <span>
+
+namespace spmode {
+
+enum class Block { position = 0, velocity = 1, magnetic = 2, energy = 3 };
+inline constexpr int kNumBlocks = 4;
+
+struct StateLayout {
+  int dim = 1;
+  std::size_t n = 0;
+  bool has_energy = false;
+
+  std::size_t offset(Block b) const {
+    switch (b) {
+      case Block::position: return 0;
+      case Block::velocity: return n * dim;
+      case Block::magnetic: return n * (dim + 3);
+      case Block::energy: return n * (dim + 6);
+    }
+    return 0;
+  }
+  std::size_t width(Block b) const {  // doubles per particle in block b
+    switch (b) {
+      case Block::position: return dim;
+      case Block::velocity: return 3;
+      case Block::magnetic: return 3;
+      case Block::energy: return has_energy ? 1 : 0;
+    }
+    return 0;
+  }
+  std::size_t block_size(Block b) const { return n * width(b); }
+  std::size_t size() const { return n * (dim + 6 + (has_energy ? 1 : 0)); }
+
+  template <class T>
+  std::span<T> view(T* y, Block b) const { return {y + offset(b), block_size(b)}; }
+};
+
+}  // namespace spmode
