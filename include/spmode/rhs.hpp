@@ -1,7 +1,9 @@
 #pragma once
 // The one interface every scheme (SPM, GSPM) offers to integrators and to the linear
 // analysis: y' = f(t, y) over the flat state of state.hpp.
+#include <span>
 #include <string>
+#include <vector>
 
 #include "spmode/state.hpp"
 
@@ -9,6 +11,18 @@ namespace spmode {
 
 // Return codes follow SUNDIALS: 0 success, > 0 recoverable (the integrator may retry
 // with a smaller step), < 0 unrecoverable.
+// Per-particle quantities a scheme computes on each evaluation, for diagnostics,
+// snapshots and the Courant limit. All of length n after the first evaluate().
+struct ParticleFields {
+  std::vector<double> rho;       // summation density
+  std::vector<double> h;         // smoothing length
+  std::vector<double> omega;     // grad-h term (1 for fixed h)
+  std::vector<double> pressure;  // gas pressure
+  std::vector<double> divb;      // (div B)_a, difference operator (METHOD.md §2)
+  std::vector<double> divb_err;  // h |div B| / |B|
+  std::vector<double> vsig;      // max signal speed over neighbours (Courant limit)
+};
+
 class RightHandSide {
  public:
   virtual ~RightHandSide() = default;
@@ -19,6 +33,8 @@ class RightHandSide {
   virtual double courant_dt() const = 0;
   // Human-readable reason of the last non-zero return (names the particle and quantity).
   virtual const std::string& last_error() const = 0;
+  virtual const ParticleFields& fields() const = 0;
+  virtual std::span<const double> masses() const = 0;
 };
 
 }  // namespace spmode

@@ -1,0 +1,44 @@
+#pragma once
+// Physics options shared by the schemes, the case files and the linear analysis.
+// Code units: mu0 = 1 (Heaviside-Lorentz), magnetic pressure B^2/2, beta = 2P/B^2.
+#include <string>
+
+namespace spmode {
+
+enum class KernelKind { cubic, quintic, gaussian, wendland2, wendland4 };
+enum class Scheme { spm, gspm };
+enum class XiPolicy { constant, beta_ramp };     // beta_ramp: Phantom/SWIFT, METHOD.md §2
+enum class Induction { b_over_rho, b };          // evolved magnetic variable
+enum class EosKind { isothermal, adiabatic };
+enum class Units { code, gaussian };             // gaussian input is divided by sqrt(4 pi)
+
+struct PhysicsOptions {
+  Scheme scheme = Scheme::spm;
+  KernelKind kernel = KernelKind::cubic;
+  double hfact = 1.2;        // eta = h / dx,  h = eta (m/rho)^(1/d)
+  bool fixed_h = true;       // fixed h: h stays at its initial value, Omega = 1
+  double h_tolerance = 1e-10;  // relative Newton tolerance on h (variable h)
+  int h_max_iterations = 50;
+
+  XiPolicy xi_policy = XiPolicy::constant;
+  double xi = 0.5;           // BOT correction strength (constant policy)
+
+  Induction induction = Induction::b_over_rho;
+  EosKind eos = EosKind::isothermal;
+  double cs = 1.0;           // isothermal sound speed
+  double gamma = 5.0 / 3.0;  // adiabatic index
+
+  // Artificial dissipation (Price & Monaghan 2005), off by default for linear waves.
+  bool viscosity = false;
+  double alpha_visc = 1.0;
+  double beta_visc = 2.0;
+  bool resistivity = false;
+  double alpha_resist = 1.0;
+  bool resistivity_switch = false;  // Tricco & Price 2013: alpha_B = h |grad B| / |B|
+
+  // GSPM only (METHOD.md §3)
+  int gspm_order = 2;                   // 1 or 2
+  std::string gspm_interpolation = "linear";  // point | linear | cubic
+};
+
+}  // namespace spmode
