@@ -1,0 +1,103 @@
+#pragma once
+// Neighbour lists for symmetric SPH: a k-d tree (nanoflann) over the wrapped positions,
+// periodic images by shifted queries, a Verlet skin so a list can be reused for several
+// right-hand-side evaluations, and an O(N^2) brute-force twin for the tests.
+//
+// Pair criterion (both the list and the brute force use it, bit for bit):
+//   b != a is a neighbour of a  <=>  |r_ab| < support * max(h_a, h_b) + skin,
+// with r_ab = x_a - x_b at its minimum image (box.hpp). The relation is symmetric.
+//
+// Skin rule. A list built at (x0, h0) contains every pair with |r_ab| < support*max(h_a,h_b)
+// (no skin) at a later (x, h) as long as
+//     2 * max_a |x_a - x0_a|  +  support * max_a max(0, h_a - h0_a)  <=  skin .      (S)
+// Proof: write delta = max_a |x_a - x0_a| (minimum image, the torus metric) and
+// dh = max_a max(0, h_a - h0_a). By the triangle inequality |r0_ab| <= |r_ab| + 2 delta
+// (both particles may move toward each other, hence the 2), and
+// max(h_a, h_b) <= max(h0_a, h0_b) + dh. So a pair with |r_ab| < support*max(h_a, h_b) has
+// |r0_ab| < support*max(h0_a, h0_b) + support*dh + 2 delta <= support*max(h0_a, h0_b) + skin,
+// i.e. it was listed. With h fixed, (S) reads "no particle has moved more than half the
+// skin". needs_rebuild() evaluates (S) exactly; skin_used() returns its left-hand side.
+//
+// Periodic dimensions need box length > 2 * search radius (support * h_max + skin), so a
+// particle meets at most one image of another; build() throws std::invalid_argument otherwise.
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "spmode/box.hpp"
+
+namespace spmode {
+
+// Wall-clock split of the last build(): wrapping + k-d tree construction, and the
+// neighbour queries + CSR assembly.
+struct NeighbourBuildTimings {
+  double tree_seconds = 0.0;
+  double query_seconds = 0.0;
+};
+
+template <int D>
+class NeighbourList {
+ public:
+  // support: kernel q_max in units of h (2 for the M4 cubic spline); skin >= 0, a length.
+  NeighbourList(const Box<D>& box, double support, double skin);
+  ~NeighbourList();
+  NeighbourList(NeighbourList&&) noexcept;
+  NeighbourList& operator=(NeighbourList&&) noexcept;
+  NeighbourList(const NeighbourList&) = delete;
+  NeighbourList& operator=(const NeighbourList&) = delete;
+
+  // x: n*D particle-major, unwrapped positions allowed; h: n smoothing lengths (> 0).
+  // OpenMP-parallel over particles; the result is identical for any thread count.
+  void build(std::span<const double> x, std::span<const double> h);
+  // True when (S) above is violated (or the particle count changed, or never built).
+  bool needs_rebuild(std::span<const double> x, std::span<const double> h) const;
+  // Rebuild if needed; true when rebuilt.
+  bool update(std::span<const double> x, std::span<const double> h);
+  // Left-hand side of (S) for (x, h) against the state of the last build.
+  double skin_used(std::span<const double> x, std::span<const double> h) const;
+
+  std::size_t size() const { return n_; }
+  // Neighbours of a, sorted ascending, a itself excluded.
+  std::span<const std::uint32_t> of(std::size_t a) const {
+    return {indices_.data() + offsets_[a], offsets_[a + 1] - offsets_[a]};
+  }
+  const std::vector<std::size_t>& offsets() const { return offsets_; }   // CSR, n + 1
+  const std::vector<std::uint32_t>& indices() const { return indices_; }  // CSR
+  // Directed pairs: each unordered pair {a, b} counts twice (b in of(a), a in of(b)).
+  std::size_t total_pairs() const { return indices_.size(); }
+  // Number of build() calls so far (the first build included).
+  std::size_t rebuild_count() const { return rebuild_count_; }
+  const Box<D>& box() const { return box_; }
+  double support() const { return support_; }
+  double skin() const { return skin_; }
+  const NeighbourBuildTimings& last_timings() const { return timings_; }
+
+ private:
+  struct Tree;  // nanoflann lives in src/neighbours.cpp only
+  Box<D> box_;
+  double support_;
+  double skin_;
+  std::size_t n_ = 0;
+  std::size_t rebuild_count_ = 0;
+  std::vector<std::size_t> offsets_{0};
+  std::vector<std::uint32_t> indices_;
+  std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
+  std::unique_ptr<Tree> tree_;
+  NeighbourBuildTimings timings_;
+};
+
+// The O(N^2) twin: the same criterion as NeighbourList, one sorted list per particle.
+template <int D>
+std::vector<std::vector<std::uint32_t>> brute_force_neighbours(const Box<D>& box,
+                                                               std::span<const double> x,
+                                                               std::span<const double> h,
+                                                               double support,
+                                                               double skin = 0.0);
+
+extern template class NeighbourList<1>;
+extern template class NeighbourList<2>;
+extern template class NeighbourList<3>;
+
+}  // namespace spmode

@@ -1,0 +1,310 @@
+// Neighbour lists: nanoflann k-d tree over wrapped positions, periodic images by shifted
+// queries, exact pair filter shared with the brute-force twin. See neighbours.hpp for the
+// pair criterion and the skin rule (S).
+#include "spmode/neighbours.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <nanoflann.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace spmode {
+
+namespace {
+
+// |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
+template <int D>
+double separation_sq(const Box<D>& box, const double* xa, const double* xb) {
+  double dx[D];
+  for (int d = 0; d < D; ++d) dx[d] = xa[d] - xb[d];
+  box.min_image(dx);
+  double r2 = 0.0;
+  for (int d = 0; d < D; ++d) r2 += dx[d] * dx[d];
+  return r2;
+}
+
+// The pair criterion |r_ab| < support * max(h_a, h_b) + skin, the one definition both the
+// tree and the brute force use.
+template <int D>
+bool is_pair(const Box<D>& box, std::span<const double> x, std::span<const double> h,
+             std::size_t a, std::size_t b, double support, double skin) {
+  const double range = support * std::max(h[a], h[b]) + skin;
+  return separation_sq<D>(box, &x[a * D], &x[b * D]) < range * range;
+}
+
+template <int D>
+std::size_t check_particles(std::span<const double> x, std::span<const double> h,
+                            const char* where) {
+  const std::string w(where);
+  if (x.size() % D != 0)
+    throw std::invalid_argument(w + ": positions have " + std::to_string(x.size()) +
+                                " entries, not a multiple of the dimension " + std::to_string(D));
+  const std::size_t n = x.size() / D;
+  if (h.size() != n)
+    throw std::invalid_argument(w + ": " + std::to_string(n) + " particles but " +
+                                std::to_string(h.size()) + " smoothing lengths");
+  if (n > std::numeric_limits<std::uint32_t>::max())
+    throw std::invalid_argument(w + ": " + std::to_string(n) +
+                                " particles exceed the 32-bit neighbour index");
+  for (std::size_t a = 0; a < n; ++a) {
+    if (!(std::isfinite(h[a]) && h[a] > 0.0))
+      throw std::invalid_argument(w + ": particle " + std::to_string(a) +
+                                  " has smoothing length h = " + std::to_string(h[a]) +
+                                  " (must be finite and > 0)");
+    for (int d = 0; d < D; ++d)
+      if (!std::isfinite(x[a * D + d]))
+        throw std::invalid_argument(w + ": particle " + std::to_string(a) +
+                                    " has a non-finite position component x[" +
+                                    std::to_string(d) + "]");
+  }
+  return n;
+}
+
+// The points of the tree: wrapped positions, particle-major (nanoflann dataset adaptor).
+template <int D>
+struct WrappedCloud {
+  std::vector<double> points;
+  std::size_t kdtree_get_point_count() const { return points.size() / D; }
+  double kdtree_get_pt(std::uint32_t i, std::size_t d) const { return points[i * D + d]; }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const { return false; }
+};
+
+// nanoflann result set that keeps the indices only (the distances are recomputed exactly).
+struct IndexCollector {
+  double radius_sq;
+  std::vector<std::uint32_t>& out;
+  void init() {}
+  void clear() {}
+  std::size_t size() const { return out.size(); }
+  bool full() const { return true; }
+  double worstDist() const { return radius_sq; }
+  bool addPoint(double dist_sq, std::uint32_t index) {
+    if (dist_sq < radius_sq) out.push_back(index);
+    return true;
+  }
+};
+
+// Appends to `out` every tree point closer than `radius` to `query`. nanoflann's L2
+// metrics take and report SQUARED distances; this is the one place that knows it.
+template <class Index>
+void append_points_within(const Index& index, const double* query, double radius,
+                          std::vector<std::uint32_t>& out) {
+  IndexCollector collector{radius * radius, out};
+  index.findNeighbors(collector, query, nanoflann::SearchParams(32, 0.0f, false));
+}
+
+}  // namespace
+
+template <int D>
+struct NeighbourList<D>::Tree {
+  using Metric = nanoflann::L2_Simple_Adaptor<double, WrappedCloud<D>, double, std::uint32_t>;
+  using Index = nanoflann::KDTreeSingleIndexAdaptor<Metric, WrappedCloud<D>, D, std::uint32_t>;
+  static constexpr std::size_t kLeafSize = 16;
+
+  WrappedCloud<D> cloud;          // heap-stable: the index keeps a reference to it
+  std::unique_ptr<Index> index;   // constructed at the first non-empty build, then rebuilt
+  std::vector<std::size_t> counts;                          // neighbours per particle
+  std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread, reused
+  std::vector<std::vector<std::uint32_t>> thread_candidates;
+};
+
+template <int D>
+NeighbourList<D>::NeighbourList(const Box<D>& box, double support, double skin)
+    : box_(box), support_(support), skin_(skin), tree_(std::make_unique<Tree>()) {
+  box_.validate();
+  if (!(std::isfinite(support) && support > 0.0))
+    throw std::invalid_argument("NeighbourList: support must be finite and > 0, got " +
+                                std::to_string(support));
+  if (!(std::isfinite(skin) && skin >= 0.0))
+    throw std::invalid_argument("NeighbourList: skin must be finite and >= 0, got " +
+                                std::to_string(skin));
+}
+
+template <int D>
+NeighbourList<D>::~NeighbourList() = default;
+template <int D>
+NeighbourList<D>::NeighbourList(NeighbourList&&) noexcept = default;
+template <int D>
+NeighbourList<D>& NeighbourList<D>::operator=(NeighbourList&&) noexcept = default;
+
+template <int D>
+void NeighbourList<D>::build(std::span<const double> x, std::span<const double> h) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  const std::size_t n = check_particles<D>(x, h, "NeighbourList::build");
+  Tree& tree = *tree_;
+
+  // Search radius: every pair has |r_ab| < support*max(h_a,h_b) + skin <= support*h_max + skin.
+  // The tree sees wrapped positions, the filter the given ones, so widen the tree radius by a
+  // few round-offs of the coordinates; the exact filter below removes the extra candidates.
+  double h_max = 0.0, coord_max = 0.0;
+  for (std::size_t a = 0; a < n; ++a) h_max = std::max(h_max, h[a]);
+  for (double xi : x) coord_max = std::max(coord_max, std::abs(xi));
+  double length_max = 0.0;
+  for (int d = 0; d < D; ++d) length_max = std::max(length_max, box_.length(d));
+  const double range = support_ * h_max + skin_;
+  const double eps = std::numeric_limits<double>::epsilon();
+  const double radius = range * (1.0 + 1e-12) + 64.0 * eps * (coord_max + length_max);
+  for (int d = 0; d < D; ++d) {
+    if (box_.periodic[d] && !(box_.length(d) > 2.0 * radius))
+      throw std::invalid_argument(
+          "NeighbourList::build: periodic box length " + std::to_string(box_.length(d)) +
+          " in dimension " + std::to_string(d) + " must exceed twice the search radius " +
+          std::to_string(range) + " (support * h_max + skin = " + std::to_string(support_) +
+          " * " + std::to_string(h_max) + " + " + std::to_string(skin_) + ")");
+  }
+
+  // Wrapped positions and the tree.
+  tree.cloud.points.resize(n * D);
+  for (std::size_t a = 0; a < n; ++a)
+    for (int d = 0; d < D; ++d) tree.cloud.points[a * D + d] = box_.wrap(x[a * D + d], d);
+  if (n > 0) {
+    if (!tree.index)
+      tree.index = std::make_unique<typename Tree::Index>(
+          D, tree.cloud, nanoflann::KDTreeSingleIndexAdaptorParams(Tree::kLeafSize));
+    else
+      tree.index->buildIndex();
+  }
+  const auto t1 = clock::now();
+
+  // Queries: each thread takes one contiguous block of particles (so the assembled CSR is
+  // the same for any thread count), lists per particle are sorted and filtered exactly.
+  tree.counts.assign(n, 0);
+  offsets_.assign(n + 1, 0);
+  const int max_threads = std::max(1, omp_get_max_threads());
+  if (tree.thread_lists.size() < static_cast<std::size_t>(max_threads)) {
+    tree.thread_lists.resize(max_threads);
+    tree.thread_candidates.resize(max_threads);
+  }
+  const auto& index = tree.index;
+  const Box<D>& box = box_;
+  const double support = support_, skin = skin_;
+
+#pragma omp parallel num_threads(max_threads)
+  {
+    const int t = omp_get_thread_num();
+    const int nt = omp_get_num_threads();
+    const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
+    std::vector<std::uint32_t>& out = tree.thread_lists[t];
+    std::vector<std::uint32_t>& candidates = tree.thread_candidates[t];
+    out.clear();
+
+    for (std::size_t a = begin; a < end; ++a) {
+      // Shifts per periodic dimension: a query ball crossing the lo face must also look
+      // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
+      // means at most one of the two per dimension, so at most 2^D query images.
+      const double* q = &tree.cloud.points[a * D];
+      double shift[D];
+      int n_shifted = 0;
+      int shifted_dim[D];
+      for (int d = 0; d < D; ++d) {
+        shift[d] = 0.0;
+        if (!box.periodic[d]) continue;
+        if (q[d] - box.lo[d] < radius) shift[d] = box.length(d);
+        else if (box.hi[d] - q[d] < radius) shift[d] = -box.length(d);
+        if (shift[d] != 0.0) shifted_dim[n_shifted++] = d;
+      }
+      candidates.clear();
+      for (int mask = 0; mask < (1 << n_shifted); ++mask) {
+        double image[D];
+        for (int d = 0; d < D; ++d) image[d] = q[d];
+        for (int k = 0; k < n_shifted; ++k)
+          if (mask & (1 << k)) image[shifted_dim[k]] += shift[shifted_dim[k]];
+        append_points_within(*index, image, radius, candidates);
+      }
+      std::sort(candidates.begin(), candidates.end());
+      candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+      const std::size_t before = out.size();
+      for (std::uint32_t b : candidates)
+        if (b != a && is_pair<D>(box, x, h, a, b, support, skin)) out.push_back(b);
+      tree.counts[a] = out.size() - before;
+    }
+
+#pragma omp barrier
+#pragma omp single
+    {
+      for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
+      indices_.resize(offsets_[n]);
+    }  // implicit barrier
+    std::copy(out.begin(), out.end(), indices_.begin() + offsets_[begin]);
+  }
+
+  x0_.assign(x.begin(), x.end());
+  h0_.assign(h.begin(), h.end());
+  n_ = n;
+  ++rebuild_count_;
+  const auto t2 = clock::now();
+  timings_.tree_seconds = std::chrono::duration<double>(t1 - t0).count();
+  timings_.query_seconds = std::chrono::duration<double>(t2 - t1).count();
+}
+
+template <int D>
+double NeighbourList<D>::skin_used(std::span<const double> x, std::span<const double> h) const {
+  if (x.size() != x0_.size() || h.size() != h0_.size())
+    throw std::invalid_argument("NeighbourList::skin_used: " + std::to_string(h.size()) +
+                                " particles given, the list was built for " +
+                                std::to_string(h0_.size()));
+  const std::size_t n = h.size();
+  double max_move_sq = 0.0, max_dh = 0.0;
+  int non_finite = 0;
+  const Box<D>& box = box_;
+  const double* x0 = x0_.data();
+  const double* h0 = h0_.data();
+#pragma omp parallel for reduction(max : max_move_sq, max_dh) reduction(| : non_finite)
+  for (std::size_t a = 0; a < n; ++a) {
+    // Displacement at its minimum image: wrapping across a periodic face is no move.
+    const double move_sq = separation_sq<D>(box, &x[a * D], &x0[a * D]);
+    const double dh = h[a] - h0[a];
+    if (!std::isfinite(move_sq) || !std::isfinite(dh)) non_finite |= 1;
+    max_move_sq = std::max(max_move_sq, move_sq);
+    max_dh = std::max(max_dh, dh);
+  }
+  if (non_finite) return std::numeric_limits<double>::infinity();
+  return 2.0 * std::sqrt(max_move_sq) + support_ * max_dh;  // left-hand side of (S)
+}
+
+template <int D>
+bool NeighbourList<D>::needs_rebuild(std::span<const double> x, std::span<const double> h) const {
+  if (rebuild_count_ == 0 || x.size() != x0_.size() || h.size() != h0_.size()) return true;
+  return skin_used(x, h) > skin_;
+}
+
+template <int D>
+bool NeighbourList<D>::update(std::span<const double> x, std::span<const double> h) {
+  if (!needs_rebuild(x, h)) return false;
+  build(x, h);
+  return true;
+}
+
+template <int D>
+std::vector<std::vector<std::uint32_t>> brute_force_neighbours(const Box<D>& box,
+                                                               std::span<const double> x,
+                                                               std::span<const double> h,
+                                                               double support, double skin) {
+  box.validate();
+  const std::size_t n = check_particles<D>(x, h, "brute_force_neighbours");
+  std::vector<std::vector<std::uint32_t>> lists(n);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = 0; b < n; ++b)
+      if (b != a && is_pair<D>(box, x, h, a, b, support, skin))
+        lists[a].push_back(static_cast<std::uint32_t>(b));
+  return lists;
+}
+
+template class NeighbourList<1>;
+template class NeighbourList<2>;
+template class NeighbourList<3>;
+template std::vector<std::vector<std::uint32_t>> brute_force_neighbours<1>(
+    const Box<1>&, std::span<const double>, std::span<const double>, double, double);
+template std::vector<std::vector<std::uint32_t>> brute_force_neighbours<2>(
+    const Box<2>&, std::span<const double>, std::span<const double>, double, double);
+template std::vector<std::vector<std::uint32_t>> brute_force_neighbours<3>(
+    const Box<3>&, std::span<const double>, std::span<const double>, double, double);
+
+}  // namespace spmode
