@@ -19,6 +19,10 @@
 //   1D: 1 / (sqrt(pi) erf 3)                 2D: 1 / (pi (1 - e^-9))
 //   3D: 1 / (pi^(3/2) erf 3 - 6 pi e^-9)     [from ∫0^a q^2 e^-q^2 dq = sqrt(pi)/4 erf a - a e^-a^2 / 2]
 //
+// W is zero for q = r/h >= support (tested exactly).  In floating point, r = support*h
+// can give r/h one ulp below support: compact kernels are then ~1e-47 or smaller there,
+// the Gaussian still sigma e^-9 h^-D.  Neighbour searches should use r < support*h.
+//
 // Derivatives df, d2f are exact analytic expressions; dW/dh = -sigma h^-(D+1) [D f + q f'].
 // Fourier transform (W^(0) = 1): 1D ∫ W cos(kx) dx, 2D 2 pi ∫ W J0(kr) r dr,
 // 3D 4 pi ∫ W sin(kr)/(kr) r^2 dr, computed by 16-point Gauss-Legendre on sub-intervals
