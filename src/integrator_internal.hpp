@@ -1,0 +1,53 @@
+#pragma once
+// Pieces shared by the integrator implementations (not part of the public API).
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "spmode/integrators.hpp"
+
+namespace spmode::detail {
+
+std::unique_ptr<Integrator> make_erk_integrator(const IntegratorOptions& options,
+                                                RightHandSide& rhs, double t0,
+                                                const std::vector<double>& y0);
+std::unique_ptr<Integrator> make_cvode_integrator(const IntegratorOptions& options,
+                                                  RightHandSide& rhs, double t0,
+                                                  const std::vector<double>& y0);
+std::unique_ptr<Integrator> make_leapfrog_integrator(const IntegratorOptions& options,
+                                                     RightHandSide& rhs, double t0,
+                                                     const std::vector<double>& y0);
+
+// Calls rhs.evaluate, counting it and keeping its return code; an exception thrown by
+// the RHS is kept (never propagated through SUNDIALS' C frames) and becomes return -1.
+struct RhsCall {
+  RightHandSide* rhs = nullptr;
+  long evals = 0;
+  int last_rc = 0;
+  std::exception_ptr exception;
+  int operator()(double t, const double* y, double* ydot) noexcept;
+  // "; RHS: <last_error>" when the RHS reported a failure, else "".
+  std::string reason() const;
+};
+
+// Checks the caller's arguments of advance_to; returns false when t_out == t (nothing
+// to do).
+bool check_advance_arguments(const RightHandSide& rhs, double t_out,
+                             const std::vector<double>& y, double t);
+
+// Throws IntegrationError naming the block and particle of the first NaN/Inf in y.
+void check_finite(const StateLayout& layout, const std::vector<double>& y, double t,
+                  const std::string& integrator);
+
+// A step-size collapse threshold: options.min_dt relative to the output time scale.
+inline double min_step(const IntegratorOptions& options, double t, double t_out) {
+  const double scale = std::max({std::abs(t_out), std::abs(t), std::abs(t_out - t)});
+  return options.min_dt * scale;
+}
+
+std::string format_time(double t);
+
+}  // namespace spmode::detail
