@@ -17,6 +17,10 @@ namespace spmode {
 
 namespace {
 
+// Particle counts from which the build queries and the skin check run in parallel.
+constexpr std::size_t kParallelBuildMin = 1000;
+constexpr std::size_t kParallelSkinMin = 20000;
+
 // |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
 template <int D>
 double separation_sq(const Box<D>& box, const double* xa, const double* xb) {
@@ -177,7 +181,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   // the same for any thread count), lists per particle are sorted and filtered exactly.
   tree.counts.assign(n, 0);
   offsets_.assign(n + 1, 0);
-  const int max_threads = std::max(1, omp_get_max_threads());
+  // Below a thousand particles a parallel region costs more than it saves.
+  const int max_threads = n < kParallelBuildMin ? 1 : std::max(1, omp_get_max_threads());
   if (tree.thread_lists.size() < static_cast<std::size_t>(max_threads)) {
     tree.thread_lists.resize(max_threads);
     tree.thread_candidates.resize(max_threads);
@@ -256,7 +261,8 @@ double NeighbourList<D>::skin_used(std::span<const double> x, std::span<const do
   const Box<D>& box = box_;
   const double* x0 = x0_.data();
   const double* h0 = h0_.data();
-#pragma omp parallel for reduction(max : max_move_sq, max_dh) reduction(| : non_finite)
+#pragma omp parallel for if (n >= kParallelSkinMin) \
+    reduction(max : max_move_sq, max_dh) reduction(| : non_finite)
   for (std::size_t a = 0; a < n; ++a) {
     // Displacement at its minimum image: wrapping across a periodic face is no move.
     const double move_sq = separation_sq<D>(box, &x[a * D], &x0[a * D]);

@@ -28,11 +28,14 @@ struct Box {
 
   // dx = x_a - x_b  ->  its minimum image in periodic dimensions, in place:
   // dx - L round(dx / L), so |dx_d| <= L_d / 2. Open dimensions are left as they are.
+  // (The rounding is skipped when |dx| <= L/2 already, where it is zero: this is the hot
+  // path of the pair filter and nearbyint is a library call.)
   void min_image(double* dx) const {
     for (int d = 0; d < D; ++d) {
       if (!periodic[d]) continue;
       const double L = length(d);
-      dx[d] -= L * std::nearbyint(dx[d] / L);
+      const double half = 0.5 * L;
+      if (dx[d] > half || dx[d] < -half) dx[d] -= L * std::nearbyint(dx[d] / L);
     }
   }
 

@@ -1,0 +1,537 @@
+// Box (wrap, minimum image) and NeighbourList (k-d tree, periodic images, skin rule).
+//
+// Neighbour sets are compared for exact equality: the tree and the brute force share the
+// pair criterion bit for bit, so no tolerance is involved. An independent image search
+// written here (no Box::min_image) and lattice counts from integer enumeration guard
+// against a wrong wrap that both the tree and the brute force might share.
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "spmode/box.hpp"
+#include "spmode/neighbours.hpp"
+
+using namespace spmode;
+
+namespace {
+
+constexpr double kSupport = 2.0;  // M4 cubic spline q_max
+
+// lo = -0.3 (not 0, to exercise lo), different lengths per dimension.
+template <int D>
+Box<D> make_box(std::array<bool, D> periodic) {
+  const double lengths[3] = {1.0, 1.3, 0.8};
+  Box<D> box;
+  for (int d = 0; d < D; ++d) {
+    box.lo[d] = -0.3;
+    box.hi[d] = -0.3 + lengths[d];
+  }
+  box.periodic = periodic;
+  return box;
+}
+
+// h0 giving about `target` neighbours at number density n / V within support * h0.
+template <int D>
+double h_for_neighbours(double n, double volume, double target) {
+  const double density = n / volume;
+  if (D == 1) return target / (2.0 * density) / kSupport;
+  if (D == 2) return std::sqrt(target / (M_PI * density)) / kSupport;
+  return std::cbrt(3.0 * target / (4.0 * M_PI * density)) / kSupport;
+}
+
+struct Particles {
+  std::vector<double> x, h;
+};
+
+// Random particles with h in [0.5, 1.5] h0, plus particles exactly on faces and corners,
+// and a quarter of all particles moved out of the box: by whole box lengths in periodic
+// dimensions (unwrapped positions), by a little in open ones.
+template <int D>
+Particles awkward_particles(const Box<D>& box, std::size_t n_random, double h0, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Particles p;
+  auto add = [&](const std::array<double, D>& pos) {
+    for (int d = 0; d < D; ++d) p.x.push_back(pos[d]);
+    p.h.push_back(h0 * (0.5 + unit(rng)));
+  };
+  for (std::size_t i = 0; i < n_random; ++i) {
+    std::array<double, D> pos;
+    for (int d = 0; d < D; ++d) pos[d] = box.lo[d] + box.length(d) * unit(rng);
+    add(pos);
+  }
+  // Corners: every lo/hi combination.
+  for (int mask = 0; mask < (1 << D); ++mask) {
+    std::array<double, D> pos;
+    for (int d = 0; d < D; ++d) pos[d] = (mask >> d) & 1 ? box.hi[d] : box.lo[d];
+    add(pos);
+  }
+  // Faces: one coordinate on lo or hi, the others random.
+  for (int d = 0; d < D; ++d)
+    for (int side = 0; side < 2; ++side)
+      for (int k = 0; k < 3; ++k) {
+        std::array<double, D> pos;
+        for (int e = 0; e < D; ++e) pos[e] = box.lo[e] + box.length(e) * unit(rng);
+        pos[d] = side ? box.hi[d] : box.lo[d];
+        add(pos);
+      }
+  // Out of the box.
+  const std::size_t n = p.h.size();
+  std::uniform_int_distribution<int> images(-3, 3);
+  for (std::size_t a = 0; a < n; a += 4)
+    for (int d = 0; d < D; ++d) {
+      if (box.periodic[d])
+        p.x[a * D + d] += images(rng) * box.length(d);
+      else
+        p.x[a * D + d] += (unit(rng) - 0.5) * 0.2 * box.length(d);
+    }
+  return p;
+}
+
+// Independent neighbour search: per dimension the nearest of the images x_b + k L
+// (|k| <= 10), no Box::min_image, no wrap.
+template <int D>
+std::vector<std::vector<std::uint32_t>> reference_neighbours(const Box<D>& box, const Particles& p,
+                                                             double support, double skin) {
+  const std::size_t n = p.h.size();
+  std::vector<std::vector<std::uint32_t>> lists(n);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = 0; b < n; ++b) {
+      if (a == b) continue;
+      double r2 = 0.0;
+      for (int d = 0; d < D; ++d) {
+        const double dx = p.x[a * D + d] - p.x[b * D + d];
+        double best = std::abs(dx);
+        if (box.periodic[d])
+          for (int k = -10; k <= 10; ++k) best = std::min(best, std::abs(dx + k * box.length(d)));
+        r2 += best * best;
+      }
+      const double range = support * std::max(p.h[a], p.h[b]) + skin;
+      if (r2 < range * range) lists[a].push_back(static_cast<std::uint32_t>(b));
+    }
+  return lists;
+}
+
+template <int D>
+void check_csr_matches(const NeighbourList<D>& list,
+                       const std::vector<std::vector<std::uint32_t>>& expected) {
+  REQUIRE(list.size() == expected.size());
+  REQUIRE(list.offsets().size() == expected.size() + 1);
+  std::size_t total = 0;
+  for (std::size_t a = 0; a < expected.size(); ++a) {
+    const auto got = list.of(a);
+    const std::vector<std::uint32_t> got_v(got.begin(), got.end());
+    if (got_v != expected[a]) {
+      INFO("particle ", a, ": tree has ", got_v.size(), " neighbours, expected ",
+           expected[a].size());
+      CHECK(got_v == expected[a]);
+      return;
+    }
+    total += expected[a].size();
+  }
+  CHECK(list.total_pairs() == total);
+  CHECK(list.offsets().back() == list.indices().size());
+}
+
+template <int D>
+std::size_t count_pairs(const std::vector<std::vector<std::uint32_t>>& lists) {
+  std::size_t total = 0;
+  for (const auto& l : lists) total += l.size();
+  return total;
+}
+
+template <int D>
+void check_random_against_brute_force(std::array<bool, D> periodic, unsigned seed) {
+  const Box<D> box = make_box<D>(periodic);
+  const std::size_t n_random = D == 1 ? 150 : (D == 2 ? 300 : 400);
+  const double h0 = h_for_neighbours<D>(n_random, box.volume(), 20.0);
+  const Particles p = awkward_particles<D>(box, n_random, h0, seed);
+  for (double skin : {0.0, 0.2 * h0}) {
+    CAPTURE(skin);
+    const auto brute = brute_force_neighbours<D>(box, p.x, p.h, kSupport, skin);
+    const auto reference = reference_neighbours<D>(box, p, kSupport, skin);
+    CHECK(brute == reference);
+    NeighbourList<D> list(box, kSupport, skin);
+    list.build(p.x, p.h);
+    check_csr_matches(list, brute);
+    // A real test: the face/corner particles must have periodic neighbours to find.
+    CHECK(count_pairs<D>(brute) > 10 * p.h.size());
+  }
+}
+
+// Number of integer vectors v != 0 with |v|^2 < r2 (the lattice neighbour count).
+template <int D>
+std::size_t lattice_count(double r2) {
+  const int m = static_cast<int>(std::sqrt(r2)) + 1;
+  std::size_t count = 0;
+  int v[3] = {0, 0, 0};
+  const int span = 2 * m + 1;
+  int total = 1;
+  for (int d = 0; d < D; ++d) total *= span;
+  for (int i = 0; i < total; ++i) {
+    int rest = i, s2 = 0;
+    for (int d = 0; d < D; ++d) {
+      v[d] = rest % span - m;
+      rest /= span;
+      s2 += v[d] * v[d];
+    }
+    if (s2 > 0 && s2 < r2) ++count;
+  }
+  return count;
+}
+
+// Cubic lattice of spacing dx filling a periodic box [0, m dx)^D (particles on the lo
+// faces), every other particle moved by a whole box length (unwrapped).
+template <int D>
+Particles lattice(int m, double dx, double h) {
+  Particles p;
+  int total = 1;
+  for (int d = 0; d < D; ++d) total *= m;
+  for (int i = 0; i < total; ++i) {
+    int rest = i;
+    for (int d = 0; d < D; ++d) {
+      double xd = (rest % m) * dx;
+      rest /= m;
+      if (i % 2 == 1) xd += (d % 2 == 0 ? 1.0 : -2.0) * m * dx;
+      p.x.push_back(xd);
+    }
+    p.h.push_back(h);
+  }
+  return p;
+}
+
+template <int D>
+Box<D> cube(double length, bool periodic) {
+  Box<D> box;
+  for (int d = 0; d < D; ++d) {
+    box.lo[d] = 0.0;
+    box.hi[d] = length;
+    box.periodic[d] = periodic;
+  }
+  return box;
+}
+
+template <int D>
+void check_lattice(int m) {
+  // dx = 1/8: positions, images and distances are exact binary numbers.
+  const double dx = 0.125;
+  const Box<D> box = cube<D>(m * dx, true);
+  // h = 1.2 dx: range 2.4 dx, no lattice distance sqrt(k) dx is near it.
+  // h = 1.0 dx: range exactly 2 dx, the strict < must exclude the pairs at exactly 2 dx.
+  for (double hfact : {1.2, 1.0}) {
+    CAPTURE(hfact);
+    const Particles p = lattice<D>(m, dx, hfact * dx);
+    NeighbourList<D> list(box, kSupport, 0.0);
+    list.build(p.x, p.h);
+    const std::size_t expected = lattice_count<D>(std::pow(kSupport * hfact, 2));
+    for (std::size_t a = 0; a < list.size(); ++a) REQUIRE(list.of(a).size() == expected);
+    check_csr_matches(list, brute_force_neighbours<D>(box, p.x, p.h, kSupport, 0.0));
+  }
+  // Open box: the interior keeps the full count, the faces lose their periodic partners.
+  const Box<D> open = cube<D>(m * dx, false);
+  Particles p = lattice<D>(m, dx, 1.2 * dx);
+  for (std::size_t i = 0; i < p.x.size(); ++i) p.x[i] = std::fmod(p.x[i] + 4 * m * dx, m * dx);
+  NeighbourList<D> list(open, kSupport, 0.0);
+  list.build(p.x, p.h);
+  check_csr_matches(list, brute_force_neighbours<D>(open, p.x, p.h, kSupport, 0.0));
+  CHECK(list.of(0).size() < lattice_count<D>(std::pow(kSupport * 1.2, 2)));  // corner particle
+}
+
+}  // namespace
+
+TEST_CASE("Box: length, volume, wrap into [lo, hi)") {
+  Box<3> box = make_box<3>({true, true, false});
+  CHECK(box.length(1) == doctest::Approx(1.3).epsilon(1e-15));
+  CHECK(box.volume() == doctest::Approx(1.0 * 1.3 * 0.8).epsilon(1e-14));
+  const double L = box.length(0);
+  CHECK(box.wrap(box.lo[0], 0) == box.lo[0]);
+  CHECK(box.wrap(box.hi[0], 0) == box.lo[0]);  // hi is the image of lo
+  const double below = std::nextafter(box.lo[0], -1.0);
+  CHECK(box.wrap(below, 0) >= box.lo[0]);
+  CHECK(box.wrap(below, 0) < box.hi[0]);
+  const double below_hi = std::nextafter(box.hi[0], -1.0);
+  CHECK(box.wrap(below_hi, 0) == below_hi);
+  // 1e-12: a few round-offs of 7 L.
+  CHECK(box.wrap(0.4 + 5 * L, 0) == doctest::Approx(0.4).epsilon(1e-12));
+  CHECK(box.wrap(0.4 - 7 * L, 0) == doctest::Approx(0.4).epsilon(1e-12));
+  CHECK(box.wrap(-0.25 - 3 * box.length(1), 1) == doctest::Approx(-0.25).epsilon(1e-12));
+  CHECK(box.wrap(5.0, 2) == 5.0);  // open: identity
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> wide(-20.0, 20.0);
+  for (int i = 0; i < 1000; ++i) {
+    const double x = wide(rng);
+    const double w = box.wrap(x, 1);
+    REQUIRE(w >= box.lo[1]);
+    REQUIRE(w < box.hi[1]);
+    const double k = (x - w) / box.length(1);
+    CHECK(std::abs(k - std::round(k)) < 1e-12);  // w differs from x by whole lengths
+  }
+}
+
+TEST_CASE("Box: minimum image") {
+  Box<3> box = make_box<3>({true, false, true});
+  const double L0 = box.length(0), L2 = box.length(2);
+  double dx[3] = {0.9 * L0, 0.9, -0.6 * L2};
+  box.min_image(dx);
+  CHECK(dx[0] == doctest::Approx(-0.1 * L0).epsilon(1e-14));
+  CHECK(dx[1] == 0.9);  // open: unchanged
+  CHECK(dx[2] == doctest::Approx(0.4 * L2).epsilon(1e-14));
+  double far[3] = {3.2 * L0, -7.0, -4.3 * L2};
+  box.min_image(far);
+  CHECK(far[0] == doctest::Approx(0.2 * L0).epsilon(1e-12));
+  CHECK(far[1] == -7.0);
+  CHECK(far[2] == doctest::Approx(-0.3 * L2).epsilon(1e-12));
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> wide(-10.0, 10.0);
+  for (int i = 0; i < 1000; ++i) {
+    double d[3] = {wide(rng), wide(rng), wide(rng)};
+    const double orig = d[2];
+    box.min_image(d);
+    REQUIRE(std::abs(d[2]) <= 0.5 * L2 * (1 + 1e-15));
+    const double k = (orig - d[2]) / L2;
+    CHECK(std::abs(k - std::round(k)) < 1e-12);
+  }
+}
+
+TEST_CASE("Box: validate rejects an empty dimension") {
+  Box<2> box = make_box<2>({true, true});
+  box.hi[1] = box.lo[1];
+  CHECK_THROWS_AS(box.validate(), std::invalid_argument);
+  CHECK_THROWS_AS(NeighbourList<2>(box, kSupport, 0.0), std::invalid_argument);
+}
+
+TEST_CASE("NeighbourList equals brute force: random particles, faces, corners, unwrapped") {
+  SUBCASE("1D") {
+    check_random_against_brute_force<1>({true}, 11);
+    check_random_against_brute_force<1>({false}, 12);
+  }
+  SUBCASE("2D") {
+    check_random_against_brute_force<2>({true, true}, 21);
+    check_random_against_brute_force<2>({false, false}, 22);
+    check_random_against_brute_force<2>({true, false}, 23);
+    check_random_against_brute_force<2>({false, true}, 24);
+  }
+  SUBCASE("3D") {
+    check_random_against_brute_force<3>({true, true, true}, 31);
+    check_random_against_brute_force<3>({false, false, false}, 32);
+    check_random_against_brute_force<3>({true, false, true}, 33);
+    check_random_against_brute_force<3>({false, true, false}, 34);
+  }
+}
+
+TEST_CASE("NeighbourList on lattices: exact counts from integer enumeration") {
+  SUBCASE("1D") { check_lattice<1>(40); }
+  SUBCASE("2D") { check_lattice<2>(16); }
+  SUBCASE("3D") { check_lattice<3>(9); }
+}
+
+TEST_CASE("NeighbourList: a periodic pair across the faces, and the same pair in an open box") {
+  // Two particles 0.1 apart through the x faces, 0.8 apart inside the box.
+  const std::vector<double> x = {0.05, 0.5, 0.95 + 3.0, 0.5};  // second one unwrapped by 3 L
+  const std::vector<double> h = {0.06, 0.06};                    // range 0.12
+  NeighbourList<2> periodic(cube<2>(1.0, true), kSupport, 0.0);
+  periodic.build(x, h);
+  REQUIRE(periodic.of(0).size() == 1);
+  CHECK(periodic.of(0)[0] == 1);
+  CHECK(periodic.of(1)[0] == 0);
+  NeighbourList<2> open(cube<2>(1.0, false), kSupport, 0.0);
+  std::vector<double> x_open = {0.05, 0.5, 0.95, 0.5};
+  open.build(x_open, h);
+  CHECK(open.of(0).empty());
+}
+
+TEST_CASE("NeighbourList: identical CSR for any thread count") {
+  const Box<3> box = make_box<3>({true, true, true});
+  const double h0 = h_for_neighbours<3>(2000, box.volume(), 30.0);
+  const Particles p = awkward_particles<3>(box, 2000, h0, 7);
+  const int saved = omp_get_max_threads();
+  std::vector<std::size_t> offsets;
+  std::vector<std::uint32_t> indices;
+  for (int threads : {1, 2, 3, 5}) {
+    CAPTURE(threads);
+    omp_set_num_threads(threads);
+    NeighbourList<3> list(box, kSupport, 0.1 * h0);
+    list.build(p.x, p.h);
+    if (offsets.empty()) {
+      offsets = list.offsets();
+      indices = list.indices();
+      CHECK(indices.size() > 20 * p.h.size());
+    } else {
+      CHECK(list.offsets() == offsets);
+      CHECK(list.indices() == indices);
+    }
+  }
+  omp_set_num_threads(saved);
+}
+
+namespace {
+
+// Left-hand side of the skin rule (S), computed here in the same order as the library so
+// the comparison with the skin is exact: 2 max|x - x0| + support max(0, h - h0).
+double skin_bound(const Box<3>& box, const std::vector<double>& x, const std::vector<double>& x0,
+                  const std::vector<double>& h, const std::vector<double>& h0) {
+  double max_move_sq = 0.0, max_dh = 0.0;
+  for (std::size_t a = 0; a < h.size(); ++a) {
+    double dx[3];
+    for (int d = 0; d < 3; ++d) dx[d] = x[a * 3 + d] - x0[a * 3 + d];
+    box.min_image(dx);
+    max_move_sq = std::max(max_move_sq, dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]);
+    max_dh = std::max(max_dh, h[a] - h0[a]);
+  }
+  return 2.0 * std::sqrt(max_move_sq) + kSupport * max_dh;
+}
+
+// Every true neighbour (no skin) at (x, h) is in the list.
+bool contains_true_neighbours(const NeighbourList<3>& list, const Box<3>& box,
+                              const std::vector<double>& x, const std::vector<double>& h) {
+  const auto truth = brute_force_neighbours<3>(box, x, h, kSupport, 0.0);
+  for (std::size_t a = 0; a < truth.size(); ++a) {
+    const auto have = list.of(a);
+    if (!std::includes(have.begin(), have.end(), truth[a].begin(), truth[a].end())) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("NeighbourList skin rule: rebuilt exactly when the bound is exceeded") {
+  const Box<3> box = make_box<3>({true, true, false});
+  const std::size_t n = 400;
+  const double h0 = h_for_neighbours<3>(n, box.volume(), 20.0);
+  Particles p = awkward_particles<3>(box, n, h0, 5);
+  const double skin = 0.4 * h0;
+  NeighbourList<3> list(box, kSupport, skin);
+  CHECK(list.needs_rebuild(p.x, p.h));  // never built
+  CHECK(list.update(p.x, p.h));
+  CHECK(list.rebuild_count() == 1);
+  std::vector<double> x0 = p.x, h0s = p.h;
+
+  std::mt19937_64 rng(99);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int rebuilds = 0, reuses = 0;
+  for (int step = 0; step < 120; ++step) {
+    // Random moves of all particles, every tenth step a "saturating" one close to the skin,
+    // plus random h changes (growth uses skin, shrinking must not).
+    const double size = step % 10 == 9 ? 0.3 * skin : 0.03 * skin;
+    for (double& xi : p.x) xi += size * gauss(rng);
+    for (double& hi : p.h) hi *= 1.0 + 0.004 * (unit(rng) - 0.45);
+    const double bound = skin_bound(box, p.x, x0, p.h, h0s);
+    CAPTURE(step);
+    CHECK(list.skin_used(p.x, p.h) == bound);
+    const bool expect_rebuild = bound > skin;
+    REQUIRE(list.needs_rebuild(p.x, p.h) == expect_rebuild);
+    const std::size_t before = list.rebuild_count();
+    CHECK(list.update(p.x, p.h) == expect_rebuild);
+    CHECK(list.rebuild_count() == before + (expect_rebuild ? 1 : 0));
+    if (expect_rebuild) {
+      ++rebuilds;
+      x0 = p.x;
+      h0s = p.h;
+      check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, skin));
+    } else {
+      ++reuses;
+      CHECK(contains_true_neighbours(list, box, p.x, p.h));
+    }
+  }
+  // The walk must exercise both branches several times.
+  CHECK(rebuilds >= 3);
+  CHECK(reuses >= 20);
+}
+
+TEST_CASE("NeighbourList skin rule: the threshold, h growth, and periodic wrapping") {
+  const Box<3> box = make_box<3>({true, true, true});
+  const std::size_t n = 600;
+  const double h0 = h_for_neighbours<3>(n, box.volume(), 20.0);
+  Particles p = awkward_particles<3>(box, n, h0, 6);
+  const double skin = 0.5 * h0;
+  NeighbourList<3> list(box, kSupport, skin);
+  list.build(p.x, p.h);
+  const std::vector<double> x0 = p.x, h_start = p.h;
+
+  // One particle moved by half the skin, just below and just above (relative 1e-9, far
+  // above the round-off of the bound).
+  std::vector<double> x = x0;
+  x[3 * 7 + 1] += 0.5 * skin * (1 - 1e-9);
+  CHECK_FALSE(list.needs_rebuild(x, p.h));
+  CHECK(contains_true_neighbours(list, box, x, p.h));
+  x[3 * 7 + 1] = x0[3 * 7 + 1] + 0.5 * skin * (1 + 1e-9);
+  CHECK(list.needs_rebuild(x, p.h));
+
+  // h growth alone: support * dh against the skin.
+  std::vector<double> h = h_start;
+  h[11] += skin / kSupport * (1 - 1e-9);
+  CHECK_FALSE(list.needs_rebuild(x0, h));
+  CHECK(contains_true_neighbours(list, box, x0, h));
+  h[11] = h_start[11] + skin / kSupport * (1 + 1e-9);
+  CHECK(list.needs_rebuild(x0, h));
+  // Shrinking h uses no skin.
+  h = h_start;
+  for (double& hi : h) hi *= 0.5;
+  CHECK_FALSE(list.needs_rebuild(x0, h));
+
+  // Whole box lengths are no move; crossing a face by a little is a little move.
+  x = x0;
+  for (int d = 0; d < 3; ++d) x[3 * 2 + d] += (d + 1) * box.length(d);
+  CHECK(list.skin_used(x, p.h) < 1e-12);  // round-off of (d + 1) L
+  CHECK_FALSE(list.needs_rebuild(x, p.h));
+  std::vector<double> x_face = x0;
+  x_face[0] = box.lo[0] + 0.01 * skin;  // particle 0 sits just inside lo ...
+  list.build(x_face, p.h);
+  std::vector<double> x_moved = x_face;
+  x_moved[0] = box.hi[0] - 0.01 * skin;  // ... and reappears just inside hi: moved 0.02 skin
+  CHECK(list.skin_used(x_moved, p.h) == doctest::Approx(0.04 * skin).epsilon(1e-6));
+  CHECK_FALSE(list.needs_rebuild(x_moved, p.h));
+  CHECK(contains_true_neighbours(list, box, x_moved, p.h));
+
+  // A different particle count always needs a rebuild.
+  x.resize(x.size() - 3);
+  h.resize(h.size() - 1);
+  CHECK(list.needs_rebuild(x, h));
+}
+
+TEST_CASE("NeighbourList: periodic box too small for the search radius") {
+  const Box<3> box = cube<3>(1.0, true);
+  const std::vector<double> x = {0.1, 0.2, 0.3, 0.6, 0.6, 0.6};
+  NeighbourList<3> list(box, kSupport, 0.05);
+  // support * h_max + skin = 2 * 0.25 + 0.05 = 0.55 > L / 2.
+  CHECK_THROWS_AS(list.build(x, std::vector<double>{0.1, 0.25}), std::invalid_argument);
+  // 2 * 0.2 + 0.05 = 0.45 < L / 2: fine.
+  CHECK_NOTHROW(list.build(x, std::vector<double>{0.1, 0.2}));
+  // An open dimension has no such limit.
+  Box<3> mixed = box;
+  mixed.periodic = {true, false, false};
+  NeighbourList<3> open_yz(mixed, kSupport, 0.05);
+  mixed.hi[0] = 5.0;
+  NeighbourList<3> long_x(mixed, kSupport, 0.05);
+  CHECK_NOTHROW(long_x.build(x, std::vector<double>{0.1, 0.25}));
+  CHECK_THROWS_AS(open_yz.build(x, std::vector<double>{0.1, 0.25}), std::invalid_argument);
+}
+
+TEST_CASE("NeighbourList: bad input names the problem") {
+  const Box<2> box = cube<2>(1.0, true);
+  NeighbourList<2> list(box, kSupport, 0.0);
+  const std::vector<double> x = {0.1, 0.2, 0.3, 0.4};
+  CHECK_THROWS_AS(list.build(std::vector<double>{0.1, 0.2, 0.3}, std::vector<double>{0.1}),
+                  std::invalid_argument);
+  CHECK_THROWS_AS(list.build(x, std::vector<double>{0.1}), std::invalid_argument);
+  CHECK_THROWS_WITH_AS(list.build(x, std::vector<double>{0.1, 0.0}),
+                       doctest::Contains("particle 1"), std::invalid_argument);
+  std::vector<double> x_nan = x;
+  x_nan[2] = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THROWS_WITH_AS(list.build(x_nan, std::vector<double>{0.1, 0.1}),
+                       doctest::Contains("particle 1"), std::invalid_argument);
+  CHECK_THROWS_AS(NeighbourList<2>(box, 0.0, 0.0), std::invalid_argument);
+  CHECK_THROWS_AS(NeighbourList<2>(box, kSupport, -0.1), std::invalid_argument);
+  // Empty particle set: a valid, empty list.
+  list.build(std::vector<double>{}, std::vector<double>{});
+  CHECK(list.size() == 0);
+  CHECK(list.total_pairs() == 0);
+}
