@@ -1,0 +1,46 @@
+#pragma once
+// A run: case -> scene -> scheme RHS -> integrator -> snapshots and time series.
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "spmode/case.hpp"
+#include "spmode/diagnostics.hpp"
+#include "spmode/integrators.hpp"
+#include "spmode/scene.hpp"
+
+namespace spmode {
+
+struct RunOptions {
+  std::string out_dir;       // overrides output.dir when not empty
+  std::string restart_from;  // a snapshot of this case to continue from
+  bool progress = true;      // progress line on stderr
+  bool quiet = false;        // no summary lines on stdout
+};
+
+struct RunResult {
+  std::size_t particles = 0;
+  double t = 0;                   // time reached
+  std::vector<double> y;          // final state
+  IntegratorStats stats;
+  std::string integrator;
+  GlobalDiagnostics initial, final;
+  std::vector<std::string> snapshots;  // written files
+};
+
+// A run that failed (blow-up, integrator failure): what() says when, where and why; the
+// last good state was written to `last_good` before it was thrown.
+struct RunError : std::runtime_error {
+  std::string last_good;
+  RunError(const std::string& message, std::string path)
+      : std::runtime_error(message), last_good(std::move(path)) {}
+};
+
+RunResult run_case(const CaseConfig& config, const RunOptions& options = {});
+
+// The first non-finite value of a state, named: quantity, particle, position; nullopt if
+// every value is finite.
+std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y);
+
+}  // namespace spmode

@@ -1,0 +1,141 @@
+// spmode run / spmode info.
+#include <cmath>
+#include <numbers>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "spmode/case.hpp"
+#include "spmode/kernels.hpp"
+#include "spmode/run.hpp"
+
+namespace spmode::app {
+
+namespace {
+
+const char* kRunHelp =
+    "usage: spmode run CASE.toml [--set section.key=value]... [--out DIR] [--restart SNAP.h5]\n"
+    "                  [--quiet] [--no-progress]\n"
+    "Runs the case and writes DIR/snap_NNNN.h5 at the output times and DIR/timeseries.csv.\n"
+    "--set overrides a case key (validated like the file), --out overrides output.dir,\n"
+    "--restart continues from a snapshot of the same case. On a blow-up the run stops with\n"
+    "a message saying when, where and why, writes DIR/last_good.h5 and exits with 1.\n";
+
+const char* kInfoHelp =
+    "usage: spmode info CASE.toml [--set section.key=value]...\n"
+    "Prints the resolved case (every default filled) and the estimated cost of a run.\n";
+
+struct CaseArgs {
+  std::string path, out, restart;
+  std::vector<std::string> overrides;
+  bool quiet = false, progress = true, help = false;
+};
+
+CaseArgs parse_case_args(int argc, char** argv, bool allow_run_flags) {
+  CaseArgs a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&](const char* flag) {
+      if (i + 1 >= argc) throw std::invalid_argument(std::string(flag) + " needs a value");
+      return std::string(argv[++i]);
+    };
+    if (arg == "--help" || arg == "-h") a.help = true;
+    else if (arg == "--set") a.overrides.push_back(value("--set"));
+    else if (arg.rfind("--set=", 0) == 0) a.overrides.push_back(arg.substr(6));
+    else if (allow_run_flags && arg == "--out") a.out = value("--out");
+    else if (allow_run_flags && arg == "--restart") a.restart = value("--restart");
+    else if (allow_run_flags && arg == "--quiet") a.quiet = true;
+    else if (allow_run_flags && arg == "--no-progress") a.progress = false;
+    else if (!arg.empty() && arg[0] == '-') throw std::invalid_argument("unknown option '" + arg + "'");
+    else if (a.path.empty()) a.path = arg;
+    else throw std::invalid_argument("more than one case file given ('" + a.path + "', '" + arg + "')");
+  }
+  if (!a.help && a.path.empty()) throw std::invalid_argument("no case file given");
+  return a;
+}
+
+}  // namespace
+
+void print_stats_line(const RunResult& r) {
+  std::printf("stats: particles=%zu steps=%ld rhs_evals=%ld wall_s=%.3f error_test_failures=%ld "
+              "stability_limited=%ld accuracy_limited=%ld particle_rhs_per_s=%.4g integrator=%s\n",
+              r.particles, r.stats.steps, r.stats.rhs_evals, r.stats.wall_s,
+              r.stats.error_test_failures, r.stats.stability_limited_steps,
+              r.stats.accuracy_limited_steps,
+              r.stats.wall_s > 0 ? double(r.particles) * double(r.stats.rhs_evals) / r.stats.wall_s : 0.0,
+              r.integrator.c_str());
+}
+
+int run_command(int argc, char** argv) {
+  CaseArgs args;
+  try {
+    args = parse_case_args(argc, argv, true);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "spmode run: %s\n%s", e.what(), kRunHelp);
+    return 2;
+  }
+  if (args.help) return std::fputs(kRunHelp, stdout), 0;
+  CaseConfig config;
+  try {
+    config = load_case(args.path, args.overrides);
+  } catch (const CaseError& e) {
+    std::fprintf(stderr, "spmode run: %s\n", e.what());
+    return 1;
+  }
+  RunOptions options;
+  options.out_dir = args.out;
+  options.restart_from = args.restart;
+  options.progress = args.progress && !args.quiet;
+  options.quiet = args.quiet;
+  try {
+    const RunResult r = run_case(config, options);
+    if (!args.quiet) {
+      std::printf("run: t = %.6g reached, %zu snapshots, energy %.10g -> %.10g (relative change %.3e)\n",
+                  r.t, r.snapshots.size(), r.initial.total(), r.final.total(),
+                  (r.final.total() - r.initial.total()) / std::abs(r.initial.total()));
+    }
+    print_stats_line(r);
+  } catch (const RunError& e) {
+    std::fprintf(stderr, "spmode run: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
+
+int info_command(int argc, char** argv) {
+  CaseArgs args;
+  try {
+    args = parse_case_args(argc, argv, false);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "spmode info: %s\n%s", e.what(), kInfoHelp);
+    return 2;
+  }
+  if (args.help) return std::fputs(kInfoHelp, stdout), 0;
+  CaseConfig c;
+  try {
+    c = load_case(args.path, args.overrides);
+  } catch (const CaseError& e) {
+    std::fprintf(stderr, "spmode info: %s\n", e.what());
+    return 1;
+  }
+  std::fputs(c.resolved_toml().c_str(), stdout);
+  // Cost estimate: neighbours within support * h on the lattice, the fast speed, and the
+  // Courant step dt = cfl h / c_f.
+  const auto& s = c.scene;
+  const double n = double(s.num_particles());
+  const double R = kernel_support(c.physics.kernel) * c.physics.hfact;
+  const double ball = s.dim == 1 ? 2 * R : s.dim == 2 ? std::numbers::pi * R * R : 4.0 / 3.0 * std::numbers::pi * R * R * R;
+  const auto b0 = c.background_field();
+  const double vA2 = (b0[0] * b0[0] + b0[1] * b0[1] + b0[2] * b0[2]) / s.rho0;
+  const double cf = std::sqrt(c.physics.cs * c.physics.cs + vA2);
+  const double dt = c.integrator.cfl * c.physics.hfact * s.dx / cf;
+  const double steps = s.t_end / dt;
+  std::printf("\n# estimated cost\n# particles %.0f, ~%.0f neighbours each, %.3g pair interactions per RHS\n"
+              "# fast speed %.4g, Courant step ~%.3g, >= %.0f steps to t_end = %g\n",
+              n, ball, n * ball, cf, dt, std::ceil(steps), s.t_end);
+  return 0;
+}
+
+}  // namespace spmode::app

@@ -1,0 +1,11 @@
+#pragma once
+// The sub-commands of the spmode program; each takes argv from its own name on and
+// returns the exit code (0 success, 1 failure, 2 usage error).
+namespace spmode::app {
+
+int run_command(int argc, char** argv);
+int info_command(int argc, char** argv);
+int demo_command(int argc, char** argv);
+int dispersion(int argc, char** argv);
+
+}  // namespace spmode::app

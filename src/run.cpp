@@ -1,0 +1,204 @@
+// The run driver (run.hpp): outputs at the case's times, blow-up handling, restart.
+#include "spmode/run.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "spmode/progress.hpp"
+#include "spmode/snapshot.hpp"
+#include "spmode/timeseries.hpp"
+
+namespace spmode {
+
+namespace {
+
+const char* block_quantity(Block b) {
+  switch (b) {
+    case Block::position: return "position";
+    case Block::velocity: return "velocity";
+    case Block::magnetic: return "magnetic field";
+    case Block::energy: return "internal energy";
+  }
+  return "?";
+}
+
+std::string position_of(const StateLayout& layout, const std::vector<double>& y, std::size_t a) {
+  std::ostringstream s;
+  s << "(";
+  for (int d = 0; d < layout.dim; ++d) s << (d ? ", " : "") << y[a * layout.dim + d];
+  s << ")";
+  return s.str();
+}
+
+// Everything a snapshot needs from the current state (fields from an evaluate of it).
+Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSide& rhs,
+                       const std::vector<double>& y, double t, const IntegratorStats& stats,
+                       int index) {
+  const StateLayout& L = rhs.layout();
+  const ParticleFields& f = rhs.fields();
+  Snapshot s;
+  s.time = t;
+  s.dim = L.dim;
+  for (int d = 0; d < 3; ++d) {
+    s.box_min[d] = scene.setup.box_min[d];
+    s.box_size[d] = d < L.dim ? scene.setup.box_max[d] - scene.setup.box_min[d] : 0.0;
+    s.periodic[d] = scene.setup.periodic[d];
+  }
+  const std::size_t n = L.n;
+  s.coordinates.assign(3 * n, 0.0);
+  for (std::size_t a = 0; a < n; ++a)
+    for (int d = 0; d < L.dim; ++d) {
+      double x = y[a * L.dim + d];
+      if (scene.setup.periodic[d]) {  // wrapped into the box, as viewers expect
+        const double lo = scene.setup.box_min[d], len = scene.setup.box_max[d] - lo;
+        x = lo + std::fmod(std::fmod(x - lo, len) + len, len);
+      }
+      s.coordinates[3 * a + d] = x;
+    }
+  const double* v = y.data() + L.offset(Block::velocity);
+  s.velocities.assign(v, v + 3 * n);
+  s.masses.assign(rhs.masses().begin(), rhs.masses().end());
+  s.smoothing_length = f.h;
+  s.density = f.rho;
+  s.magnetic_field.resize(3 * n);
+  for (std::size_t a = 0; a < n; ++a) {
+    const auto b = magnetic_field(L, config.physics, y, f.rho, a);
+    for (int c = 0; c < 3; ++c) s.magnetic_field[3 * a + c] = b[c];
+  }
+  s.pressure = f.pressure;
+  s.divb = f.divb;
+  s.divb_err = f.divb_err;
+  if (L.has_energy) {
+    const double* u = y.data() + L.offset(Block::energy);
+    s.internal_energy.assign(u, u + n);
+  }
+  s.ids.resize(n);
+  for (std::size_t a = 0; a < n; ++a) s.ids[a] = a + 1;
+  s.case_toml = config.resolved_toml();
+  s.stats = {{"steps", double(stats.steps)},
+             {"rhs_evals", double(stats.rhs_evals)},
+             {"error_test_failures", double(stats.error_test_failures)},
+             {"stability_limited_steps", double(stats.stability_limited_steps)},
+             {"accuracy_limited_steps", double(stats.accuracy_limited_steps)},
+             {"nonlinear_failures", double(stats.nonlinear_failures)},
+             {"wall_s", stats.wall_s},
+             {"last_dt", stats.last_dt},
+             {"output_index", double(index)}};
+  s.solver_state = y;
+  s.state_layout = L;
+  s.restart_time = t;
+  s.restart_dt = stats.last_dt;
+  s.restart_step = stats.steps;
+  return s;
+}
+
+}  // namespace
+
+std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
+  for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+    const std::size_t w = layout.width(b), off = layout.offset(b);
+    for (std::size_t i = 0; i < layout.block_size(b); ++i)
+      if (!std::isfinite(y[off + i])) {
+        const std::size_t a = i / w;
+        std::ostringstream s;
+        s << "non-finite " << block_quantity(b) << " component " << i % w << " = " << y[off + i]
+          << " at particle " << a << " (position " << position_of(layout, y, a) << ")";
+        return s.str();
+      }
+  }
+  return std::nullopt;
+}
+
+RunResult run_case(const CaseConfig& config, const RunOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const std::string dir = options.out_dir.empty() ? config.output.dir : options.out_dir;
+  Scene scene = build_scene(config);
+  auto rhs = make_rhs(scene.setup);
+  const StateLayout& L = rhs->layout();
+  std::vector<double> y = scene.y0, ydot(L.size());
+  double t = 0;
+  int index = 0;
+  const auto out_times = config.output.output_times(config.scene.t_end);
+
+  if (!options.restart_from.empty()) {
+    Snapshot snap = read_snapshot(options.restart_from);
+    if (snap.solver_state.size() != L.size())
+      throw std::runtime_error(options.restart_from + ": its state has " +
+                               std::to_string(snap.solver_state.size()) +
+                               " values, this case needs " + std::to_string(L.size()));
+    y = snap.solver_state;
+    t = snap.time;
+    index = static_cast<int>(snap.stats.at("output_index")) + 1;
+  }
+
+  std::filesystem::create_directories(dir);
+  std::unique_ptr<TimeSeriesWriter> series;
+  if (config.output.timeseries)
+    series = std::make_unique<TimeSeriesWriter>(dir + "/timeseries.csv", /*append=*/t > 0);
+
+  RunResult result;
+  result.particles = L.n;
+  auto integrator = make_integrator(config.integrator, *rhs, t, y);
+  result.integrator = integrator->name();
+  ProgressReporter progress(t, config.scene.t_end, options.progress);
+  integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
+
+  // One output: fields from an evaluation of this very state, diagnostics, files.
+  auto output = [&](bool write_snapshot_file) {
+    if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
+      throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) +
+                               ": " + rhs->last_error());
+    const auto diag = compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
+    if (series) series->append(t, diag);
+    if (write_snapshot_file && config.output.snapshots) {
+      const std::string path = snapshot_name(dir, index);
+      write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, integrator->stats(), index));
+      result.snapshots.push_back(path);
+    }
+    return diag;
+  };
+
+  std::size_t next = 0;
+  while (next < out_times.size() && out_times[next] <= t + 1e-12 * std::abs(config.scene.t_end))
+    ++next;
+  if (options.restart_from.empty()) {
+    result.initial = output(true);
+    ++index;
+  } else {
+    result.initial = output(false);
+  }
+  for (; next < out_times.size(); ++next) {
+    std::vector<double> y_good = y;
+    const double t_good = t;
+    auto fail = [&](const std::string& why) {
+      progress.finish();
+      const std::string path = dir + "/last_good.h5";
+      t = t_good;
+      y = y_good;
+      if (rhs->evaluate(t, y.data(), ydot.data()) == 0)
+        write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, integrator->stats(), index - 1));
+      throw RunError(why + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
+    };
+    try {
+      integrator->advance_to(out_times[next], y, t);
+    } catch (const IntegrationError& e) {
+      fail(std::string("integration failed: ") + e.what());
+    }
+    if (auto bad = find_non_finite(L, y))
+      fail("blow-up between t = " + std::to_string(t_good) + " and t = " + std::to_string(t) + ": " + *bad);
+    result.final = output(true);
+    ++index;
+  }
+  progress.finish();
+  result.t = t;
+  result.y = y;
+  result.stats = integrator->stats();
+  result.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  if (out_times.empty() || next == 0) result.final = result.initial;
+  return result;
+}
+
+}  // namespace spmode
