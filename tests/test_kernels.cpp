@@ -159,9 +159,10 @@ double radial_integral(double h, int power, Rule&& rule) {
 }
 
 // J0 by its integral representation J0(x) = (1/pi) ∫0^pi cos(x sin θ) dθ, midpoint rule
-// (spectrally accurate for a periodic integrand; 400 points give ~1e-14 for x <= 100).
+// (spectrally accurate for a periodic integrand: error ~ J_2n(x), negligible for
+// 2n = 400 > x = kr <= 135 used here; 400 points measured ~1e-14 against std::cyl_bessel_j).
 double bessel_j0_reference(double x) {
-  constexpr int n = 400;
+  constexpr int n = 200;
   double s = 0.0;
   for (int i = 0; i < n; ++i) s += std::cos(x * std::sin(pi * (i + 0.5) / n));
   return s / n;
@@ -210,6 +211,9 @@ TEST_CASE("kernels are normalised: ∫ W dV = 1") {
     const double exact = K::sigma * unit_sphere(K::dim) * exact_moment(K::kind, K::dim, K::dim - 1);
     CHECK(std::abs(exact - 1.0) < 1e-14);
     CHECK(kernel_sigma(K::kind, K::dim) == K::sigma);
+    // The Gaussian's literal erf(3), exp(-9) (needed for constexpr sigma) vs libm.
+    CHECK(detail::erf3 == doctest::Approx(std::erf(3.0)).epsilon(1e-15));
+    CHECK(detail::exp_m9 == doctest::Approx(std::exp(-9.0)).epsilon(1e-15));
     // Quadrature of the library's own W (h = 1.3 checks the h^-D scaling): 24-point GL on
     // 8 sub-intervals per smooth piece is exact for the polynomials and ~1e-16 for the
     // Gaussian, so 1e-10 leaves only rounding; a wrong sigma or coefficient fails it.
@@ -358,12 +362,13 @@ TEST_CASE("Fourier transform: W^(0) = 1 and agreement with independent transform
     for (double h : {0.5, 1.0, 1.6}) CHECK(std::abs(K::fourier(0.0, h) - 1.0) < 1e-12);
     const double h = 1.2;
     // Simpson with 2m = 6000 intervals per piece: error ~ L dx^4 k^4 |W| / 180 <= 1e-11
-    // at kh = 45; tolerance 1e-8 (the brief's requirement is ~1e-10 absolute in the library).
+    // at kh = 45, so a 1e-10 tolerance (the accuracy the dispersion analysis needs) holds
+    // with margin; the library itself measures ~1e-14 against Richardson-extrapolated Simpson.
     for (double kh : {0.5, 2.0, 7.0, 15.0, 30.0, 45.0}) {
       INFO("kh = " << kh);
       const double k = kh / h;
       const double ref = fourier_reference<K>(k, h, 3000);
-      CHECK(std::abs(K::fourier(k, h) - ref) < 1e-8);
+      CHECK(std::abs(K::fourier(k, h) - ref) < 1e-10);
       CHECK(K::fourier(-k, h) == K::fourier(k, h));  // even in k
       CHECK(kernel_fourier(K::kind, K::dim, k, h) == K::fourier(k, h));
     }

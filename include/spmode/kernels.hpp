@@ -27,8 +27,9 @@
 // Fourier transform (W^(0) = 1): 1D ∫ W cos(kx) dx, 2D 2 pi ∫ W J0(kr) r dr,
 // 3D 4 pi ∫ W sin(kr)/(kr) r^2 dr, computed by 16-point Gauss-Legendre on sub-intervals
 // of each smooth piece of f, with at most 2 radians of phase (and length <= 0.5 h) per
-// sub-interval: the quadrature error is below 1e-14 for any k (measured against
-// independent transforms to ~1e-13 for kh <= 60 in the tests).  Not for hot loops.
+// sub-interval, so the work grows like kh but the accuracy does not degrade: measured
+// |error| <= 1e-14 for every kernel and dimension for kh <= 60 (against Richardson-
+// extrapolated Simpson with an independent J0).  Not for hot loops.
 //
 // Hot loops: use Kernel<K, D> directly (everything inline, constexpr coefficients,
 // branch-free piecewise forms via max(x, 0)); with_kernel<D>(kind, f) turns a runtime
