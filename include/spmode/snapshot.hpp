@@ -1,0 +1,79 @@
+#pragma once
+// HDF5 snapshots in the GADGET/GIZMO layout (gas = PartType0), readable by yt, h5py and
+// GADGET-style readers, plus what spmode needs to restart exactly.
+//
+//   /Header              attributes NumPart_ThisFile (int[6], gas in slot 0), NumPart_Total
+//                        (uint[6]), NumPart_Total_HighWord (uint[6]), MassTable (double[6],
+//                        zeros: masses are per particle), Time, Redshift (0), BoxSize (x
+//                        length), NumFilesPerSnapshot (1), Omega0, OmegaLambda (0),
+//                        HubbleParam (1), Flag_Sfr, Flag_Cooling, Flag_StellarAge,
+//                        Flag_Metals, Flag_Feedback (0), Flag_DoublePrecision (1);
+//                        spmode: Dimension (int), BoxSizeVector, BoxMin (double[3]),
+//                        Periodic (int[3]), Case (string: the resolved case TOML)
+//   /Header/SolverStats  one double attribute per Snapshot::stats entry
+//   /Header/RunInfo      one string attribute per Snapshot::string_attrs entry
+//   /PartType0           Coordinates, Velocities, MagneticField (n x 3), Masses,
+//                        ParticleIDs (uint64), SmoothingLength, Density, Pressure, DivB,
+//                        DivBError, InternalEnergy (n); a field left empty is not written
+//   /Restart/State       the flat ODE state (state.hpp layout), attributes Time, Dimension,
+//                        NumParticles, HasEnergy, StepSize, StepCount; only when
+//                        solver_state is not empty
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "spmode/state.hpp"
+
+namespace spmode {
+
+struct Snapshot {
+  double time = 0.0;
+  int dim = 1;
+  std::array<double, 3> box_size{};
+  std::array<double, 3> box_min{};
+  std::array<bool, 3> periodic{};
+
+  // Per particle. n = masses.size(); vectors are n*3, row-major, padded with 0 beyond dim
+  // (GADGET readers expect 3 columns). coordinates, velocities, masses and ids are
+  // required; any other field may be left empty.
+  std::vector<double> coordinates;
+  std::vector<double> velocities;
+  std::vector<double> masses;
+  std::vector<double> smoothing_length;
+  std::vector<double> density;
+  std::vector<double> magnetic_field;  // B (not B/rho), code units, n*3
+  std::vector<double> pressure;
+  std::vector<double> divb;
+  std::vector<double> divb_err;        // h |div B| / |B|
+  std::vector<double> internal_energy; // empty for an isothermal EOS
+  std::vector<std::uint64_t> ids;
+
+  std::string case_toml;                           // CaseConfig::resolved_toml()
+  std::map<std::string, double> stats;             // solver statistics (steps, rhs calls, ...)
+  std::map<std::string, std::string> string_attrs; // free-form run information
+
+  // Exact restart: the raw integrator state and its layout (empty: not written).
+  std::vector<double> solver_state;
+  StateLayout state_layout;
+  double restart_time = 0.0;   // time of solver_state (normally == time)
+  double restart_dt = 0.0;     // last step size, 0 if unknown
+  long restart_step = 0;       // steps taken so far
+
+  std::size_t num_particles() const { return masses.size(); }
+};
+
+// Writes `path` atomically: the file is written as "<path>.tmp" and renamed; on any
+// failure the temporary is removed and std::runtime_error names the path and the step.
+// Field sizes are checked against n first.
+void write_snapshot(const std::string& path, const Snapshot& snapshot);
+
+// Reads a snapshot written by write_snapshot (or a GADGET-style file with the same
+// names); std::runtime_error names the path and the missing or malformed item.
+Snapshot read_snapshot(const std::string& path);
+
+// dir/snap_NNNN.h5 (index zero-padded to 4 digits; wider indices are written in full).
+std::string snapshot_name(const std::string& dir, int index);
+
+}  // namespace spmode
