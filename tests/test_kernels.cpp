@@ -212,8 +212,8 @@ TEST_CASE("kernels are normalised: ∫ W dV = 1") {
     CHECK(std::abs(exact - 1.0) < 1e-14);
     CHECK(kernel_sigma(K::kind, K::dim) == K::sigma);
     // The Gaussian's literal erf(3), exp(-9) (needed for constexpr sigma) vs libm.
-    CHECK(detail::erf3 == doctest::Approx(std::erf(3.0)).epsilon(1e-15));
-    CHECK(detail::exp_m9 == doctest::Approx(std::exp(-9.0)).epsilon(1e-15));
+    CHECK(std::abs(detail::erf3 / std::erf(3.0) - 1.0) < 1e-15);
+    CHECK(std::abs(detail::exp_m9 / std::exp(-9.0) - 1.0) < 1e-15);
     // Quadrature of the library's own W (h = 1.3 checks the h^-D scaling): 24-point GL on
     // 8 sub-intervals per smooth piece is exact for the polynomials and ~1e-16 for the
     // Gaussian, so 1e-10 leaves only rounding; a wrong sigma or coefficient fails it.
@@ -333,7 +333,7 @@ TEST_CASE("continuity at the piece joins and W = 0 at and beyond the support") {
     const double R = K::support;
     if constexpr (K::kind == KernelKind::gaussian) {
       // Documented truncation: f jumps from e^-9 to 0 at q = 3.
-      CHECK(K::f(R * (1 - 1e-15)) == doctest::Approx(std::exp(-9.0)).epsilon(1e-12));
+      CHECK(std::abs(K::f(std::nextafter(R, 0.0)) / std::exp(-9.0) - 1.0) < 1e-13);
     } else {
       // Compact kernels go to zero continuously, with f' and f'' too.
       CHECK(std::abs(K::f(R - d)) < 1e-15);
