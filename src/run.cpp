@@ -137,7 +137,10 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   std::filesystem::create_directories(dir);
   std::unique_ptr<TimeSeriesWriter> series;
   if (config.output.timeseries)
-    series = std::make_unique<TimeSeriesWriter>(dir + "/timeseries.csv", /*append=*/t > 0);
+    series = std::make_unique<TimeSeriesWriter>(
+        dir + "/timeseries.csv", std::vector<std::string>{"vmax", "steps", "rhs_evals"},
+        options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate
+                                     : TimeSeriesWriter::Mode::append);
 
   RunResult result;
   result.particles = L.n;
@@ -152,7 +155,12 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) +
                                ": " + rhs->last_error());
     const auto diag = compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
-    if (series) series->append(t, diag);
+    if (series) {
+      const auto& st = integrator->stats();
+      series->append({t, diag.kinetic, diag.thermal, diag.magnetic, diag.total(),
+                      diag.momentum[0], diag.momentum[1], diag.momentum[2], diag.divb_err_mean,
+                      diag.divb_err_max, {diag.vmax, double(st.steps), double(st.rhs_evals)}});
+    }
     if (write_snapshot_file && config.output.snapshots) {
       const std::string path = snapshot_name(dir, index);
       write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, integrator->stats(), index));

@@ -1,0 +1,91 @@
+// Scenes: the continuum eigenmodes used to start linear waves, lattice masses, and the
+// initial conditions a case describes.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "spmode/case.hpp"
+#include "spmode/scene.hpp"
+
+using namespace spmode;
+
+namespace {
+
+CaseConfig case_from(const std::string& text) { return parse_case(text, "test.toml"); }
+
+const char* kWave1d = R"(
+[scene]
+dim = 1
+box_min = [0.0]
+box_max = [1.0]
+n = 32
+t_end = 1.0
+ic = "wave"
+[scene.wave]
+mode = "slow"
+amplitude = 1e-3
+[physics]
+beta = 0.1
+xi = 0.5
+)";
+
+}  // namespace
+
+TEST_CASE("continuum eigenmodes have the ideal-MHD speeds and polarisations") {
+  // Exact ideal MHD: slow along B = c_s, Alfven along B = v_A, fast across B =
+  // sqrt(c_s^2 + v_A^2); an eigen-solver on a 3x3 matrix is accurate to ~1e-15.
+  const double cs = 1.0, rho0 = 2.0, b = 3.0, vA = b / std::sqrt(rho0);
+  const std::array<double, 3> k{5.0, 0, 0};
+  auto slow = continuum_eigenmode(WaveMode::slow, k, {b, 0, 0}, cs, rho0);
+  CHECK(slow.phase_speed == doctest::Approx(cs).epsilon(1e-12));
+  CHECK(std::abs(slow.displacement[0]) == doctest::Approx(1.0).epsilon(1e-12));
+  auto alfven = continuum_eigenmode(WaveMode::alfven, k, {b, 0, 0}, cs, rho0);
+  CHECK(alfven.phase_speed == doctest::Approx(vA).epsilon(1e-12));
+  CHECK(std::abs(alfven.displacement[0]) < 1e-12);
+  auto fast = continuum_eigenmode(WaveMode::fast, k, {0, b, 0}, cs, rho0);
+  CHECK(fast.phase_speed == doctest::Approx(std::sqrt(cs * cs + vA * vA)).epsilon(1e-12));
+  CHECK(std::abs(fast.displacement[0]) == doctest::Approx(1.0).epsilon(1e-12));
+  // Oblique: slow < Alfven < fast, and the Alfven mode is polarised along k x B.
+  const std::array<double, 3> bo{b * std::cos(0.5), b * std::sin(0.5), 0};
+  auto s = continuum_eigenmode(WaveMode::slow, k, bo, cs, rho0);
+  auto a = continuum_eigenmode(WaveMode::alfven, k, bo, cs, rho0);
+  auto f = continuum_eigenmode(WaveMode::fast, k, bo, cs, rho0);
+  CHECK(s.phase_speed < a.phase_speed);
+  CHECK(a.phase_speed < f.phase_speed);
+  CHECK(std::abs(a.displacement[2]) == doctest::Approx(1.0).epsilon(1e-12));
+  CHECK(a.phase_speed == doctest::Approx(vA * std::cos(0.5)).epsilon(1e-12));
+}
+
+TEST_CASE("a uniform lattice has the summation density rho0 and the field of beta") {
+  CaseConfig c = case_from(kWave1d);
+  c.scene.ic = InitialCondition::uniform;
+  Scene s = build_scene(c);
+  const std::size_t n = s.layout.n;
+  REQUIRE(n == 32);
+  // Masses are scaled so that the summation density equals rho0 (to round-off).
+  CHECK(s.setup.masses[0] * n == doctest::Approx(1.0).epsilon(1e-3));
+  const double* bvar = s.y0.data() + s.layout.offset(Block::magnetic);
+  // B/rho with rho = rho0 = 1: B0 = sqrt(2 P0 / beta) = sqrt(20).
+  CHECK(bvar[0] == doctest::Approx(std::sqrt(20.0)).epsilon(1e-12));
+  CHECK(s.h0 == doctest::Approx(1.2 / 32).epsilon(1e-14));
+}
+
+TEST_CASE("a travelling slow wave starts with v = c_s drho/rho and displaced particles") {
+  CaseConfig c = case_from(kWave1d);
+  Scene s = build_scene(c);
+  const std::size_t n = s.layout.n;
+  const double* x = s.y0.data();
+  const double* v = s.y0.data() + s.layout.offset(Block::velocity);
+  const double k = 2 * std::numbers::pi;
+  double max_disp = 0, max_v = 0;
+  for (std::size_t a = 0; a < n; ++a) {
+    const double x_lattice = (a + 0.5) / n;
+    max_disp = std::max(max_disp, std::abs(x[a] - x_lattice));
+    max_v = std::max(max_v, std::abs(v[3 * a]));
+    // v = -eps omega cos(k x_lattice), eps = amplitude / k, omega = c_s k.
+    CHECK(v[3 * a] == doctest::Approx(-1e-3 * std::cos(k * x_lattice)).epsilon(1e-9));
+  }
+  CHECK(max_disp == doctest::Approx(1e-3 / k).epsilon(1e-3));
+  CHECK(max_v == doctest::Approx(1e-3).epsilon(1e-2));
+}
