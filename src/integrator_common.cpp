@@ -59,20 +59,33 @@ std::unique_ptr<Integrator> make_integrator(const IntegratorOptions& options,
 namespace detail {
 
 int RhsCall::operator()(double t, const double* y, double* ydot) noexcept {
+  if (fatal) return -1;
   ++evals;
   try {
     last_rc = rhs->evaluate(t, y, ydot);
+  } catch (const std::exception& e) {
+    exception = std::current_exception();
+    last_rc = -1;
+    failure_rc = -1;
+    failure = std::string("exception: ") + e.what();
+    fatal = true;
+    return last_rc;
   } catch (...) {
     exception = std::current_exception();
     last_rc = -1;
   }
+  if (last_rc != 0) {
+    failure_rc = last_rc;
+    failure = rhs->last_error();
+  }
+  if (last_rc < 0) fatal = true;
   return last_rc;
 }
 
 std::string RhsCall::reason() const {
-  if (last_rc == 0) return "";
-  std::string r = last_rc > 0 ? "; RHS recoverable failure (" : "; RHS failure (";
-  r += std::to_string(last_rc) + "): " + rhs->last_error();
+  if (failure_rc == 0) return "";
+  std::string r = failure_rc > 0 ? "; last RHS recoverable failure (" : "; RHS failure (";
+  r += std::to_string(failure_rc) + "): " + failure;
   return r;
 }
 

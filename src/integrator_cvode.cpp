@@ -61,6 +61,7 @@ class CvodeIntegrator final : public Integrator {
       prev_ = {};
     }
     check(CVodeSetStopTime(m, t_out), "SetStopTime");
+    call_.clear_fatal();
     long steps_here = 0;
     while (true) {
       if (steps_here >= options_.max_steps)
@@ -76,7 +77,14 @@ class CvodeIntegrator final : public Integrator {
         std::rethrow_exception(e);
       }
       absorb_counters();
+      if (flag < 0 && call_.fatal)  // CVODE may report it as a convergence failure
+        fail(t, t_out, "RHS_FAILURE",
+             std::string("CVODE returned ") + CVodeGetReturnFlagName(flag) + ": " + sundials_message_);
       if (flag < 0) fail(t, t_out, CVodeGetReturnFlagName(flag), sundials_message_);
+      if (call_.fatal) {  // an accepted step after a swallowed negative return
+        t = flag == CV_TSTOP_RETURN ? t_out : tret;
+        fail(t, t_out, "RHS_FAILURE", "CVODE retried an unrecoverable RHS failure");
+      }
       ++steps_here;
       ++stats_.steps;
       CVodeGetLastStep(m, &stats_.last_dt);

@@ -6,8 +6,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <arkode/arkode_butcher_erk.h>
+#include <cstdio>  // arkode_butcher.h uses FILE
+
 #include <arkode/arkode_erkstep.h>
+#include <arkode/arkode_butcher_erk.h>
 
 #include "integrator_internal.hpp"
 #include "spmode/ode.hpp"
@@ -48,6 +50,43 @@ ARKODE_ERKTableID table_id(const std::string& name) {
   throw std::invalid_argument(msg.str());
 }
 
+struct TableDeleter {
+  void operator()(ARKodeButcherTable table) const { ARKodeButcherTable_Free(table); }
+};
+using TablePtr = std::unique_ptr<std::remove_pointer_t<ARKodeButcherTable>, TableDeleter>;
+
+// SUNDIALS 6.4 ERKStep reuses the last stage derivative as f(t_{n+1}, y_{n+1}) (first
+// same as last) whenever c_s = 1, without checking that the last row of A equals b
+// (llnl/sundials#311, fixed in 6.6.1). For such tables (heun_euler, verner, the ARK
+// explicit tables) the next step then starts from a wrong F_0 and the order drops. We
+// append a true FSAL stage: c_{s+1} = 1, a_{s+1,j} = b_j, b_{s+1} = d_{s+1} = 0. It
+// evaluates f at y_{n+1} exactly (the same combination as the solution), so the method
+// is unchanged and costs s evaluations per step, as a correct ERKStep would.
+TablePtr load_table(ARKODE_ERKTableID id) {
+  TablePtr table(ARKodeButcherTable_LoadERK(id));
+  if (!table) throw std::runtime_error("ARKodeButcherTable_LoadERK failed");
+  const int s = table->stages;
+  bool fsal = true;
+  for (int j = 0; j < s; ++j) fsal = fsal && table->A[s - 1][j] == table->b[j];
+  const bool extended = std::abs(table->c[s - 1] - 1.0) < 1e-14 && !fsal;
+  if (!extended) return table;
+  const int s1 = s + 1;
+  std::vector<double> A(static_cast<std::size_t>(s1 * s1), 0.0), b(s1, 0.0), c(s1, 0.0),
+      d(s1, 0.0);
+  for (int i = 0; i < s; ++i) {
+    for (int j = 0; j < s; ++j) A[i * s1 + j] = table->A[i][j];
+    c[i] = table->c[i];
+    b[i] = table->b[i];
+    if (table->d) d[i] = table->d[i];
+  }
+  for (int j = 0; j < s; ++j) A[s * s1 + j] = table->b[j];
+  c[s] = 1.0;
+  TablePtr fixed(ARKodeButcherTable_Create(s1, table->q, table->p, c.data(), A.data(), b.data(),
+                                           table->d ? d.data() : nullptr));
+  if (!fixed) throw std::runtime_error("ARKodeButcherTable_Create failed");
+  return fixed;
+}
+
 // ARKODE multiplies the stability limit by its CFL fraction, which must lie in (0, 1);
 // we return cfl * courant_dt / kCflFraction so the cap is cfl * courant_dt.
 constexpr double kCflFraction = 0.5;
@@ -62,14 +101,10 @@ class ErkIntegrator final : public Integrator {
       : options_(options), rhs_(rhs), ctx_(ode::make_context()), last_y_(y0), last_t_(t0) {
     const ARKODE_ERKTableID id = table_id(options.table);
     fixed_ = options.fixed_dt > 0.0;
-    {
-      ARKodeButcherTable table = ARKodeButcherTable_LoadERK(id);
-      const bool embedded = table != nullptr && table->d != nullptr;
-      ARKodeButcherTable_Free(table);
-      if (!embedded && !fixed_)
-        throw std::invalid_argument("ERK table \"" + options.table +
-                                    "\" has no embedded error estimate: set fixed_dt > 0");
-    }
+    const TablePtr table = load_table(id);
+    if (table->d == nullptr && !fixed_)
+      throw std::invalid_argument("ERK table \"" + options.table +
+                                  "\" has no embedded error estimate: set fixed_dt > 0");
     call_.rhs = &rhs;
     name_ = "erk:" + options.table + (fixed_ ? "/fixed" : "");
     atol_ = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
@@ -80,7 +115,7 @@ class ErkIntegrator final : public Integrator {
     void* m = mem_.get();
     check(ERKStepSetErrHandlerFn(m, &ErkIntegrator::error_handler, this), "SetErrHandlerFn");
     check(ERKStepSetUserData(m, this), "SetUserData");
-    check(ERKStepSetTableNum(m, id), "SetTableNum");
+    check(ERKStepSetTable(m, table.get()), "SetTable");  // ERKStep copies the table
     check(ERKStepSVtolerances(m, options.rtol, atol_.get()), "SVtolerances");
     check(ERKStepSetMaxNumSteps(m, options.max_steps), "SetMaxNumSteps");
     if (fixed_) {
@@ -103,6 +138,7 @@ class ErkIntegrator final : public Integrator {
     if (fixed_ || t != last_t_ || y != last_y_) restart(t, yv.get());
     if (!fixed_) check(ERKStepSetStopTime(m, t_out), "SetStopTime");
 
+    call_.clear_fatal();
     long steps_here = 0;
     int retries = 0;
     double h_retry = 0.0;

@@ -23,13 +23,20 @@ std::unique_ptr<Integrator> make_leapfrog_integrator(const IntegratorOptions& op
 
 // Calls rhs.evaluate, counting it and keeping its return code; an exception thrown by
 // the RHS is kept (never propagated through SUNDIALS' C frames) and becomes return -1.
+// A negative return is final: later calls return -1 without evaluating (CVODE 6.4's
+// fixed-point solver would otherwise retry it as a convergence failure) until
+// clear_fatal(); the integrators check `fatal` after every step.
 struct RhsCall {
   RightHandSide* rhs = nullptr;
   long evals = 0;
   int last_rc = 0;
+  bool fatal = false;
+  int failure_rc = 0;        // code of the last non-zero return
+  std::string failure;       // rhs->last_error() at that return
   std::exception_ptr exception;
   int operator()(double t, const double* y, double* ydot) noexcept;
-  // "; RHS: <last_error>" when the RHS reported a failure, else "".
+  void clear_fatal() { fatal = false; }
+  // "; RHS failure (<code>): <last_error>" when the RHS reported a failure, else "".
   std::string reason() const;
 };
 

@@ -43,6 +43,7 @@ class LeapfrogIntegrator final : public Integrator {
   void advance_to(double t_out, std::vector<double>& y, double& t) override {
     if (!detail::check_advance_arguments(rhs_, t_out, y, t)) return;
     const auto wall0 = std::chrono::steady_clock::now();
+    call_.clear_fatal();
     if (!cache_valid_ || t != last_t_ || y != last_y_) {
       evaluate_or_throw(t, y.data(), f_.data(), t, t_out);
       cache_valid_ = true;
