@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <nanoflann.hpp>
 #include <stdexcept>
@@ -114,6 +115,7 @@ struct NeighbourList<D>::Tree {
   WrappedCloud<D> cloud;          // heap-stable: the index keeps a reference to it
   std::unique_ptr<Index> index;   // constructed at the first non-empty build, then rebuilt
   std::vector<std::size_t> counts;                          // neighbours per particle
+  std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
   std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread, reused
   std::vector<std::vector<std::uint32_t>> thread_candidates;
 };
@@ -141,6 +143,7 @@ template <int D>
 void NeighbourList<D>::build(std::span<const double> x, std::span<const double> h) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
+  const std::clock_t c0 = std::clock();
   const std::size_t n = check_particles<D>(x, h, "NeighbourList::build");
   Tree& tree = *tree_;
 
@@ -166,6 +169,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 
   // Wrapped positions and the tree.
   tree.cloud.points.resize(n * D);
+#pragma omp parallel for if (n >= kParallelSkinMin)
   for (std::size_t a = 0; a < n; ++a)
     for (int d = 0; d < D; ++d) tree.cloud.points[a * D + d] = box_.wrap(x[a * D + d], d);
   if (n > 0) {
@@ -176,10 +180,14 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       tree.index->buildIndex();
   }
   const auto t1 = clock::now();
+  const std::clock_t c1 = std::clock();
 
-  // Queries: each thread takes one contiguous block of particles (so the assembled CSR is
-  // the same for any thread count), lists per particle are sorted and filtered exactly.
+  // Queries in the tree's own point order (neighbouring queries visit the same leaves, which
+  // stay in cache); each thread takes one contiguous block of that order. A particle's list
+  // depends on nothing but the particle, so the CSR is the same for any thread count.
   tree.counts.assign(n, 0);
+  tree.local_start.resize(n);
+  const std::uint32_t* query_order = n > 0 ? tree.index->vAcc.data() : nullptr;
   offsets_.assign(n + 1, 0);
   // Below a thousand particles a parallel region costs more than it saves.
   const int max_threads = n < kParallelBuildMin ? 1 : std::max(1, omp_get_max_threads());
@@ -200,7 +208,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     std::vector<std::uint32_t>& candidates = tree.thread_candidates[t];
     out.clear();
 
-    for (std::size_t a = begin; a < end; ++a) {
+    for (std::size_t position = begin; position < end; ++position) {
+      const std::size_t a = query_order[position];
       // Shifts per periodic dimension: a query ball crossing the lo face must also look
       // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
       // means at most one of the two per dimension, so at most 2^D query images.
@@ -228,6 +237,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       const std::size_t before = out.size();
       for (std::uint32_t b : candidates)
         if (b != a && is_pair<D>(box, x, h, a, b, support, skin)) out.push_back(b);
+      tree.local_start[a] = before;
       tree.counts[a] = out.size() - before;
     }
 
@@ -237,7 +247,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
       indices_.resize(offsets_[n]);
     }  // implicit barrier
-    std::copy(out.begin(), out.end(), indices_.begin() + offsets_[begin]);
+    for (std::size_t position = begin; position < end; ++position) {
+      const std::size_t a = query_order[position];
+      const auto first = out.begin() + tree.local_start[a];
+      std::copy(first, first + tree.counts[a], indices_.begin() + offsets_[a]);
+    }
   }
 
   x0_.assign(x.begin(), x.end());
@@ -245,8 +259,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   n_ = n;
   ++rebuild_count_;
   const auto t2 = clock::now();
+  const std::clock_t c2 = std::clock();
   timings_.tree_seconds = std::chrono::duration<double>(t1 - t0).count();
   timings_.query_seconds = std::chrono::duration<double>(t2 - t1).count();
+  timings_.tree_cpu_seconds = double(c1 - c0) / CLOCKS_PER_SEC;
+  timings_.query_cpu_seconds = double(c2 - c1) / CLOCKS_PER_SEC;
 }
 
 template <int D>

@@ -30,11 +30,13 @@
 
 namespace spmode {
 
-// Wall-clock split of the last build(): wrapping + k-d tree construction, and the
-// neighbour queries + CSR assembly.
+// Split of the last build(): wrapping + k-d tree construction, and the neighbour queries +
+// CSR assembly; wall clock, and the process CPU time (all threads, std::clock) beside it.
 struct NeighbourBuildTimings {
   double tree_seconds = 0.0;
   double query_seconds = 0.0;
+  double tree_cpu_seconds = 0.0;
+  double query_cpu_seconds = 0.0;
 };
 
 template <int D>

@@ -1,0 +1,117 @@
+// Neighbour search benchmark: tree build and neighbour queries for 3D random and cubic
+// lattice particles in a periodic unit box, about 58 neighbours each (M4 support 2), on
+// 1 and 2 OpenMP threads. Prints one table row per (distribution, N, threads).
+//
+//   bench_neighbours [max_n=1e6] [repeats=3]
+//
+// "build" is wrapping + nanoflann tree construction (serial in nanoflann 1.4), "query" the
+// radius searches, exact pair filter and CSR assembly. Each timing is the minimum over
+// `repeats` builds after one warm-up, thread counts interleaved so that load from other
+// processes affects both alike; "speedup" is query(1 thread) / query(2 threads) of this run.
+// "query CPU" is the process CPU time of the query phase (all threads): unlike the wall time
+// it does not grow when other processes take the cores, so it shows the work itself.
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "spmode/box.hpp"
+#include "spmode/neighbours.hpp"
+
+using namespace spmode;
+
+namespace {
+
+constexpr double kSupport = 2.0;     // M4 cubic spline
+constexpr double kNeighbours = 58.0;  // target mean neighbour count
+
+struct Particles {
+  std::vector<double> x, h;
+};
+
+// Uniform random positions; h from (4/3) pi (support h)^3 N = 58 in the unit box.
+Particles random_particles(std::size_t n, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  Particles p;
+  p.x.resize(3 * n);
+  for (double& xi : p.x) xi = unit(rng);
+  const double h = std::cbrt(3.0 * kNeighbours / (4.0 * M_PI * n)) / kSupport;
+  p.h.assign(n, h);
+  return p;
+}
+
+// Cubic lattice with m = round(N^(1/3)) per side; h = 1.2 dx gives 56 neighbours
+// (integer vectors with |v|^2 < 2.4^2: 6 + 12 + 8 + 6 + 24).
+Particles lattice_particles(std::size_t n_target) {
+  const std::size_t m = static_cast<std::size_t>(std::llround(std::cbrt(double(n_target))));
+  const double dx = 1.0 / m;
+  Particles p;
+  p.x.reserve(3 * m * m * m);
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < m; ++j)
+      for (std::size_t k = 0; k < m; ++k) {
+        p.x.push_back((i + 0.5) * dx);
+        p.x.push_back((j + 0.5) * dx);
+        p.x.push_back((k + 0.5) * dx);
+      }
+  p.h.assign(m * m * m, 1.2 * dx);
+  return p;
+}
+
+struct Timing {
+  double build = std::numeric_limits<double>::infinity();
+  double query = std::numeric_limits<double>::infinity();
+  double query_cpu = std::numeric_limits<double>::infinity();
+  double mean_neighbours = 0.0;
+};
+
+void run(const char* name, const Particles& p, int repeats) {
+  Box<3> box;
+  box.lo = {0.0, 0.0, 0.0};
+  box.hi = {1.0, 1.0, 1.0};
+  box.periodic = {true, true, true};
+  const std::size_t n = p.h.size();
+  const int thread_counts[2] = {1, 2};
+  Timing timing[2];
+  NeighbourList<3> list(box, kSupport, 0.0);
+  list.build(p.x, p.h);  // warm-up: allocations, page faults
+  for (int r = 0; r < repeats; ++r)
+    for (int t = 0; t < 2; ++t) {
+      omp_set_num_threads(thread_counts[t]);
+      list.build(p.x, p.h);
+      timing[t].build = std::min(timing[t].build, list.last_timings().tree_seconds);
+      timing[t].query = std::min(timing[t].query, list.last_timings().query_seconds);
+      timing[t].query_cpu = std::min(timing[t].query_cpu, list.last_timings().query_cpu_seconds);
+      timing[t].mean_neighbours = double(list.total_pairs()) / n;
+    }
+  for (int t = 0; t < 2; ++t)
+    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %5.2f |\n", name, n,
+                thread_counts[t], timing[t].mean_neighbours, 1e9 * timing[t].build / n,
+                1e9 * timing[t].query / n, 1e9 * timing[t].query_cpu / n,
+                timing[0].query / timing[t].query);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const double max_n = argc > 1 ? std::atof(argv[1]) : 1e6;
+  const int repeats = argc > 2 ? std::atoi(argv[2]) : 3;
+  std::printf("| particles | N | threads | neighbours | build ns/particle | query ns/particle |"
+              " query CPU ns/particle | query speedup |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  for (double n : {1e4, 1e5, 1e6}) {
+    if (n > max_n) break;
+    const int reps = n >= 1e6 ? std::max(1, repeats - 1) : repeats;
+    run("random", random_particles(static_cast<std::size_t>(n), 42), reps);
+    run("lattice", lattice_particles(static_cast<std::size_t>(n)), reps);
+  }
+  return 0;
+}
