@@ -1,0 +1,49 @@
+#pragma once
+// Standard SPM (METHOD.md §2, docs/spm.md): summation density with fixed or variable h
+// (grad-h terms), momentum with the full stress tensor and the Børve–Omang–Trulsen
+// correction -xi B (div B), induction in B/rho or B form, isothermal or adiabatic EOS,
+// optional Price & Monaghan (2005) artificial viscosity and resistivity.
+//
+// Implementation: one class template per (kernel, dimension) in src/spm_impl.hpp, the
+// force loop further specialised on whether B, the correction and dissipation are
+// present (decided once per evaluation). OpenMP over particles in gather form: each
+// particle sums over its own neighbour list and writes only its own outputs, so results
+// are bit-identical for any thread count. No allocation inside evaluate() (except when
+// the neighbour list is rebuilt, or on the test-only brute-force path).
+#include <cstddef>
+#include <memory>
+
+#include "spmode/rhs.hpp"
+#include "spmode/scheme.hpp"
+
+namespace spmode {
+
+struct SpmOptions {
+  // Test/verification only: find neighbours by the O(N^2) brute_force_neighbours on every
+  // evaluation instead of the k-d tree list with a skin.
+  bool brute_force_neighbours = false;
+};
+
+// Counters of the last evaluate(), for benchmarks and diagnostics.
+struct SpmCounters {
+  std::size_t listed_pairs = 0;       // directed neighbour-list entries
+  std::size_t force_pairs = 0;        // directed pairs inside the kernel support (force loop)
+  std::size_t density_passes = 0;     // neighbour sums per particle summed over particles
+  std::size_t neighbour_builds = 0;   // total list builds so far
+  int h_rebuild_redos = 0;            // h iterations redone after an h-driven list rebuild
+};
+
+class SpmRhs : public RightHandSide {
+ public:
+  virtual const SpmCounters& counters() const = 0;
+};
+
+// Throws std::invalid_argument for a bad setup (see validate_setup).
+std::unique_ptr<SpmRhs> make_spm(const SchemeSetup& setup, const SpmOptions& options = {});
+
+// The BOT strength of particle a under a policy (METHOD.md §2): constant -> xi;
+// beta_ramp with beta = 2P/B^2 -> 1 (beta < 2), (10 - beta)/8 (2 <= beta < 10), 0 above
+// (and 0 for B = 0).
+double xi_for(const PhysicsOptions& physics, double pressure, double b_squared);
+
+}  // namespace spmode

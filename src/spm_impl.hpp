@@ -1,0 +1,602 @@
+#pragma once
+// Private to the SPM implementation: the class template Spm<K, D> behind make_spm().
+// Included only by src/spm_<kernel>.cpp, each of which instantiates one kernel in 1-3D.
+// Equations: METHOD.md §2 and docs/spm.md (code units, mu0 = 1).
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "spmode/box.hpp"
+#include "spmode/kernels.hpp"
+#include "spmode/neighbours.hpp"
+#include "spmode/schemes/spm.hpp"
+
+namespace spmode::spm_detail {
+
+inline double sq(double x) { return x * x; }
+
+// Everything the pair loops read about a neighbour b, packed in two cache lines.
+struct alignas(64) ParticleData {
+  // line 1: what the density and pressure parts read
+  double x[3];    // position wrapped into the box (first D used)
+  double h;       // smoothing length
+  double s;       // 1 / (Omega rho^2)
+  double p;       // isotropic part of -T: P + B^2/2
+  double m;       // mass
+  double rho;     // density
+  // line 2: velocity, signal speed, field
+  double v[3];
+  double cf;      // fast speed sqrt(c^2 + B^2/rho)
+  double B[3];    // magnetic field (not B/rho)
+  double alpha_b; // resistivity strength of this particle
+};
+static_assert(sizeof(ParticleData) == 128);
+
+template <KernelKind K, int D>
+class Spm final : public SpmRhs {
+  using Kern = Kernel<K, D>;
+  static constexpr double kSupport = Kern::support;
+
+ public:
+  Spm(const SchemeSetup& setup, const SpmOptions& options)
+      : physics_(setup.physics),
+        box_(make_box(setup)),
+        masses_(setup.masses),
+        skin_(setup.skin_fraction * kSupport * mean(setup.h0)),
+        list_(box_, kSupport, skin_),
+        brute_(options.brute_force_neighbours) {
+    layout_ = layout_for(setup);
+    n_ = layout_.n;
+    for (int d = 0; d < D; ++d) {
+      length_[d] = box_.length(d);
+      half_length_[d] = 0.5 * box_.length(d);
+      periodic_[d] = box_.periodic[d];
+    }
+    const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
+    for (int d = 0; d < D; ++d)
+      if (periodic_[d] && !(length_[d] > 2.0 * (kSupport * h_max + skin_)))
+        throw std::invalid_argument(
+            "SPM: periodic box length " + std::to_string(length_[d]) + " in dimension " +
+            std::to_string(d) + " must exceed 2 (support * max h0 + skin) = " +
+            std::to_string(2.0 * (kSupport * h_max + skin_)) + " (h0 too large for the box)");
+    pd_.resize(n_);
+    status_.assign(n_, 0);
+    xi_.assign(n_, 0.0);
+    fields_.rho.assign(n_, 0.0);
+    fields_.h = setup.h0;
+    fields_.omega.assign(n_, 1.0);
+    fields_.pressure.assign(n_, 0.0);
+    fields_.divb.assign(n_, 0.0);
+    fields_.divb_err.assign(n_, 0.0);
+    fields_.vsig.assign(n_, 0.0);
+    h_built_ = setup.h0;
+    hfact_pow_d_ = std::pow(physics_.hfact, D);
+  }
+
+  const StateLayout& layout() const override { return layout_; }
+  double courant_dt() const override { return courant_dt_; }
+  const std::string& last_error() const override { return error_; }
+  const ParticleFields& fields() const override { return fields_; }
+  std::span<const double> masses() const override { return masses_; }
+  const SpmCounters& counters() const override { return counters_; }
+
+  int evaluate(double /*t*/, const double* y, double* ydot) override {
+    error_.clear();
+    try {
+      return evaluate_impl(y, ydot);
+    } catch (const std::exception& e) {  // e.g. the neighbour list refuses an h too large
+      error_ = std::string("SPM: ") + e.what();
+      return 1;
+    }
+  }
+
+ private:
+  // ---- setup helpers -------------------------------------------------------------
+  static Box<D> make_box(const SchemeSetup& s) {
+    Box<D> box;
+    for (int d = 0; d < D; ++d) {
+      box.lo[d] = s.box_min[d];
+      box.hi[d] = s.box_max[d];
+      box.periodic[d] = s.periodic[d];
+    }
+    box.validate();
+    return box;
+  }
+  static double mean(const std::vector<double>& v) {
+    double sum = 0.0;
+    for (double x : v) sum += x;
+    return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
+  }
+
+  // ---- per-pair geometry ---------------------------------------------------------
+  // dx = x_a - x_b at its minimum image (both wrapped, so one shift suffices); returns r^2.
+  double separation(const double* xa, const double* xb, double* dx) const {
+    double r2 = 0.0;
+    for (int d = 0; d < D; ++d) {
+      double delta = xa[d] - xb[d];
+      if (periodic_[d]) {
+        if (delta > half_length_[d]) delta -= length_[d];
+        else if (delta < -half_length_[d]) delta += length_[d];
+      }
+      dx[d] = delta;
+      r2 += delta * delta;
+    }
+    return r2;
+  }
+
+  std::span<const std::uint32_t> neighbours(std::size_t a) const {
+    if (brute_) return {brute_lists_[a].data(), brute_lists_[a].size()};
+    return list_.of(a);
+  }
+
+  std::string where(std::size_t a) const {
+    std::ostringstream os;
+    os.precision(10);
+    os << "particle " << a << " at x = (";
+    for (int d = 0; d < D; ++d) os << (d ? ", " : "") << pd_[a].x[d];
+    os << "), h = " << fields_.h[a];
+    return os.str();
+  }
+
+  // ---- the evaluation ------------------------------------------------------------
+  int evaluate_impl(const double* y, double* ydot) {
+    const std::span<const double> x(y, n_ * D);
+    if (int rc = load_particles(y); rc != 0) return rc;
+
+    // Neighbour list for the current positions and the current (or last) h.
+    if (brute_) {
+      build_brute(x);
+    } else if (list_.update(x, fields_.h)) {
+      h_built_ = fields_.h;
+    }
+    counters_.h_rebuild_redos = 0;
+    counters_.density_passes = 0;
+
+    if (physics_.fixed_h) {
+      density_fixed_h();
+    } else {
+      if (int rc = density_variable_h(x); rc != 0) return rc;
+    }
+    if (int rc = particle_state(y); rc != 0) return rc;
+
+    const bool magnetic = any_field_;
+    const bool correction = magnetic && any_xi_;
+    const bool dissipation = physics_.viscosity || (physics_.resistivity && magnetic);
+    if (magnetic && physics_.resistivity && physics_.resistivity_switch) resistivity_switch();
+
+    if (magnetic) {
+      if (correction) {
+        if (dissipation) force<true, true, true>(ydot);
+        else force<true, true, false>(ydot);
+      } else {
+        if (dissipation) force<true, false, true>(ydot);
+        else force<true, false, false>(ydot);
+      }
+    } else {
+      if (dissipation) force<false, false, true>(ydot);
+      else force<false, false, false>(ydot);
+    }
+    counters_.listed_pairs = 0;
+    if (brute_) {
+      for (const auto& l : brute_lists_) counters_.listed_pairs += l.size();
+    } else {
+      counters_.listed_pairs = list_.total_pairs();
+    }
+    counters_.neighbour_builds = brute_ ? brute_builds_ : list_.rebuild_count();
+    return 0;
+  }
+
+  void build_brute(std::span<const double> x) {
+    brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, kSupport, skin_);
+    h_built_ = fields_.h;
+    ++brute_builds_;
+  }
+
+  // Wrapped positions, masses, velocities and h into pd_; rejects non-finite input.
+  int load_particles(const double* y) {
+    const double* x = y;
+    const double* v = y + layout_.offset(Block::velocity);
+    std::size_t first_bad = n_;
+#pragma omp parallel for schedule(static) reduction(min : first_bad)
+    for (std::size_t a = 0; a < n_; ++a) {
+      ParticleData& P = pd_[a];
+      bool ok = true;
+      for (int d = 0; d < 3; ++d) P.x[d] = 0.0;
+      for (int d = 0; d < D; ++d) {
+        const double xd = x[a * D + d];
+        ok = ok && std::isfinite(xd);
+        P.x[d] = box_.wrap(xd, d);
+      }
+      for (int k = 0; k < 3; ++k) {
+        P.v[k] = v[a * 3 + k];
+        ok = ok && std::isfinite(P.v[k]);
+      }
+      P.m = masses_[a];
+      P.h = fields_.h[a];
+      if (!ok) first_bad = std::min(first_bad, a);
+    }
+    if (first_bad < n_) {
+      error_ = "SPM: non-finite position or velocity of particle " + std::to_string(first_bad);
+      return 1;
+    }
+    return 0;
+  }
+
+  // rho_a = sum_b m_b W(r_ab, h_a), self term included; h fixed, Omega = 1.
+  void density_fixed_h() {
+#pragma omp parallel for schedule(static)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const ParticleData& A = pd_[a];
+      const double h = A.h, r2max = sq(kSupport * h);
+      double rho = A.m * Kern::W(0.0, h);
+      for (std::uint32_t b : neighbours(a)) {
+        const ParticleData& B = pd_[b];
+        double dx[D];
+        const double r2 = separation(A.x, B.x, dx);
+        if (r2 < r2max) rho += B.m * Kern::W(std::sqrt(r2), h);
+      }
+      fields_.rho[a] = rho;
+      fields_.omega[a] = 1.0;
+    }
+    counters_.density_passes = n_;
+  }
+
+  // Variable h: solve rho_a = sum_b m_b W(r_ab, h_a) and h_a = hfact (m_a/rho_a)^(1/D)
+  // jointly, per particle, by Newton on f(h) = rho_sum(h) - m hfact^D / h^D with a
+  // bracket [lo, hi] kept from the signs of f (bisection when Newton leaves it).
+  // Omega_a = 1 + h_a/(D rho_a) sum_b m_b dW/dh (METHOD.md §2).
+  // Returns 0, or 1 (recoverable) naming the first particle that failed.
+  int solve_h_pass() {
+    const int max_it = physics_.h_max_iterations;
+    const double tol = physics_.h_tolerance;
+    double h_limit = std::numeric_limits<double>::infinity();  // min-image validity
+    for (int d = 0; d < D; ++d)
+      if (periodic_[d])  // the list needs L > 2 (support h + skin); keep clear of round-off
+        h_limit = std::min(h_limit, (1.0 - 1e-9) * (half_length_[d] - skin_) / kSupport);
+    std::size_t first_bad = n_, passes = 0;
+    int any_short = 0;
+#pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(+ : passes) \
+    reduction(| : any_short)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const ParticleData& A = pd_[a];
+      const double m_eta = A.m * hfact_pow_d_;
+      double h = fields_.h[a], lo = 0.0, hi = std::numeric_limits<double>::infinity();
+      // The list covers this particle's neighbours up to about h_built + skin/support; past
+      // that the sums would miss particles, so stop and ask for a wider list (status 4).
+      const double h_cover = h_built_[a] + skin_ / kSupport;
+      int status = 1;  // 1: no convergence, 2: Omega <= 0, 3: h beyond the box limit, 4: list too short
+      int it = 0;
+      double rho = 0.0, dsum = 0.0;
+      bool polished = false;
+      for (it = 1; it <= max_it; ++it) {
+        const double r2max = sq(kSupport * h);
+        rho = A.m * Kern::W(0.0, h);
+        dsum = A.m * Kern::dWdh(0.0, h);
+        for (std::uint32_t b : neighbours(a)) {
+          const ParticleData& B = pd_[b];
+          double dx[D];
+          const double r2 = separation(A.x, B.x, dx);
+          if (r2 < r2max) {
+            const double r = std::sqrt(r2);
+            rho += B.m * Kern::W(r, h);
+            dsum += B.m * Kern::dWdh(r, h);
+          }
+        }
+        const double rho_target = m_eta * detail::ipow<D>(1.0 / h);
+        const double f = rho - rho_target;
+        const double fprime = dsum + D * rho_target / h;
+        if (polished) { status = 0; break; }
+        if (f < 0.0) lo = h; else hi = h;
+        const double step = -f / fprime;
+        if (fprime > 0.0 && std::abs(step) <= tol * h) {
+          // Converged. Unless the step is at round-off already, take it and sum once more:
+          // the h error drops from ~tol to ~tol^2, so h (and f) is smooth in the state and
+          // identical configurations get identical h whatever their iteration history.
+          if (std::abs(step) <= 4.0 * std::numeric_limits<double>::epsilon() * h) { status = 0; break; }
+          h += step;
+          polished = true;
+          continue;
+        }
+        double h_new = h + step;
+        if (!(fprime > 0.0 && h_new > lo && h_new < hi))  // leave Newton: bisect or expand
+          h_new = std::isinf(hi) ? 2.0 * h : 0.5 * (lo + hi);
+        if (hi - lo <= tol * h) { status = 0; break; }  // bracket collapsed (non-smooth kernel)
+        h = h_new;
+        if (!(h < h_limit)) { status = 3; break; }
+        if (h > h_cover) { status = 4; break; }
+      }
+      passes += static_cast<std::size_t>(std::min(it, max_it));
+      if (status == 0) {
+        const double omega = 1.0 + h / (D * rho) * dsum;
+        if (!(omega > 0.0 && std::isfinite(omega))) status = 2;
+        fields_.omega[a] = omega;
+      }
+      fields_.h[a] = h;
+      fields_.rho[a] = rho;
+      status_[a] = status;
+      if (status == 4) any_short = 1;
+      else if (status != 0) first_bad = std::min(first_bad, a);
+    }
+    counters_.density_passes += passes;
+    if (first_bad < n_) {
+      const std::size_t a = first_bad;
+      const char* why = status_[a] == 1 ? "did not converge in h_max_iterations"
+                        : status_[a] == 2 ? "gave Omega <= 0 (grad-h term)"
+                                          : "needs support*h + skin beyond half the periodic box";
+      error_ = "SPM variable h: " + where(a) + ", rho = " + std::to_string(fields_.rho[a]) +
+               ": the h-rho iteration " + why;
+      return 1;
+    }
+    return any_short ? 2 : 0;
+  }
+
+  bool list_is_stale(std::span<const double> x) const {
+    if (!brute_) return list_.needs_rebuild(x, fields_.h);
+    double dh = 0.0;  // brute force: built at these very positions, only h matters
+    for (std::size_t a = 0; a < n_; ++a) dh = std::max(dh, fields_.h[a] - h_built_[a]);
+    return kSupport * dh > skin_;
+  }
+
+  int density_variable_h(std::span<const double> x) {
+    constexpr int kMaxRedo = 12;
+    for (int redo = 0;; ++redo) {
+      const int rc = solve_h_pass();
+      if (rc == 1) return rc;
+      // Did some h grow past what the list covers (skin rule (S) of neighbours.hpp)?
+      if (rc == 0 && !list_is_stale(x)) return 0;
+      if (redo == kMaxRedo) {
+        std::size_t a = 0;
+        while (a + 1 < n_ && status_[a] != 4) ++a;
+        error_ = "SPM variable h: " + where(a) + ": h keeps growing, neighbour list still too short after " +
+                 std::to_string(kMaxRedo) + " rebuilds";
+        return 1;
+      }
+      if (brute_) build_brute(x); else { list_.build(x, fields_.h); h_built_ = fields_.h; }
+      for (std::size_t a = 0; a < n_; ++a) pd_[a].h = fields_.h[a];
+      ++counters_.h_rebuild_redos;
+    }
+  }
+
+  // Per-particle P, B, sound and fast speeds, xi; flags for the force loop.
+  int particle_state(const double* y) {
+    const double* bstate = y + layout_.offset(Block::magnetic);
+    const double* u = layout_.has_energy ? y + layout_.offset(Block::energy) : nullptr;
+    const bool b_over_rho = physics_.induction == Induction::b_over_rho;
+    const bool adiabatic = physics_.eos == EosKind::adiabatic;
+    const double cs2 = physics_.cs * physics_.cs, gamma = physics_.gamma;
+    const double alpha_b = physics_.alpha_resist;
+    int any_field = 0, any_xi = 0;
+    std::size_t first_bad = n_;
+#pragma omp parallel for schedule(static) reduction(| : any_field, any_xi) reduction(min : first_bad)
+    for (std::size_t a = 0; a < n_; ++a) {
+      ParticleData& P = pd_[a];
+      const double rho = fields_.rho[a];
+      P.h = fields_.h[a];
+      P.rho = rho;
+      P.s = 1.0 / (fields_.omega[a] * rho * rho);
+      double pressure, c2;
+      if (adiabatic) {
+        pressure = (gamma - 1.0) * rho * u[a];       // P = (gamma - 1) rho u
+        c2 = gamma * (gamma - 1.0) * u[a];           // c^2 = gamma P / rho
+        if (!(u[a] >= 0.0)) first_bad = std::min(first_bad, a);
+      } else {
+        pressure = cs2 * rho;                        // P = c_s^2 rho
+        c2 = cs2;
+      }
+      const double scale = b_over_rho ? rho : 1.0;  // B = rho (B/rho) or B itself
+      double b2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        P.B[k] = scale * bstate[a * 3 + k];
+        b2 += P.B[k] * P.B[k];
+      }
+      if (!std::isfinite(b2)) first_bad = std::min(first_bad, a);
+      if (b2 > 0.0) any_field |= 1;
+      P.p = pressure + 0.5 * b2;
+      P.cf = std::sqrt(c2 + b2 / rho);
+      P.alpha_b = alpha_b;
+      xi_[a] = xi_for(physics_, pressure, b2);
+      if (xi_[a] != 0.0) any_xi |= 1;
+      fields_.pressure[a] = pressure;
+    }
+    if (first_bad < n_) {
+      error_ = "SPM: " + where(first_bad) +
+               (adiabatic && !(u[first_bad] >= 0.0)
+                    ? " has negative or non-finite internal energy u = " + std::to_string(u[first_bad])
+                    : std::string(" has a non-finite magnetic field"));
+      return 1;
+    }
+    any_field_ = any_field != 0;
+    any_xi_ = any_xi != 0;
+    return 0;
+  }
+
+  // Tricco & Price (2013) switch: alpha_B,a = min(h_a |grad B|_a / |B_a|, alpha_resist),
+  // |grad B| the Frobenius norm of (grad B)_a = -1/(Omega_a rho_a) sum_b m_b (B_a - B_b) (x) grad_a W_ab(h_a).
+  void resistivity_switch() {
+    const double alpha_max = physics_.alpha_resist;
+#pragma omp parallel for schedule(static)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const ParticleData& A = pd_[a];
+      const double r2max = sq(kSupport * A.h);
+      double g[D][3] = {};
+      for (std::uint32_t b : neighbours(a)) {
+        const ParticleData& B = pd_[b];
+        double dx[D];
+        const double r2 = separation(A.x, B.x, dx);
+        if (!(r2 < r2max) || r2 == 0.0) continue;
+        const double r = std::sqrt(r2);
+        const double w = B.m * Kern::dWdr(r, A.h) / r;
+        for (int i = 0; i < D; ++i)
+          for (int k = 0; k < 3; ++k) g[i][k] += (A.B[k] - B.B[k]) * dx[i] * w;
+      }
+      double norm2 = 0.0, b2 = 0.0;
+      for (int i = 0; i < D; ++i)
+        for (int k = 0; k < 3; ++k) norm2 += g[i][k] * g[i][k];
+      for (int k = 0; k < 3; ++k) b2 += A.B[k] * A.B[k];
+      const double grad = std::sqrt(norm2) * A.s * A.rho;  // 1/(Omega rho)
+      pd_[a].alpha_b = b2 > 0.0 ? std::min(alpha_max, A.h * grad / std::sqrt(b2)) : alpha_max;
+    }
+  }
+
+  // The force loop (METHOD.md §2), gather form: particle a sums over its own neighbours
+  // and writes only its own derivatives. Template flags: Mag (any B != 0), Corr (any
+  // xi_a != 0), Diss (viscosity, or resistivity with B).
+  template <bool Mag, bool Corr, bool Diss>
+  void force(double* ydot) {
+    double* xdot = ydot;
+    double* vdot = ydot + layout_.offset(Block::velocity);
+    double* bdot = ydot + layout_.offset(Block::magnetic);
+    double* udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
+    const bool energy = layout_.has_energy;
+    const bool b_form = physics_.induction == Induction::b;
+    const bool visc = physics_.viscosity, resist = physics_.resistivity;
+    const double alpha_v = physics_.alpha_visc, beta_v = physics_.beta_visc;
+    double min_dt = std::numeric_limits<double>::infinity();
+    std::size_t pairs = 0;
+
+#pragma omp parallel for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const ParticleData& A = pd_[a];
+      double acc[3] = {0.0, 0.0, 0.0};      // dv_a/dt without the correction
+      double ind[3] = {0.0, 0.0, 0.0};      // sum m_b v_ab (B_a . grad W_a)
+      double res[3] = {0.0, 0.0, 0.0};      // resistive sum m_b K_ab B_ab
+      double corr = 0.0;                    // symmetric div B operator
+      double div = 0.0;                     // sum m_b (B_a - B_b) . grad W_a
+      double vgrad = 0.0;                   // sum m_b v_ab . grad W_a  (= Omega_a drho_a/dt)
+      double heat = 0.0;                    // dissipative heating
+      double vsig = A.cf;
+      for (std::uint32_t b : neighbours(a)) {
+        const ParticleData& B = pd_[b];
+        double dx[D];
+        const double r2 = separation(A.x, B.x, dx);
+        if (!(r2 < sq(kSupport * std::max(A.h, B.h))) || r2 == 0.0) continue;
+        ++pairs;
+        const double r = std::sqrt(r2), rinv = 1.0 / r;
+        double e[D];
+        for (int d = 0; d < D; ++d) e[d] = dx[d] * rinv;
+        const double fa = B.m * Kern::dWdr(r, A.h);  // m_b dW/dr(h_a)
+        const double ga = fa * A.s;                   // m_b dW/dr(h_a) / (Omega_a rho_a^2)
+        const double gb = B.m * Kern::dWdr(r, B.h) * B.s;
+        double vab[3];
+        for (int k = 0; k < 3; ++k) vab[k] = A.v[k] - B.v[k];
+        double vdote = 0.0;
+        for (int d = 0; d < D; ++d) vdote += vab[d] * e[d];
+        vgrad += vdote * fa;
+        vsig = std::max(vsig, std::max(A.cf, B.cf) + std::max(0.0, -vdote));
+
+        // isotropic stress -(P + B^2/2) I, plus viscous pressure q for approaching pairs
+        double pe = -(A.p * ga + B.p * gb);
+        if constexpr (Diss) {
+          if (visc && vdote < 0.0) {
+            const double w = -vdote;
+            const double qa = 0.5 * A.rho * (alpha_v * A.cf + beta_v * w) * w;
+            const double qb = 0.5 * B.rho * (alpha_v * B.cf + beta_v * w) * w;
+            pe -= qa * ga + qb * gb;
+            heat += qa * ga * vdote;
+          }
+        }
+        for (int d = 0; d < D; ++d) acc[d] += pe * e[d];
+
+        if constexpr (Mag) {
+          double bae = 0.0, bbe = 0.0;
+          for (int d = 0; d < D; ++d) {
+            bae += A.B[d] * e[d];
+            bbe += B.B[d] * e[d];
+          }
+          const double ta = bae * ga, tb = bbe * gb;  // B B^T part of the stress
+          for (int k = 0; k < 3; ++k) acc[k] += A.B[k] * ta + B.B[k] * tb;
+          if constexpr (Corr) corr += ta + tb;
+          const double bf = bae * fa;
+          for (int k = 0; k < 3; ++k) ind[k] += vab[k] * bf;
+          div += (bae - bbe) * fa;
+          if constexpr (Diss) {
+            if (resist) {
+              // K_ab = (1/2) alpha_ab v_sig,ab [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)] m_b
+              const double kab = 0.125 * (A.alpha_b + B.alpha_b) * (A.cf + B.cf) * (ga + gb);
+              double bab2 = 0.0;
+              for (int k = 0; k < 3; ++k) {
+                const double bab = A.B[k] - B.B[k];
+                res[k] += kab * bab;
+                bab2 += bab * bab;
+              }
+              heat -= 0.5 * kab * bab2;
+            }
+          }
+        }
+      }
+
+      for (int d = 0; d < D; ++d) xdot[a * D + d] = A.v[d];
+      const double xi_corr = Corr ? xi_[a] * corr : 0.0;
+      for (int k = 0; k < 3; ++k) vdot[a * 3 + k] = acc[k] - xi_corr * A.B[k];
+      if constexpr (Mag) {
+        const double inv_omega_rho = A.s * A.rho;  // 1 / (Omega rho)
+        for (int k = 0; k < 3; ++k) {
+          if (b_form)  // dB/dt = -1/(Omega rho) sum m_b [v_ab (B_a.gradW) - B_a (v_ab.gradW)]
+            bdot[a * 3 + k] = -inv_omega_rho * (ind[k] - A.B[k] * vgrad) + A.rho * res[k];
+          else         // d(B/rho)/dt = -1/(Omega rho^2) sum m_b v_ab (B_a.gradW)
+            bdot[a * 3 + k] = -A.s * ind[k] + res[k];
+        }
+        const double divb = -inv_omega_rho * div;
+        const double bmag = std::sqrt(A.B[0] * A.B[0] + A.B[1] * A.B[1] + A.B[2] * A.B[2]);
+        fields_.divb[a] = divb;
+        fields_.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
+      } else {
+        for (int k = 0; k < 3; ++k) bdot[a * 3 + k] = 0.0;
+        fields_.divb[a] = 0.0;
+        fields_.divb_err[a] = 0.0;
+      }
+      // du/dt = P_a/(Omega_a rho_a^2) sum m_b v_ab . grad W_a + heating
+      if (energy) udot[a] = fields_.pressure[a] * A.s * vgrad + heat;
+      fields_.vsig[a] = vsig;
+      if (vsig > 0.0) min_dt = std::min(min_dt, A.h / vsig);
+    }
+    courant_dt_ = min_dt;
+    counters_.force_pairs = pairs;
+  }
+
+  // ---- data ----------------------------------------------------------------------
+  PhysicsOptions physics_;
+  StateLayout layout_;
+  std::size_t n_ = 0;
+  Box<D> box_;
+  std::vector<double> masses_;
+  double skin_;
+  NeighbourList<D> list_;
+  bool brute_;
+  std::vector<std::vector<std::uint32_t>> brute_lists_;
+  std::size_t brute_builds_ = 0;
+  std::vector<double> h_built_;  // h at the last brute-force build
+  double length_[D], half_length_[D];
+  bool periodic_[D];
+  double hfact_pow_d_ = 1.0;
+
+  std::vector<ParticleData> pd_;
+  std::vector<int> status_;
+  std::vector<double> xi_;
+  ParticleFields fields_;
+  bool any_field_ = false, any_xi_ = false;
+  double courant_dt_ = std::numeric_limits<double>::infinity();
+  std::string error_;
+  SpmCounters counters_;
+};
+
+template <KernelKind K>
+std::unique_ptr<SpmRhs> make_spm_kernel(const SchemeSetup& setup, const SpmOptions& options) {
+  switch (setup.dim) {
+    case 1: return std::make_unique<Spm<K, 1>>(setup, options);
+    case 2: return std::make_unique<Spm<K, 2>>(setup, options);
+    case 3: return std::make_unique<Spm<K, 3>>(setup, options);
+  }
+  throw std::invalid_argument("SPM: dim must be 1, 2 or 3, got " + std::to_string(setup.dim));
+}
+
+}  // namespace spmode::spm_detail

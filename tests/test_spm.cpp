@@ -1,0 +1,512 @@
+// SPM right-hand side (METHOD.md §2, docs/spm.md): equilibria, operators against analytic
+// derivatives, conservation identities, the exact 1D property, neighbour-list equivalence
+// and thread determinism.
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "test_spm_support.hpp"
+
+using namespace spmode;
+using namespace spm_test;
+
+namespace {
+
+PhysicsOptions base_physics(bool fixed_h, EosKind eos, Induction induction, double xi = 0.5) {
+  PhysicsOptions p;
+  p.kernel = KernelKind::cubic;
+  p.hfact = 1.2;
+  p.fixed_h = fixed_h;
+  p.eos = eos;
+  p.cs = 1.0;
+  p.gamma = 5.0 / 3.0;
+  p.induction = induction;
+  p.xi = xi;
+  return p;
+}
+
+// Sets the physical field B at every particle (converting to B/rho with the scene's own
+// summation density when that is the evolved variable).
+void set_field(Scene& s, const std::function<std::array<double, 3>(std::size_t)>& B) {
+  std::vector<double> rho(s.n(), 1.0);
+  if (s.setup.physics.induction == Induction::b_over_rho) {
+    auto rhs = make_spm(s.setup);
+    evaluate(*rhs, s.y);
+    rho = rhs->fields().rho;
+  }
+  double* b = s.block(Block::magnetic);
+  for (std::size_t a = 0; a < s.n(); ++a) {
+    const auto Ba = B(a);
+    for (int k = 0; k < 3; ++k) b[a * 3 + k] = Ba[k] / rho[a];
+  }
+}
+
+void set_energy(Scene& s, double u0) {
+  if (!s.layout.has_energy) return;
+  double* u = s.block(Block::energy);
+  for (std::size_t a = 0; a < s.n(); ++a) u[a] = u0;
+}
+
+}  // namespace
+
+// 1. A uniform periodic lattice with uniform B and uniform v is an equilibrium: every pair
+// term has its mirror image. Tolerance: 1e-12 of (P + B^2)/(rho h), the size of single
+// pair terms (sums of ~60 terms of that size cancel to a few ulps each). v_ab = 0 exactly,
+// so dB/dt and du/dt must be exactly 0.
+TEST_CASE("SPM: uniform lattice with uniform B and v is an exact equilibrium") {
+  const std::array<std::array<double, 3>, 4> directions{{{1, 0, 0}, {0, 0, 1}, {0.6, 0.8, 0}, {0.48, -0.6, 0.64}}};
+  for (int dim = 1; dim <= 3; ++dim) {
+    const int nside = dim == 1 ? 16 : dim == 2 ? 10 : 7;
+    for (bool fixed_h : {true, false})
+      for (EosKind eos : {EosKind::isothermal, EosKind::adiabatic})
+        for (Induction ind : {Induction::b_over_rho, Induction::b})
+          for (const auto& dir : directions) {
+            CAPTURE(dim); CAPTURE(fixed_h); CAPTURE(static_cast<int>(eos)); CAPTURE(static_cast<int>(ind));
+            Scene s = lattice(dim, nside, base_physics(fixed_h, eos, ind, 0.5));
+            const double B0 = 0.7;
+            set_field(s, [&](std::size_t) { return std::array<double, 3>{B0 * dir[0], B0 * dir[1], B0 * dir[2]}; });
+            set_energy(s, 1.3);
+            double* v = s.block(Block::velocity);
+            for (std::size_t a = 0; a < s.n(); ++a) { v[a * 3] = 0.3; v[a * 3 + 1] = -0.2; v[a * 3 + 2] = 0.1; }
+            auto rhs = make_spm(s.setup);
+            const auto f = evaluate(*rhs, s.y);
+            const auto& fl = rhs->fields();
+            const double rho = fl.rho[0], h = fl.h[0], P = fl.pressure[0];
+            const double scale = (P + B0 * B0) / (rho * h);
+            CHECK(max_abs(f.data() + s.layout.offset(Block::velocity), s.n() * 3) <= 1e-12 * scale);
+            CHECK(max_abs(f.data() + s.layout.offset(Block::magnetic), s.n() * 3) == 0.0);
+            if (s.layout.has_energy) CHECK(max_abs(f.data() + s.layout.offset(Block::energy), s.n()) == 0.0);
+            for (std::size_t a = 0; a < s.n(); ++a) {  // dx/dt = v
+              for (int d = 0; d < dim; ++d) REQUIRE(f[a * dim + d] == v[a * 3 + d]);
+              // uniform density; divB = 0 exactly for uniform B (B_a - B_b = 0)
+              REQUIRE(fl.rho[a] == doctest::Approx(rho).epsilon(1e-13));
+              REQUIRE(fl.divb[a] == 0.0);
+            }
+            // Courant: v_ab = 0, so vsig is the fast speed sqrt(c^2 + B^2/rho) everywhere.
+            const double c2 = eos == EosKind::isothermal ? 1.0 : (5.0 / 3.0) * (2.0 / 3.0) * 1.3;
+            CHECK(rhs->courant_dt() == doctest::Approx(h / std::sqrt(c2 + B0 * B0 / rho)).epsilon(1e-12));
+            if (!fixed_h) {  // h = hfact (m/rho)^(1/d) to the iteration tolerance
+              const double h_expect = 1.2 * std::pow(s.setup.masses[0] / rho, 1.0 / dim);
+              CHECK(h == doctest::Approx(h_expect).epsilon(1e-9));
+            }
+          }
+  }
+}
+
+// Other kernels on a 2D lattice with variable h (same equilibrium, same tolerance).
+TEST_CASE("SPM: every kernel keeps the 2D lattice in equilibrium") {
+  for (KernelKind k : {KernelKind::cubic, KernelKind::quintic, KernelKind::gaussian,
+                       KernelKind::wendland2, KernelKind::wendland4}) {
+    CAPTURE(static_cast<int>(k));
+    PhysicsOptions p = base_physics(false, EosKind::isothermal, Induction::b_over_rho, 1.0);
+    p.kernel = k;
+    p.hfact = k == KernelKind::cubic ? 1.2 : k == KernelKind::quintic || k == KernelKind::gaussian ? 1.0 : 1.5;
+    Scene s = lattice(2, 14, p);
+    set_field(s, [](std::size_t) { return std::array<double, 3>{0.5, 0.3, 0.2}; });
+    auto rhs = make_spm(s.setup);
+    const auto f = evaluate(*rhs, s.y);
+    const auto& fl = rhs->fields();
+    const double scale = (fl.pressure[0] + 0.38) / (fl.rho[0] * fl.h[0]);
+    CHECK(max_abs(f.data() + s.layout.offset(Block::velocity), s.n() * 3) <= 1e-12 * scale);
+  }
+}
+
+// 2. Operators against analytic derivatives of smooth periodic fields (Phantom test_derivs).
+// On a lattice a mode sin(kx) is returned as its continuum derivative times
+// (a) the lattice normalisation m/(rho Dx^d) = 1/sum_b Dx^d W_ab (SPH's zeroth-moment
+//     error, ~1e-2 for M4 at h = 1.2 Dx; divided out here, and itself checked < 2e-2), and
+// (b) a smoothing factor close to the kernel's Fourier transform W^(kh) = 1 - O((kh)^2).
+// Tolerance 3 (1 - W^(kh)) relative, a few times the kernel's own second-order error; the
+// div B and induction errors must also grow with k (second order; the force
+// error is smaller still, (1 - W^)^2, so only its bound is checked). At kh = 0.47 the
+// quartic terms and the lattice aliasing (W^ at the reciprocal lattice vector 2 pi/Dx)
+// already bend the k^2 law, hence the ratio test is "> 2" for a doubling of k (ideal: 4).
+TEST_CASE("SPM: div B, induction and pressure force match analytic derivatives") {
+  const int nside = 32;
+  auto rel_error = [&](int mode) {
+    const double k = 2.0 * std::numbers::pi * mode;
+    std::array<double, 3> err{};
+    double norm = 1.0;  // lattice normalisation, from the first (uniform-mass) scene
+    // div B for B_x = B0 sin(kx), B_y = 0.3: (div B) = B0 k cos(kx)
+    {
+      Scene s = lattice(2, nside, base_physics(true, EosKind::isothermal, Induction::b));
+      const double B0 = 0.5;
+      const double* x = s.block(Block::position);
+      set_field(s, [&](std::size_t a) { return std::array<double, 3>{B0 * std::sin(k * x[a * 2]), 0.3, 0.0}; });
+      auto rhs = make_spm(s.setup);
+      evaluate(*rhs, s.y);
+      norm = s.setup.masses[0] / (rhs->fields().rho[0] * std::pow(1.0 / nside, 2));
+      double e = 0.0;
+      for (std::size_t a = 0; a < s.n(); ++a)
+        e = std::max(e, std::abs(rhs->fields().divb[a] / norm - B0 * k * std::cos(k * x[a * 2])));
+      err[0] = e / (B0 * k);
+    }
+    // d(B/rho)/dt for B = (0, B0, 0), v_x = v0 sin(ky): (B/rho).grad v = (B0/rho) v0 k cos(ky) x^
+    {
+      Scene s = lattice(2, nside, base_physics(true, EosKind::isothermal, Induction::b_over_rho));
+      const double B0 = 0.8, v0 = 0.01;
+      set_field(s, [&](std::size_t) { return std::array<double, 3>{0.0, B0, 0.0}; });
+      const double* x = s.block(Block::position);
+      double* v = s.block(Block::velocity);
+      for (std::size_t a = 0; a < s.n(); ++a) v[a * 3] = v0 * std::sin(k * x[a * 2 + 1]);
+      auto rhs = make_spm(s.setup);
+      const auto f = evaluate(*rhs, s.y);
+      const double* bdot = f.data() + s.layout.offset(Block::magnetic);
+      double e = 0.0;
+      for (std::size_t a = 0; a < s.n(); ++a) {
+        const double rho = rhs->fields().rho[a];
+        e = std::max(e, std::abs(bdot[a * 3] / norm - B0 / rho * v0 * k * std::cos(k * x[a * 2 + 1])));
+        REQUIRE(std::abs(bdot[a * 3 + 1]) <= 1e-14);  // v_y = 0, div v = 0: B_y/rho stays
+      }
+      err[1] = e / (B0 * v0 * k);
+    }
+    // isothermal force for rho = rho0 (1 + eps sin kx) (masses modulated, fixed h):
+    // dv/dt = -c^2 d ln rho / dx = -c^2 eps k cos(kx) / (1 + eps sin kx)
+    {
+      Scene s = lattice(2, nside, base_physics(true, EosKind::isothermal, Induction::b_over_rho));
+      const double eps = 0.01;
+      const double* x = s.block(Block::position);
+      for (std::size_t a = 0; a < s.n(); ++a) s.setup.masses[a] *= 1.0 + eps * std::sin(k * x[a * 2]);
+      auto rhs = make_spm(s.setup);
+      const auto f = evaluate(*rhs, s.y);
+      const double* vdot = f.data() + s.layout.offset(Block::velocity);
+      double e = 0.0;
+      for (std::size_t a = 0; a < s.n(); ++a) {
+        const double s_ = std::sin(k * x[a * 2]);
+        e = std::max(e, std::abs(vdot[a * 3] / norm + eps * k * std::cos(k * x[a * 2]) / (1.0 + eps * s_)));
+        REQUIRE(std::abs(vdot[a * 3 + 1]) <= 1e-12 * eps * k);  // no force across the mode
+      }
+      err[2] = e / (eps * k);
+    }
+    CHECK(std::abs(norm - 1.0) < 2e-2);
+    return err;
+  };
+  const double h = 1.2 / nside;
+  for (int mode : {1, 2}) {
+    const double k = 2.0 * std::numbers::pi * mode;
+    const double smoothing = 1.0 - Kernel<KernelKind::cubic, 2>::fourier(k, h);
+    const auto err = rel_error(mode);
+    CAPTURE(mode); CAPTURE(smoothing); CAPTURE(err[0]); CAPTURE(err[1]); CAPTURE(err[2]);
+    CHECK(err[0] <= 3.0 * smoothing);
+    CHECK(err[1] <= 3.0 * smoothing);
+    CHECK(err[2] <= 3.0 * smoothing);
+  }
+  const auto e1 = rel_error(1), e2 = rel_error(2);
+  for (int i = 0; i < 2; ++i) CHECK(e2[i] > 2.0 * e1[i]);  // second order: error ~ k^2
+}
+
+// 3. Momentum. xi = 0, no dissipation: the pair forces are antisymmetric, so the total
+// rate sum_a m_a dv_a/dt vanishes to round-off (tolerance 1e-13 of sum_a m_a |dv_a/dt|).
+// With xi > 0 the correction adds exactly -sum_a xi_a m_a B_a (div B/rho)_a with the
+// symmetric operator, recomputed here by brute force (tolerance 1e-12 of the magnitudes).
+TEST_CASE("SPM: momentum conservation and the correction's momentum rate") {
+  for (bool fixed_h : {true, false})
+    for (Induction ind : {Induction::b_over_rho, Induction::b})
+      for (XiPolicy policy : {XiPolicy::constant, XiPolicy::beta_ramp}) {
+        CAPTURE(fixed_h); CAPTURE(static_cast<int>(ind)); CAPTURE(static_cast<int>(policy));
+        for (double xi : {0.0, 0.7}) {
+          if (policy == XiPolicy::beta_ramp && xi == 0.0) continue;
+          CAPTURE(xi);
+          PhysicsOptions p = base_physics(fixed_h, EosKind::isothermal, ind, xi);
+          p.xi_policy = policy;
+          p.cs = 0.6;
+          Scene s = lattice(3, 7, p, 0.25, 0.2, 11);
+          randomise(s, Block::velocity, 0.3, 12);
+          randomise(s, Block::magnetic, 1.0, 13);
+          auto rhs = make_spm(s.setup);
+          const auto f = evaluate(*rhs, s.y);
+          const double* vdot = f.data() + s.layout.offset(Block::velocity);
+          const auto& fl = rhs->fields();
+          std::array<double, 3> total{}, expect{};
+          double scale = 0.0;
+          const auto div = symmetric_divb_over_rho<3>(s, fl);
+          for (std::size_t a = 0; a < s.n(); ++a) {
+            const auto B = field(s, fl.rho, a);
+            double b2 = B[0] * B[0] + B[1] * B[1] + B[2] * B[2];
+            const double xi_a = xi_for(p, fl.pressure[a], b2);
+            for (int k = 0; k < 3; ++k) {
+              total[k] += s.setup.masses[a] * vdot[a * 3 + k];
+              expect[k] -= xi_a * s.setup.masses[a] * B[k] * div[a];
+              scale += s.setup.masses[a] * std::abs(vdot[a * 3 + k]);
+            }
+          }
+          if (policy == XiPolicy::beta_ramp) {  // beta = 2c^2 rho/B^2 spans the ramp here
+            int ramp = 0;
+            for (std::size_t a = 0; a < s.n(); ++a) {
+              const auto B = field(s, fl.rho, a);
+              const double xa = xi_for(p, fl.pressure[a], B[0] * B[0] + B[1] * B[1] + B[2] * B[2]);
+              ramp += xa > 0.0 && xa < 1.0;
+            }
+            CHECK(ramp > 0);
+          }
+          for (int k = 0; k < 3; ++k) {
+            CHECK(std::abs(total[k] - expect[k]) <= 1e-13 * scale);
+            if (xi > 0.0) CHECK(std::abs(expect[k]) > 1e-6 * scale);  // the check has teeth
+          }
+        }
+      }
+}
+
+// 4. Energy. xi = 0, no dissipation: dE/dt from f by the chain rule (drho/dt through
+// rho(x) and h(rho)) vanishes identically (docs/spm.md). Tolerance 1e-12 of the sum of
+// magnitudes of the particle terms (round-off of sums of that size). The chain-rule
+// drho/dt itself is checked against a centred difference of rho along v (this is where a
+// wrong Omega would show; tolerance 1e-6: O(eps^2) truncation and the 1e-13 h iteration).
+TEST_CASE("SPM: dE/dt = 0 for the conservative scheme, isothermal and adiabatic") {
+  for (int dim : {2, 3})
+    for (bool fixed_h : {true, false})
+      for (EosKind eos : {EosKind::isothermal, EosKind::adiabatic})
+        for (Induction ind : {Induction::b_over_rho, Induction::b}) {
+          CAPTURE(dim); CAPTURE(fixed_h); CAPTURE(static_cast<int>(eos)); CAPTURE(static_cast<int>(ind));
+          PhysicsOptions p = base_physics(fixed_h, eos, ind, 0.0);
+          p.h_tolerance = 1e-13;
+          Scene s = dim == 2 ? lattice(2, 12, p, 0.3, 0.2, 21) : lattice(3, 7, p, 0.25, 0.2, 22);
+          randomise(s, Block::velocity, 0.5, 23);
+          randomise(s, Block::magnetic, 1.0, 24);
+          if (s.layout.has_energy) {
+            randomise(s, Block::energy, 0.5, 25);
+            double* u = s.block(Block::energy);
+            for (std::size_t a = 0; a < s.n(); ++a) u[a] += 1.0;
+          }
+          auto rhs = make_spm(s.setup);
+          const auto f = evaluate(*rhs, s.y);
+          const Rate r = dim == 2 ? energy_rate<2>(s, *rhs, f) : energy_rate<3>(s, *rhs, f);
+          CAPTURE(r.value); CAPTURE(r.scale);
+          CHECK(std::abs(r.value) <= 1e-12 * r.scale);
+
+          if (ind == Induction::b) {  // drho/dt check once per configuration
+            const std::vector<double> drho = dim == 2 ? density_rate<2>(s, rhs->fields())
+                                                      : density_rate<3>(s, rhs->fields());
+            const double eps = 1e-4;
+            Scene sp = s, sm = s;
+            const double* v = s.block(Block::velocity);
+            for (std::size_t a = 0; a < s.n(); ++a)
+              for (int d = 0; d < dim; ++d) {
+                sp.block(Block::position)[a * dim + d] += eps * v[a * 3 + d];
+                sm.block(Block::position)[a * dim + d] -= eps * v[a * 3 + d];
+              }
+            auto rp = make_spm(sp.setup), rm = make_spm(sm.setup);
+            evaluate(*rp, sp.y);
+            evaluate(*rm, sm.y);
+            double worst = 0.0, size = max_abs(drho.data(), drho.size());
+            for (std::size_t a = 0; a < s.n(); ++a)
+              worst = std::max(worst, std::abs((rp->fields().rho[a] - rm->fields().rho[a]) / (2 * eps) - drho[a]));
+            CHECK(worst <= 1e-6 * size);
+          }
+        }
+}
+
+// With viscosity and resistivity (adiabatic), the dissipated kinetic and magnetic energy
+// goes into u: total E still conserved to round-off (same tolerance as above).
+TEST_CASE("SPM: dissipation conserves total energy (adiabatic) and only removes it (isothermal)") {
+  for (bool fixed_h : {true, false})
+    for (Induction ind : {Induction::b_over_rho, Induction::b})
+      for (bool sw : {false, true}) {
+        CAPTURE(fixed_h); CAPTURE(static_cast<int>(ind)); CAPTURE(sw);
+        PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, ind, 0.0);
+        p.h_tolerance = 1e-13;
+        p.viscosity = p.resistivity = true;
+        p.resistivity_switch = sw;
+        Scene s = lattice(2, 12, p, 0.3, 0.2, 31);
+        randomise(s, Block::velocity, 0.5, 32);
+        randomise(s, Block::magnetic, 1.0, 33);
+        set_energy(s, 1.0);
+        auto rhs = make_spm(s.setup);
+        const auto f = evaluate(*rhs, s.y);
+        const Rate r = energy_rate<2>(s, *rhs, f);
+        CHECK(std::abs(r.value) <= 1e-12 * r.scale);
+
+        PhysicsOptions q = p;  // isothermal: no u to heat, so E must decrease
+        q.eos = EosKind::isothermal;
+        Scene si = lattice(2, 12, q, 0.3, 0.2, 31);
+        randomise(si, Block::velocity, 0.5, 32);
+        randomise(si, Block::magnetic, 1.0, 33);
+        auto ri = make_spm(si.setup);
+        const auto fi = evaluate(*ri, si.y);
+        const Rate rate_i = energy_rate<2>(si, *ri, fi);
+        CHECK(rate_i.value < -1e-6 * rate_i.scale);
+      }
+}
+
+// 5. Exact 1D property (METHOD.md §2): B = (B_x, 0, 0) on a perturbed 1D set, P = 0.
+// The magnetic + correction force is (1/2 - xi) B_x^2 sum_b m_b [...]: exactly zero for
+// xi = 1/2, and for xi = 1 the force of a constant pressure B_x^2/2 (computed by the same
+// scheme with B = 0 and an adiabatic u giving P = B_x^2/2). Tolerance 1e-12 of
+// B_x^2/(rho h), the size of one pair term. B_x stays uniform: dB/dt = 0 (B form), and
+// d(B/rho)/dt = -B_x drho/dt / rho^2 (B/rho form).
+TEST_CASE("SPM: exact 1D cancellation at xi = 1/2, constant pressure B^2/2 at xi = 1") {
+  const double Bx = 1.3;
+  for (bool fixed_h : {true, false})
+    for (Induction ind : {Induction::b_over_rho, Induction::b}) {
+      CAPTURE(fixed_h); CAPTURE(static_cast<int>(ind));
+      auto scene = [&](double xi) {
+        PhysicsOptions p = base_physics(fixed_h, EosKind::isothermal, ind, xi);
+        p.cs = 0.0;
+        Scene s = lattice(1, 40, p, 0.3, 0.3, 41);
+        randomise(s, Block::velocity, 0.4, 42);
+        double* v = s.block(Block::velocity);
+        for (std::size_t a = 0; a < s.n(); ++a) v[a * 3 + 1] = v[a * 3 + 2] = 0.0;
+        set_field(s, [&](std::size_t) { return std::array<double, 3>{Bx, 0.0, 0.0}; });
+        return s;
+      };
+      Scene half = scene(0.5), one = scene(1.0);
+      auto r_half = make_spm(half.setup), r_one = make_spm(one.setup);
+      const auto f_half = evaluate(*r_half, half.y);
+      const auto f_one = evaluate(*r_one, one.y);
+      const auto& fl = r_half->fields();
+      const double scale = Bx * Bx / (fl.rho[0] * fl.h[0]);
+      CHECK(max_abs(f_half.data() + half.layout.offset(Block::velocity), half.n() * 3) <= 1e-12 * scale);
+
+      // constant pressure B_x^2/2 from an adiabatic gas without field
+      PhysicsOptions pg = base_physics(fixed_h, EosKind::adiabatic, ind, 1.0);
+      Scene gas = lattice(1, 40, pg, 0.3, 0.3, 41);
+      std::copy(one.block(Block::velocity), one.block(Block::velocity) + one.n() * 3, gas.block(Block::velocity));
+      for (std::size_t a = 0; a < gas.n(); ++a)
+        gas.block(Block::energy)[a] = 0.5 * Bx * Bx / ((pg.gamma - 1.0) * fl.rho[a]);
+      auto r_gas = make_spm(gas.setup);
+      const auto f_gas = evaluate(*r_gas, gas.y);
+      for (std::size_t a = 0; a < one.n(); ++a) {
+        REQUIRE(r_gas->fields().rho[a] == fl.rho[a]);
+        for (int k = 0; k < 3; ++k)
+          REQUIRE(std::abs(f_one[one.layout.offset(Block::velocity) + a * 3 + k] -
+                           f_gas[gas.layout.offset(Block::velocity) + a * 3 + k]) <= 1e-12 * scale);
+      }
+      CHECK(max_abs(f_one.data() + one.layout.offset(Block::velocity), one.n() * 3) > 1e-3 * scale);
+
+      // B_x stays uniform
+      const double* bdot = f_half.data() + half.layout.offset(Block::magnetic);
+      const std::vector<double> drho = density_rate<1>(half, fl);
+      for (std::size_t a = 0; a < half.n(); ++a) {
+        const double expect = ind == Induction::b ? 0.0 : -Bx * drho[a] / (fl.rho[a] * fl.rho[a]);
+        REQUIRE(std::abs(bdot[a * 3] - expect) <= 1e-12 * Bx * 0.4 / fl.h[a]);
+        REQUIRE(bdot[a * 3 + 1] == 0.0);
+        REQUIRE(bdot[a * 3 + 2] == 0.0);
+      }
+    }
+}
+
+namespace {
+Scene full_physics_scene(int dim, bool fixed_h) {
+  PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, Induction::b, 0.0);
+  p.xi_policy = XiPolicy::beta_ramp;
+  p.viscosity = p.resistivity = p.resistivity_switch = true;
+  Scene s = dim == 2 ? lattice(2, 14, p, 0.3, 0.2, 51) : lattice(3, 8, p, 0.25, 0.2, 52);
+  randomise(s, Block::velocity, 0.5, 53);
+  randomise(s, Block::magnetic, 1.0, 54);
+  set_energy(s, 0.8);
+  return s;
+}
+}  // namespace
+
+// 6. The k-d tree list with a skin gives the same f as brute-force neighbours (only the
+// summation order may differ: tolerance 1e-12 of each block's largest entry).
+TEST_CASE("SPM: neighbour list and brute-force neighbours give the same f") {
+  for (int dim : {2, 3})
+    for (bool fixed_h : {true, false}) {
+      CAPTURE(dim); CAPTURE(fixed_h);
+      Scene s = full_physics_scene(dim, fixed_h);
+      auto tree = make_spm(s.setup);
+      SpmOptions o;
+      o.brute_force_neighbours = true;
+      auto brute = make_spm(s.setup, o);
+      // twice: the second evaluation reuses the list (skin) and the previous h
+      std::size_t builds_first = 0;
+      for (int pass = 0; pass < 2; ++pass) {
+        if (pass == 1) {
+          double* x = s.block(Block::position);
+          const double* v = s.block(Block::velocity);
+          for (std::size_t a = 0; a < s.n(); ++a)
+            for (int d = 0; d < dim; ++d) x[a * dim + d] += 0.002 * v[a * 3 + d];
+        }
+        const auto ft = evaluate(*tree, s.y), fb = evaluate(*brute, s.y);
+        for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+          const std::size_t off = s.layout.offset(b), len = s.layout.block_size(b);
+          const double scale = max_abs(fb.data() + off, len);
+          for (std::size_t i = 0; i < len; ++i) REQUIRE(std::abs(ft[off + i] - fb[off + i]) <= 1e-12 * scale);
+        }
+        for (std::size_t a = 0; a < s.n(); ++a)
+          REQUIRE(tree->fields().h[a] == doctest::Approx(brute->fields().h[a]).epsilon(1e-12));
+        if (pass == 0) builds_first = tree->counters().neighbour_builds;
+      }
+      // the skin covers the small move (variable h: h's drift may use up the skin once)
+      CHECK(tree->counters().neighbour_builds <= builds_first + (fixed_h ? 0 : 1));
+    }
+}
+
+// 7. Determinism: gather formulation, fixed summation order: identical bits for 1 and 2
+// threads (memcmp of f and of the per-particle fields).
+TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads") {
+  const int saved = omp_get_max_threads();
+  for (bool fixed_h : {true, false}) {
+    Scene s = full_physics_scene(3, fixed_h);
+    omp_set_num_threads(1);
+    auto r1 = make_spm(s.setup);
+    const auto f1 = evaluate(*r1, s.y);
+    omp_set_num_threads(2);
+    auto r2 = make_spm(s.setup);
+    const auto f2 = evaluate(*r2, s.y);
+    CHECK(std::memcmp(f1.data(), f2.data(), f1.size() * sizeof(double)) == 0);
+    const auto &a = r1->fields(), &b = r2->fields();
+    for (auto member : {&ParticleFields::rho, &ParticleFields::h, &ParticleFields::omega,
+                        &ParticleFields::divb, &ParticleFields::divb_err, &ParticleFields::vsig})
+      CHECK(std::memcmp((a.*member).data(), (b.*member).data(), s.n() * sizeof(double)) == 0);
+    CHECK(r1->courant_dt() == r2->courant_dt());
+  }
+  omp_set_num_threads(saved);
+}
+
+TEST_CASE("SPM: skipping B, correction and dissipation does not change f when they are zero") {
+  // B = 0 takes the hydro loop; xi = 0 drops the correction; these must agree with the
+  // general loops (forced here by a field B = 1e-150 that cannot change f at double precision).
+  PhysicsOptions p = base_physics(false, EosKind::adiabatic, Induction::b, 0.0);
+  Scene s = lattice(2, 12, p, 0.3, 0.2, 61);
+  randomise(s, Block::velocity, 0.5, 62);
+  set_energy(s, 1.0);
+  auto r0 = make_spm(s.setup);
+  const auto f0 = evaluate(*r0, s.y);
+  Scene t = s;
+  t.setup.physics.xi = 1.0;
+  for (std::size_t a = 0; a < t.n(); ++a) t.block(Block::magnetic)[a * 3] = 1e-150;  // B^2 = 1e-300 > 0
+  auto r1 = make_spm(t.setup);
+  const auto f1 = evaluate(*r1, t.y);
+  for (std::size_t i = 0; i < s.layout.offset(Block::magnetic); ++i) REQUIRE(f0[i] == f1[i]);
+  for (std::size_t i = s.layout.offset(Block::energy); i < s.layout.size(); ++i) REQUIRE(f0[i] == f1[i]);
+}
+
+TEST_CASE("SPM: bad setups and failing h iterations give clear errors") {
+  PhysicsOptions p = base_physics(true, EosKind::isothermal, Induction::b_over_rho);
+  Scene s = lattice(1, 16, p);
+  SchemeSetup bad = s.setup;
+  bad.masses[3] = -1.0;
+  CHECK_THROWS_WITH_AS(make_rhs(bad), doctest::Contains("particle 3"), std::invalid_argument);
+  bad = s.setup;
+  bad.physics.scheme = Scheme::gspm;
+  CHECK_THROWS_WITH_AS(make_rhs(bad), doctest::Contains("not implemented"), std::invalid_argument);
+  bad = s.setup;
+  bad.h0.assign(bad.h0.size(), 0.3);  // support 0.6 > half the unit box
+  CHECK_THROWS_AS(make_rhs(bad), std::invalid_argument);
+  CHECK(layout_for(s.setup).has_energy == false);
+
+  // Variable h with too few particles for the periodic box: h must grow past L/2.
+  PhysicsOptions pv = base_physics(false, EosKind::isothermal, Induction::b_over_rho);
+  pv.hfact = 5.0;
+  Scene sparse = lattice(1, 16, pv);
+  sparse.setup.h0.assign(16, 0.05);
+  auto rhs = make_rhs(sparse.setup);
+  std::vector<double> ydot(sparse.y.size());
+  const int rc = rhs->evaluate(0.0, sparse.y.data(), ydot.data());
+  CHECK(rc > 0);
+  CHECK(rhs->last_error().find("particle 0") != std::string::npos);
+
+  // negative internal energy names the particle
+  PhysicsOptions pa = base_physics(true, EosKind::adiabatic, Induction::b_over_rho);
+  Scene ad = lattice(1, 16, pa);
+  set_energy(ad, 1.0);
+  ad.block(Block::energy)[5] = -0.1;
+  auto ra = make_rhs(ad.setup);
+  CHECK(ra->evaluate(0.0, ad.y.data(), ydot.data()) > 0);
+  CHECK(ra->last_error().find("particle 5") != std::string::npos);
+}
