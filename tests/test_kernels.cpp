@@ -227,8 +227,8 @@ TEST_CASE("kernels are normalised: ∫ W dV = 1") {
 }
 
 TEST_CASE("second moment ∫ r^2 W dV") {
-  // M4 in 1D has variance h^2/3, written out here: 2 sigma [∫0^1 q^2(1 - 3q^2/2 + 3q^3/4)
-  // + ∫1^2 q^2 (2-q)^3/4] = 2 (2/3) (1/5 - 1/4 ... ) evaluated by monomials below.
+  // M4 in 1D has variance h^2/3: 2 sigma [∫0^1 q^2 (1 - 3q^2/2 + 3q^3/4) dq
+  // + ∫1^2 q^2 (2-q)^3/4 dq], evaluated here monomial by monomial.
   {
     const double piece1 = 1.0 / 3.0 - 1.5 / 5.0 + 0.75 / 6.0;  // ∫0^1 q^2 - 3/2 q^4 + 3/4 q^5
     // ∫1^2 q^2 (8 - 12q + 6q^2 - q^3)/4 dq
