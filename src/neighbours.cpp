@@ -36,10 +36,10 @@ double separation_sq(const Box<D>& box, const double* xa, const double* xb) {
 // The pair criterion |r_ab| < support * max(h_a, h_b) + skin, the one definition both the
 // tree and the brute force use.
 template <int D>
-bool is_pair(const Box<D>& box, std::span<const double> x, std::span<const double> h,
-             std::size_t a, std::size_t b, double support, double skin) {
-  const double range = support * std::max(h[a], h[b]) + skin;
-  return separation_sq<D>(box, &x[a * D], &x[b * D]) < range * range;
+inline bool is_pair(const Box<D>& box, const double* xa, const double* xb, double ha, double hb,
+                    double support, double skin) {
+  const double range = support * std::max(ha, hb) + skin;
+  return separation_sq<D>(box, xa, xb) < range * range;
 }
 
 template <int D>
@@ -114,6 +114,11 @@ struct NeighbourList<D>::Tree {
 
   WrappedCloud<D> cloud;          // heap-stable: the index keeps a reference to it
   std::unique_ptr<Index> index;   // constructed at the first non-empty build, then rebuilt
+  // Tree order: tree_order[p] is the particle at position p of the tree's point array.
+  // After the build the points are stored in that order (leaves contiguous in memory).
+  std::vector<std::uint32_t> tree_order;
+  std::vector<double> scratch;              // wrapped points in particle order, then reused
+  std::vector<double> x_sorted, h_sorted;   // the given x and h in tree order (exact filter)
   std::vector<std::size_t> counts;                          // neighbours per particle
   std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
   std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread, reused
@@ -178,16 +183,37 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           D, tree.cloud, nanoflann::KDTreeSingleIndexAdaptorParams(Tree::kLeafSize));
     else
       tree.index->buildIndex();
+    // Store the points in the tree's order and make its index map the identity: the nodes
+    // keep ranges [left, right) into that map, so they stay valid, and a leaf's points are
+    // now contiguous. (Uses nanoflann 1.4's public vAcc; queries then return positions.)
+    auto& order = tree.index->vAcc;
+    tree.tree_order.assign(order.begin(), order.end());
+    tree.scratch.resize(n * D);
+    tree.x_sorted.resize(n * D);
+    tree.h_sorted.resize(n);
+    tree.cloud.points.swap(tree.scratch);  // scratch: particle order
+#pragma omp parallel for if (n >= kParallelSkinMin)
+    for (std::size_t p = 0; p < n; ++p) {
+      const std::size_t a = tree.tree_order[p];
+      for (int d = 0; d < D; ++d) {
+        tree.cloud.points[p * D + d] = tree.scratch[a * D + d];
+        tree.x_sorted[p * D + d] = x[a * D + d];
+      }
+      tree.h_sorted[p] = h[a];
+      order[p] = static_cast<std::uint32_t>(p);
+    }
   }
   const auto t1 = clock::now();
   const std::clock_t c1 = std::clock();
 
-  // Queries in the tree's own point order (neighbouring queries visit the same leaves, which
+  // Queries in the tree's point order (neighbouring queries visit the same leaves, which
   // stay in cache); each thread takes one contiguous block of that order. A particle's list
   // depends on nothing but the particle, so the CSR is the same for any thread count.
   tree.counts.assign(n, 0);
   tree.local_start.resize(n);
-  const std::uint32_t* query_order = n > 0 ? tree.index->vAcc.data() : nullptr;
+  const std::uint32_t* query_order = tree.tree_order.data();
+  const double* xs = tree.x_sorted.data();
+  const double* hs = tree.h_sorted.data();
   offsets_.assign(n + 1, 0);
   // Below a thousand particles a parallel region costs more than it saves.
   const int max_threads = n < kParallelBuildMin ? 1 : std::max(1, omp_get_max_threads());
@@ -213,7 +239,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       // Shifts per periodic dimension: a query ball crossing the lo face must also look
       // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
       // means at most one of the two per dimension, so at most 2^D query images.
-      const double* q = &tree.cloud.points[a * D];
+      const double* q = &tree.cloud.points[position * D];
       double shift[D];
       int n_shifted = 0;
       int shifted_dim[D];
@@ -232,11 +258,16 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           if (mask & (1 << k)) image[shifted_dim[k]] += shift[shifted_dim[k]];
         append_points_within(*index, image, radius, candidates);
       }
-      std::sort(candidates.begin(), candidates.end());
-      candidates.erase(std::unique(candidates.begin(), candidates.end()), candidates.end());
+      // Candidates are tree positions c: exact filter on the given (unwrapped) positions,
+      // then back to particle indices, sorted. L > 2 radius: no particle is found twice,
+      // but unique() costs nothing and guards the CSR.
       const std::size_t before = out.size();
-      for (std::uint32_t b : candidates)
-        if (b != a && is_pair<D>(box, x, h, a, b, support, skin)) out.push_back(b);
+      for (std::uint32_t c : candidates)
+        if (c != position && is_pair<D>(box, &xs[position * D], &xs[std::size_t(c) * D],
+                                        hs[position], hs[c], support, skin))
+          out.push_back(query_order[c]);
+      std::sort(out.begin() + before, out.end());
+      out.erase(std::unique(out.begin() + before, out.end()), out.end());
       tree.local_start[a] = before;
       tree.counts[a] = out.size() - before;
     }
@@ -315,7 +346,7 @@ std::vector<std::vector<std::uint32_t>> brute_force_neighbours(const Box<D>& box
   std::vector<std::vector<std::uint32_t>> lists(n);
   for (std::size_t a = 0; a < n; ++a)
     for (std::size_t b = 0; b < n; ++b)
-      if (b != a && is_pair<D>(box, x, h, a, b, support, skin))
+      if (b != a && is_pair<D>(box, &x[a * D], &x[b * D], h[a], h[b], support, skin))
         lists[a].push_back(static_cast<std::uint32_t>(b));
   return lists;
 }
