@@ -85,9 +85,9 @@ std::string fmt_double(double x) {
   if (std::isnan(x)) return "nan";
   if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", x);
-  std::string s = buf;
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  const auto end = std::to_chars(buf, buf + sizeof buf, x).ptr;  // shortest exact round trip
+  std::string s(buf, end);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
   return s;
 }
 
@@ -149,15 +149,7 @@ std::string repr(const toml::node& node) {
     }
     return out + " }";
   }
-  if (auto f = node.as_floating_point()) {
-    const double x = f->get();
-    if (!std::isfinite(x)) return fmt_double(x);
-    char buf[40];
-    const auto end = std::to_chars(buf, buf + sizeof buf, x).ptr;  // shortest round trip
-    std::string out(buf, end);
-    if (out.find_first_of(".e") == std::string::npos) out += ".0";
-    return out;
-  }
+  if (auto f = node.as_floating_point()) return fmt_double(f->get());
   std::ostringstream os;
   node.visit([&](const auto& v) { os << v; });
   return os.str();

@@ -365,7 +365,7 @@ TEST_CASE("case: resolved_toml re-parses to the same configuration") {
     const std::string resolved = a.resolved_toml();
     const CaseConfig b = parse_case(resolved, sources[i]);
     CAPTURE(resolved);
-    // The resolved text prints every field with 17 digits, so equal texts mean equal
+    // The resolved text prints every field exactly (shortest round-trip form), so equal texts mean equal
     // fields; the spot checks guard against a field the text would leave out.
     CHECK(b.resolved_toml() == resolved);
     CHECK(b.scene.counts == a.scene.counts);
