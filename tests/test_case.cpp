@@ -180,7 +180,7 @@ const std::vector<BadInput> kBadInputs = {
 
 }  // namespace
 
-TEST_CASE("case: each bad input gives one message naming file:line, key, value and the rule") {
+TEST_CASE("case: each bad input gives one message naming file:line and key and value and the rule") {
   for (const auto& bad : kBadInputs) {
     SUBCASE((bad.key + " = " + bad.value).c_str()) {
       const std::string msg = error_of(bad.text);
@@ -295,7 +295,7 @@ TEST_CASE("case: defaults of a minimal file and derived quantities") {
   }
 }
 
-TEST_CASE("case: overrides apply and are validated, naming --set") {
+TEST_CASE("case: overrides apply and are validated and name --set") {
   SUBCASE("numbers, bare words and new sub-tables") {
     const CaseConfig c =
         parse_case(kBase, "x.toml",

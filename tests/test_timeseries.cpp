@@ -60,7 +60,7 @@ TimeSeriesRow row_at(double t) {
 
 }  // namespace
 
-TEST_CASE("timeseries: header, exact values, and rows on disk after each append") {
+TEST_CASE("timeseries: header and exact values and rows on disk after each append") {
   Scratch s;
   const std::string path = (s.dir / "series.csv").string();
   TimeSeriesWriter w(path, {"dt", "steps"});
