@@ -1,0 +1,228 @@
+// Linear dispersion analysis (METHOD.md §4, docs/dispersion.md): lattice theory (★),
+// its continuum limit, and the Bloch-projected Jacobian of the actual SPM right-hand side.
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <vector>
+
+#include "spmode/dispersion.hpp"
+
+using namespace spmode;
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+
+DispersionSetup setup_for(int dim, double xi, double beta, double angle,
+                          KernelKind kernel = KernelKind::cubic, double hfact = 1.2) {
+  DispersionSetup s;
+  s.dim = dim;
+  s.physics.kernel = kernel;
+  s.physics.hfact = hfact;
+  s.physics.xi = xi;
+  s.beta = beta;
+  s.b_direction = Eigen::Vector3d(std::cos(angle), std::sin(angle), 0.0);
+  return s;
+}
+
+Eigen::Vector3d kx(double kdx) { return {kdx, 0.0, 0.0}; }
+
+double slow_omega2(const DispersionSetup& s, double kdx) {
+  return lattice_dispersion(s, kx(kdx))[WaveBranch::slow].omega2;
+}
+
+}  // namespace
+
+TEST_CASE("dispersion: theory (★) equals the linearised SPM RHS on 1D and 2D lattices") {
+  // Tolerance: |Δω²| ≤ 1e-8 max_b |ω²_b| at each k. The Jacobian comes from 4th-order
+  // central differences (step 1e-4 of each block's scale): truncation ~1e-16, round-off
+  // ~1e-16/1e-4 relative to the matrix scale; measured worst ~3e-9 of the smallest
+  // branch, ~1e-10 of the scale. A wrong sign or factor in any term of (★) (or a branch
+  // mixed up) is O(1).
+  for (int dim : {1, 2})
+    for (double xi : {0.0, 0.5, 1.0})
+      for (double angle : {0.0, 0.6}) {
+        CAPTURE(dim);
+        CAPTURE(xi);
+        CAPTURE(angle);
+        const DispersionSetup s = setup_for(dim, xi, 0.1, angle);
+        LinearisationOptions o;
+        o.nk = dim == 1 ? 8 : 4;
+        const std::vector<DispersionPoint> jac = linearised_dispersion(s, o);
+        REQUIRE(jac.size() == static_cast<std::size_t>(o.nk));
+        for (const DispersionPoint& p : jac) {
+          const DispersionPoint t = lattice_dispersion(s, p.k);
+          double scale = 0.0;
+          for (const WaveMode& m : t.modes) scale = std::max(scale, std::abs(m.omega2));
+          for (int b = 0; b < 3; ++b) {
+            CAPTURE(p.k.x());
+            CAPTURE(b);
+            CHECK(std::abs(p.modes[b].omega2 - t.modes[b].omega2) <= 1e-8 * scale);
+            CHECK(p.modes[b].branch == t.modes[b].branch);
+          }
+        }
+      }
+}
+
+TEST_CASE("dispersion: the out-of-lattice (Alfvén) branch of 1.5D/2.5D is ideal MHD with k -> -g") {
+  // Positions live in dim dimensions, so H has no out-of-lattice block and the z-polarised
+  // branch is ω² = (B0·g)²/ρ0 exactly (round-off tolerance 1e-12).
+  for (int dim : {1, 2}) {
+    const DispersionSetup s = setup_for(dim, 1.0, 0.1, 0.6);
+    const Medium md = medium_for(s);
+    for (double kdx : {0.4, 1.3, 2.9}) {
+      const LatticeSums sums = lattice_sums(dim, s.physics.kernel, md.h, s.dx, md.mass, md.rho0, kx(kdx));
+      const double expected = std::pow(md.b0.dot(sums.g), 2) / md.rho0;
+      CHECK(lattice_dispersion(s, kx(kdx))[WaveBranch::alfven].omega2 ==
+            doctest::Approx(expected).epsilon(1e-12));
+    }
+  }
+}
+
+TEST_CASE("dispersion: xi = 1/2 makes the slow wave along B exactly hydrodynamic") {
+  // METHOD.md §4: ω² = c²(2A − S²) + (2ξ − 1) v_A² (A − S²); at ξ = ½ the magnetic term
+  // cancels identically. Tolerance 1e-12: round-off of (P0 + B²/2) − B²/2 with B² = 20 P0.
+  for (int dim : {1, 2, 3})
+    for (KernelKind kernel : {KernelKind::cubic, KernelKind::quintic, KernelKind::gaussian}) {
+      const DispersionSetup mhd = setup_for(dim, 0.5, 0.1, 0.0, kernel);
+      const DispersionSetup hydro = setup_for(dim, 0.5, std::numeric_limits<double>::infinity(), 0.0, kernel);
+      for (int m = 1; m <= 16; ++m) {
+        const double kdx = pi * m / 16;
+        // With B0 = 0 the sound wave is the fast branch (v_A = 0 < c).
+        CHECK(slow_omega2(mhd, kdx) ==
+              doctest::Approx(lattice_dispersion(hydro, kx(kdx))[WaveBranch::fast].omega2).epsilon(1e-12));
+      }
+    }
+  // The same through the actual RHS: tolerance 1e-8, as for theory vs Jacobian.
+  LinearisationOptions o;
+  o.nk = 4;
+  const auto mhd = linearised_dispersion(setup_for(1, 0.5, 0.1, 0.0), o);
+  const auto hydro = linearised_dispersion(setup_for(1, 0.5, std::numeric_limits<double>::infinity(), 0.0), o);
+  for (int m = 0; m < o.nk; ++m)
+    CHECK(mhd[m][WaveBranch::slow].omega2 == doctest::Approx(hydro[m][WaveBranch::fast].omega2).epsilon(1e-8));
+}
+
+TEST_CASE("dispersion: xi = 1, beta = 0.1, M4 h = 1.2 dx: slow wave along B too fast, peaked inside the zone") {
+  const DispersionSetup s = setup_for(1, 1.0, 0.1, 0.0);
+  const int nk = 64;
+  double vmax = 0.0;
+  int imax = -1;
+  for (int m = 1; m <= nk; ++m) {
+    const DispersionPoint p = lattice_dispersion(s, kx(pi * m / nk));
+    const double v = p.phase_velocity(WaveBranch::slow);
+    CAPTURE(m);
+    CHECK(v > 1.0);  // exceeds c_s at every k (the spurious repulsion of ξ > ½)
+    if (v > vmax) {
+      vmax = v;
+      imax = m;
+    }
+  }
+  // Maximum at a finite k strictly inside (0, π]: neither the first nor the last sample,
+  // and clearly above both ends.
+  CHECK(imax > 1);
+  CHECK(imax < nk);
+  CHECK(vmax > 1.2 * lattice_dispersion(s, kx(pi)).phase_velocity(WaveBranch::slow));
+  CHECK(vmax > 1.2 * lattice_dispersion(s, kx(pi / nk)).phase_velocity(WaveBranch::slow));
+}
+
+TEST_CASE("dispersion: xi = 0, beta < 1 is unstable at k dx = pi; the boundary is xi = (1 - beta)/2") {
+  for (int dim : {1, 2, 3})
+    for (KernelKind kernel : {KernelKind::cubic, KernelKind::quintic}) {
+      for (double beta : {0.1, 0.5, 0.9}) {
+        CAPTURE(dim);
+        CAPTURE(beta);
+        const DispersionSetup s0 = setup_for(dim, 0.0, beta, 0.0, kernel);
+        const DispersionPoint p = lattice_dispersion(s0, kx(pi));
+        CHECK(p[WaveBranch::slow].omega2 < 0.0);
+        CHECK(p[WaveBranch::slow].omega.imag() > 0.0);  // growth rate √(−ω²)
+        CHECK(std::isnan(p.phase_velocity(WaveBranch::slow)));
+        // Bisect ξ ∈ [0, 1] for ω²_slow(π) = 0; 60 halvings reach ~1e-16, so the
+        // tolerance 1e-10 only allows round-off in ω² near its zero.
+        double lo = 0.0, hi = 1.0;
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          (slow_omega2(setup_for(dim, mid, beta, 0.0, kernel), pi) < 0.0 ? lo : hi) = mid;
+        }
+        CHECK(0.5 * (lo + hi) == doctest::Approx((1.0 - beta) / 2.0).epsilon(1e-10));
+      }
+    }
+}
+
+TEST_CASE("dispersion: Alfven and fast branches do not depend on xi (along and across B)") {
+  // Along B (angle 0) both transverse branches, across B (angle π/2) the compressive fast
+  // wave and the Alfvén wave; the Alfvén branch also at an oblique angle. Tolerance 1e-12
+  // (round-off); the ξ-dependent slow branch changes at O(1) over the same range.
+  for (int dim : {1, 2, 3})
+    for (double angle : {0.0, 0.6, pi / 2}) {
+      for (int m = 1; m <= 8; ++m) {
+        const double kdx = pi * m / 8;
+        const DispersionPoint a = lattice_dispersion(setup_for(dim, 0.0, 0.1, angle), kx(kdx));
+        const DispersionPoint b = lattice_dispersion(setup_for(dim, 1.0, 0.1, angle), kx(kdx));
+        CAPTURE(dim);
+        CAPTURE(angle);
+        CAPTURE(kdx);
+        CHECK(a[WaveBranch::alfven].omega2 ==
+              doctest::Approx(b[WaveBranch::alfven].omega2).epsilon(1e-12).scale(1e-12));
+        if (angle != 0.6)
+          CHECK(a[WaveBranch::fast].omega2 == doctest::Approx(b[WaveBranch::fast].omega2).epsilon(1e-12));
+        if (angle == 0.0) CHECK(std::abs(a[WaveBranch::slow].omega2 - b[WaveBranch::slow].omega2) > 1e-3);
+      }
+    }
+}
+
+TEST_CASE("dispersion: the lattice approaches the continuum formula as hfact grows") {
+  // E(hfact) = max over kΔ = π m/16, m = 1..8, and the three branches of
+  // |ω²_lattice − ω²_continuum| / (c k)². Lattice aliasing oscillates with hfact
+  // (M4/M6 alias ∝ Ŵ(2π/Δ − k), nearly zero at integer hfact), so E is not monotone over
+  // non-integer hfact (docs/dispersion.md); over hfact = 2, 3, 4 it must fall strictly,
+  // and by at least a factor 2 from 2 to 4 (measured: M4 4.3x-11x, M6 24x-53x).
+  for (KernelKind kernel : {KernelKind::cubic, KernelKind::quintic})
+    for (int dim : {1, 2})
+      for (double xi : {0.5, 1.0}) {
+        std::vector<double> err;
+        for (double hfact : {2.0, 3.0, 4.0}) {
+          const DispersionSetup s = setup_for(dim, xi, 0.1, 0.0, kernel, hfact);
+          double e = 0.0;
+          for (int m = 1; m <= 8; ++m) {
+            const double kdx = pi * m / 16;
+            const DispersionPoint lat = lattice_dispersion(s, kx(kdx)), con = continuum_dispersion(s, kx(kdx));
+            for (int b = 0; b < 3; ++b)
+              e = std::max(e, std::abs(lat.modes[b].omega2 - con.modes[b].omega2) / (kdx * kdx));
+          }
+          err.push_back(e);
+        }
+        CAPTURE(dim);
+        CAPTURE(xi);
+        CHECK(err[1] < err[0]);
+        CHECK(err[2] < err[1]);
+        CHECK(err[2] < 0.5 * err[0]);
+      }
+}
+
+TEST_CASE("dispersion: the lattice density includes the self term and sets rho0") {
+  // M4 1D, h = 1.2: ρ0 = (2/3)/1.2 [f(0) + 2 f(1/1.2) + 2 f(2/1.2)], f the M4 shape.
+  auto f = [](double q) { return 0.25 * std::pow(std::max(2.0 - q, 0.0), 3) - std::pow(std::max(1.0 - q, 0.0), 3); };
+  const double expected = (2.0 / 3.0) / 1.2 * (f(0.0) + 2.0 * f(1.0 / 1.2) + 2.0 * f(2.0 / 1.2));
+  CHECK(medium_for(setup_for(1, 0.5, 0.1, 0.0)).rho0 == doctest::Approx(expected).epsilon(1e-14));
+}
+
+TEST_CASE("dispersion: bad input gives one clear error") {
+  CHECK_THROWS_AS(medium_for(setup_for(4, 0.5, 0.1, 0.0)), std::invalid_argument);
+  CHECK_THROWS_AS(medium_for(setup_for(1, 0.5, -1.0, 0.0)), std::invalid_argument);
+  CHECK_THROWS_AS(lattice_dispersion(setup_for(1, 0.5, 0.1, 0.0), Eigen::Vector3d(0.0, 1.0, 0.0)),
+                  std::invalid_argument);  // k outside a 1D chain
+  DispersionSetup tilted = setup_for(2, 0.5, 0.1, 0.0);
+  tilted.b_direction = Eigen::Vector3d(1.0, 0.0, 1.0);
+  CHECK_THROWS_AS(linearised_dispersion(tilted, LinearisationOptions{}), std::invalid_argument);
+
+  const char* bad_flag[] = {"dispersion", "--kernel", "nope"};
+  CHECK(dispersion_command(3, const_cast<char**>(bad_flag)) != 0);
+  const char* bad_value[] = {"dispersion", "--hfact", "1.2x"};
+  CHECK(dispersion_command(3, const_cast<char**>(bad_value)) != 0);
+  const char* missing[] = {"dispersion", "--beta"};
+  CHECK(dispersion_command(2, const_cast<char**>(missing)) != 0);
+  const char* unknown[] = {"dispersion", "--frobnicate"};
+  CHECK(dispersion_command(2, const_cast<char**>(unknown)) != 0);
+}
