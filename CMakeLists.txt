@@ -38,13 +38,24 @@ target_link_libraries(spmode PRIVATE spmode_lib)
 if(SPMODE_BUILD_TESTS)
   find_package(doctest REQUIRED)
   include(CTest)
-  include(doctest)
   file(GLOB SPMODE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
   add_executable(spmode_tests ${SPMODE_TEST_SOURCES})
   target_link_libraries(spmode_tests PRIVATE spmode_lib doctest::doctest)
   target_compile_definitions(spmode_tests PRIVATE
     SPMODE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SPMODE_BINARY="$<TARGET_FILE:spmode>")
-  doctest_discover_tests(spmode_tests)
+  add_dependencies(spmode_tests spmode)
+  # One ctest test per room (tests/test_<room>.cpp), selected with doctest's source-file
+  # filter: robust to any characters in test-case names, and parallel across rooms.
+  foreach(src ${SPMODE_TEST_SOURCES})
+    get_filename_component(room ${src} NAME_WE)
+    if(room STREQUAL "main")
+      continue()
+    endif()
+    add_test(NAME ${room} COMMAND spmode_tests --source-file=*/${room}.cpp --no-intro)
+    # doctest exits 0 when a filter matches nothing: fail a room that ran no test.
+    set_tests_properties(${room} PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 \\|"
+                         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  endforeach()
 endif()
 
 if(SPMODE_BUILD_BENCH)
