@@ -50,6 +50,7 @@ class OscillatorRhs final : public RightHandSide {
         ydot[b + 3 * i + k] = nonlinear_ ? -lambda_ * B * y[b + 3 * i + (k + 1) % 3] : -lambda_ * B;
       }
     }
+    if (nan_from_eval > 0 && evals >= nan_from_eval) ydot[v] = std::nan("");
     return 0;
   }
   double courant_dt() const override { return courant; }
@@ -97,6 +98,7 @@ class OscillatorRhs final : public RightHandSide {
 
   long evals = 0;
   long fail_at_eval = 0;  // > 0: evaluation number that fails
+  long nan_from_eval = 0;  // > 0: from this evaluation on, dv_x/dt of particle 0 is NaN
   bool fail_persistently = false;
   int fail_code = -1;
   double courant = 1e30;
@@ -329,7 +331,7 @@ TEST_CASE("advance_to in pieces equals one call") {
     cv.method = Method::cvode;
     for (const auto& o : {erk_options(1e-8), cv}) {
       const double d = max_abs_diff(pieces(o, 1), pieces(o, 10));
-      INFO(method_name(o.method) << " one call vs 10 pieces differ by " << d);
+      INFO(std::string(method_name(o.method)) << " one call vs 10 pieces differ by " << d);
       CHECK(d < 1e-5);
     }
   }
@@ -460,7 +462,7 @@ TEST_CASE("RHS failures become IntegrationError with the RHS message") {
       OscillatorRhs rhs(2);
       rhs.fail_at_eval = 20;
       rhs.fail_code = 1;
-      INFO(method_name(o.method));
+      INFO(std::string(method_name(o.method)));
       const auto y = run(o, rhs, 2.0);
       CHECK(max_abs_diff(y, rhs.exact(2.0, rhs.initial_state())) < 1e-3);  // loosest method: leapfrog dt = 0.01
     }
@@ -507,5 +509,26 @@ TEST_CASE("bad options and too much work") {
     CHECK_THROWS_WITH_AS(integ->advance_to(10.0, y, t), doctest::Contains("TOO_MUCH_WORK"),
                          IntegrationError);
     CHECK_THROWS_AS(integ->advance_to(t - 1.0, y, t), std::invalid_argument);
+  }
+}
+
+TEST_CASE("a non-finite state is an IntegrationError naming block and particle") {
+  // Leapfrog does not look at the values, so the final state check must catch it; ERK's
+  // error norm becomes NaN and ARKODE gives up on the step.
+  for (const auto& o : {fixed_options(Method::leapfrog, 0.01), erk_options(1e-6)}) {
+    OscillatorRhs rhs(2);
+    rhs.nan_from_eval = 10;
+    std::vector<double> y = rhs.initial_state();
+    double t = 0.0;
+    auto integ = make_integrator(o, rhs, t, y);
+    INFO(integ->name());
+    try {
+      integ->advance_to(1.0, y, t);
+      FAIL("no IntegrationError");
+    } catch (const IntegrationError& e) {
+      if (o.method == Method::leapfrog)
+        CHECK(std::string(e.what()).find("component 0 of particle 0") != std::string::npos);
+      CHECK(e.t <= 1.0);
+    }
   }
 }

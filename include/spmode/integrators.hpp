@@ -3,6 +3,22 @@
 // kick-drift-kick leapfrog). The integrator only sees y' = f(t, y) through
 // RightHandSide; it knows nothing of what the blocks mean, except that the leapfrog
 // pairs the position block with the first `dim` components of the velocity block.
+//
+// How IntegratorOptions are used:
+//   erk      table, rtol + per-block atol (ERKStepSVtolerances); cfl > 0 caps every step
+//            at cfl * courant_dt() of the last RHS evaluation (stability function; the
+//            first step after a (re)start is capped with one extra evaluation);
+//            fixed_dt > 0: fixed steps, no error control (the last one clipped to t_out).
+//            SUNDIALS 6.4 mis-treats tables with c_s = 1 that are not FSAL
+//            (llnl/sundials#311); such tables get an exact FSAL stage appended.
+//   cvode    Adams + fixed-point iteration; bdf: BDF + Newton/SPGMR (matrix-free, DQ Jv,
+//            no preconditioner). rtol/atol as above; cfl and fixed_dt are not used.
+//   leapfrog dt = fixed_dt, or cfl * courant_dt() after every evaluation; rtol/atol unused.
+//   all      max_steps per advance_to call (as SUNDIALS' mxstep); min_dt relative to
+//            max(|t|, |t_out|): a smaller step (other than the one that lands on t_out)
+//            is a blow-up. Positive RHS returns are retried with a smaller step (ERK:
+//            x0.25 restarts, leapfrog: halving, CVODE: its own retry); a negative return
+//            ends the integration with IntegrationError.
 #include <functional>
 #include <memory>
 #include <stdexcept>
