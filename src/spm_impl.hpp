@@ -25,19 +25,21 @@ namespace spmode::spm_detail {
 inline double sq(double x) { return x * x; }
 
 // Everything the pair loops read about a neighbour b, packed in two cache lines.
+// dW/dr(r, h) = sigma h^-(D+1) f'(r/h) is evaluated as f'(r hinv) times a per-particle
+// factor, so no division by h happens per pair.
 struct alignas(64) ParticleData {
   // line 1: what the density and pressure parts read
   double x[3];    // position wrapped into the box (first D used)
-  double h;       // smoothing length
-  double s;       // 1 / (Omega rho^2)
+  double hinv;    // 1 / h
+  double g;       // sigma h^-(D+1) / (Omega rho^2): dW/dr(h) / (Omega rho^2) = g f'(q)
   double p;       // isotropic part of -T: P + B^2/2
   double m;       // mass
-  double rho;     // density
-  // line 2: velocity, signal speed, field
+  double alpha_b; // resistivity strength of this particle
+  // line 2: velocity, signal speed, field, density
   double v[3];
   double cf;      // fast speed sqrt(c^2 + B^2/rho)
   double B[3];    // magnetic field (not B/rho)
-  double alpha_b; // resistivity strength of this particle
+  double rho;     // density
 };
 static_assert(sizeof(ParticleData) == 128);
 
@@ -60,6 +62,8 @@ class Spm final : public SpmRhs {
       length_[d] = box_.length(d);
       half_length_[d] = 0.5 * box_.length(d);
       periodic_[d] = box_.periodic[d];
+      period_[d] = periodic_[d] ? length_[d] : 0.0;
+      half_period_[d] = periodic_[d] ? half_length_[d] : std::numeric_limits<double>::infinity();
     }
     const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
     for (int d = 0; d < D; ++d)
@@ -119,19 +123,20 @@ class Spm final : public SpmRhs {
 
   // ---- per-pair geometry ---------------------------------------------------------
   // dx = x_a - x_b at its minimum image (both wrapped, so one shift suffices); returns r^2.
+  // Branch-free: open dimensions have period 0 and half-period infinity.
   double separation(const double* xa, const double* xb, double* dx) const {
     double r2 = 0.0;
     for (int d = 0; d < D; ++d) {
       double delta = xa[d] - xb[d];
-      if (periodic_[d]) {
-        if (delta > half_length_[d]) delta -= length_[d];
-        else if (delta < -half_length_[d]) delta += length_[d];
-      }
+      delta -= delta > half_period_[d] ? period_[d] : 0.0;
+      delta += delta < -half_period_[d] ? period_[d] : 0.0;
       dx[d] = delta;
       r2 += delta * delta;
     }
     return r2;
   }
+  // sigma h^-(D+1) = sigma hinv^(D+1)
+  static double dw_norm(double hinv) { return Kern::sigma * detail::ipow<D>(hinv) * hinv; }
 
   std::span<const std::uint32_t> neighbours(std::size_t a) const {
     if (brute_) return {brute_lists_[a].data(), brute_lists_[a].size()};
@@ -221,7 +226,6 @@ class Spm final : public SpmRhs {
         ok = ok && std::isfinite(P.v[k]);
       }
       P.m = masses_[a];
-      P.h = fields_.h[a];
       if (!ok) first_bad = std::min(first_bad, a);
     }
     if (first_bad < n_) {
@@ -232,18 +236,20 @@ class Spm final : public SpmRhs {
   }
 
   // rho_a = sum_b m_b W(r_ab, h_a), self term included; h fixed, Omega = 1.
+  // Branch-free over the listed neighbours: f(q) = 0 beyond the support.
   void density_fixed_h() {
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
-      const double h = A.h, r2max = sq(kSupport * h);
-      double rho = A.m * Kern::W(0.0, h);
+      const double hinv = 1.0 / fields_.h[a];
+      double sum = A.m * Kern::f(0.0);
       for (std::uint32_t b : neighbours(a)) {
         const ParticleData& B = pd_[b];
         double dx[D];
         const double r2 = separation(A.x, B.x, dx);
-        if (r2 < r2max) rho += B.m * Kern::W(std::sqrt(r2), h);
+        sum += B.m * Kern::f(std::sqrt(r2) * hinv);
       }
+      const double rho = Kern::sigma * detail::ipow<D>(hinv) * sum;  // W = sigma h^-D f(q)
       fields_.rho[a] = rho;
       fields_.omega[a] = 1.0;
     }
@@ -278,19 +284,20 @@ class Spm final : public SpmRhs {
       double rho = 0.0, dsum = 0.0;
       bool polished = false;
       for (it = 1; it <= max_it; ++it) {
-        const double r2max = sq(kSupport * h);
-        rho = A.m * Kern::W(0.0, h);
-        dsum = A.m * Kern::dWdh(0.0, h);
+        // rho = sigma h^-D sum m f(q),  sum m dW/dh = -sigma h^-(D+1) sum m [D f + q f']
+        const double hinv = 1.0 / h;
+        double sum_f = A.m * Kern::f(0.0), sum_g = A.m * D * Kern::f(0.0);
         for (std::uint32_t b : neighbours(a)) {
           const ParticleData& B = pd_[b];
           double dx[D];
-          const double r2 = separation(A.x, B.x, dx);
-          if (r2 < r2max) {
-            const double r = std::sqrt(r2);
-            rho += B.m * Kern::W(r, h);
-            dsum += B.m * Kern::dWdh(r, h);
-          }
+          const double q = std::sqrt(separation(A.x, B.x, dx)) * hinv;
+          const double fq = Kern::f(q);
+          sum_f += B.m * fq;
+          sum_g += B.m * (D * fq + q * Kern::df(q));
         }
+        const double norm = Kern::sigma * detail::ipow<D>(hinv);
+        rho = norm * sum_f;
+        dsum = -norm * hinv * sum_g;
         const double rho_target = m_eta * detail::ipow<D>(1.0 / h);
         const double f = rho - rho_target;
         const double fprime = dsum + D * rho_target / h;
@@ -361,7 +368,6 @@ class Spm final : public SpmRhs {
         return 1;
       }
       if (brute_) build_brute(x); else { list_.build(x, fields_.h); h_built_ = fields_.h; }
-      for (std::size_t a = 0; a < n_; ++a) pd_[a].h = fields_.h[a];
       ++counters_.h_rebuild_redos;
     }
   }
@@ -380,9 +386,9 @@ class Spm final : public SpmRhs {
     for (std::size_t a = 0; a < n_; ++a) {
       ParticleData& P = pd_[a];
       const double rho = fields_.rho[a];
-      P.h = fields_.h[a];
+      P.hinv = 1.0 / fields_.h[a];
       P.rho = rho;
-      P.s = 1.0 / (fields_.omega[a] * rho * rho);
+      P.g = dw_norm(P.hinv) / (fields_.omega[a] * rho * rho);
       double pressure, c2;
       if (adiabatic) {
         pressure = (gamma - 1.0) * rho * u[a];       // P = (gamma - 1) rho u
@@ -426,7 +432,7 @@ class Spm final : public SpmRhs {
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
-      const double r2max = sq(kSupport * A.h);
+      const double h = fields_.h[a], r2max = sq(kSupport * h);
       double g[D][3] = {};
       for (std::uint32_t b : neighbours(a)) {
         const ParticleData& B = pd_[b];
@@ -434,7 +440,7 @@ class Spm final : public SpmRhs {
         const double r2 = separation(A.x, B.x, dx);
         if (!(r2 < r2max) || r2 == 0.0) continue;
         const double r = std::sqrt(r2);
-        const double w = B.m * Kern::dWdr(r, A.h) / r;
+        const double w = B.m * Kern::dWdr(r, h) / r;
         for (int i = 0; i < D; ++i)
           for (int k = 0; k < 3; ++k) g[i][k] += (A.B[k] - B.B[k]) * dx[i] * w;
       }
@@ -442,8 +448,8 @@ class Spm final : public SpmRhs {
       for (int i = 0; i < D; ++i)
         for (int k = 0; k < 3; ++k) norm2 += g[i][k] * g[i][k];
       for (int k = 0; k < 3; ++k) b2 += A.B[k] * A.B[k];
-      const double grad = std::sqrt(norm2) * A.s * A.rho;  // 1/(Omega rho)
-      pd_[a].alpha_b = b2 > 0.0 ? std::min(alpha_max, A.h * grad / std::sqrt(b2)) : alpha_max;
+      const double grad = std::sqrt(norm2) / (fields_.omega[a] * A.rho);  // 1/(Omega rho)
+      pd_[a].alpha_b = b2 > 0.0 ? std::min(alpha_max, h * grad / std::sqrt(b2)) : alpha_max;
     }
   }
 
@@ -460,46 +466,57 @@ class Spm final : public SpmRhs {
     const bool b_form = physics_.induction == Induction::b;
     const bool visc = physics_.viscosity, resist = physics_.resistivity;
     const double alpha_v = physics_.alpha_visc, beta_v = physics_.beta_visc;
+    constexpr double support2 = kSupport * kSupport;
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
 
+    // Branch-free over the listed neighbours: f'(q) = 0 beyond the support, so pairs
+    // outside it add exact zeros (only vsig and the pair count test the support).
 #pragma omp parallel for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
-      double acc[3] = {0.0, 0.0, 0.0};      // dv_a/dt without the correction
-      double ind[3] = {0.0, 0.0, 0.0};      // sum m_b v_ab (B_a . grad W_a)
-      double res[3] = {0.0, 0.0, 0.0};      // resistive sum m_b K_ab B_ab
-      double corr = 0.0;                    // symmetric div B operator
-      double div = 0.0;                     // sum m_b (B_a - B_b) . grad W_a
-      double vgrad = 0.0;                   // sum m_b v_ab . grad W_a  (= Omega_a drho_a/dt)
-      double heat = 0.0;                    // dissipative heating
+      const double h_a = fields_.h[a];
+      const double s_a = 1.0 / (fields_.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
+      const double norm_a = dw_norm(A.hinv);                       // dW/dr(h_a) = norm_a f'(q_a)
+      double acc[3] = {0.0, 0.0, 0.0};  // dv_a/dt without the correction
+      double ind[3] = {0.0, 0.0, 0.0};  // sum m_b v_ab (B_a . grad W_a)
+      double res[3] = {0.0, 0.0, 0.0};  // resistive sum m_b K_ab B_ab
+      double corr = 0.0;                // symmetric div B / rho operator
+      double div = 0.0;                 // sum m_b (B_a - B_b) . grad W_a
+      double vgrad = 0.0;               // sum m_b v_ab . grad W_a  (= Omega_a drho_a/dt)
+      double heat = 0.0;                // dissipative heating
       double vsig = A.cf;
+      std::size_t inside_count = 0;
       for (std::uint32_t b : neighbours(a)) {
         const ParticleData& B = pd_[b];
         double dx[D];
         const double r2 = separation(A.x, B.x, dx);
-        if (!(r2 < sq(kSupport * std::max(A.h, B.h))) || r2 == 0.0) continue;
-        ++pairs;
-        const double r = std::sqrt(r2), rinv = 1.0 / r;
+        const double hinv_min = std::min(A.hinv, B.hinv);
+        const bool inside = r2 * (hinv_min * hinv_min) < support2;  // r < support max(h_a, h_b)
+        inside_count += inside;
+        const double r = std::sqrt(r2);
+        const double rinv = r2 > 0.0 ? 1.0 / r : 0.0;  // coincident particles: grad W(0) = 0
         double e[D];
         for (int d = 0; d < D; ++d) e[d] = dx[d] * rinv;
-        const double fa = B.m * Kern::dWdr(r, A.h);  // m_b dW/dr(h_a)
-        const double ga = fa * A.s;                   // m_b dW/dr(h_a) / (Omega_a rho_a^2)
-        const double gb = B.m * Kern::dWdr(r, B.h) * B.s;
+        const double dfa = Kern::df(r * A.hinv), dfb = Kern::df(r * B.hinv);
+        const double fa = B.m * norm_a * dfa;  // m_b dW/dr(h_a)
+        const double ga = fa * s_a;            // m_b dW/dr(h_a) / (Omega_a rho_a^2)
+        const double gb = B.m * B.g * dfb;     // m_b dW/dr(h_b) / (Omega_b rho_b^2)
         double vab[3];
         for (int k = 0; k < 3; ++k) vab[k] = A.v[k] - B.v[k];
         double vdote = 0.0;
         for (int d = 0; d < D; ++d) vdote += vab[d] * e[d];
         vgrad += vdote * fa;
-        vsig = std::max(vsig, std::max(A.cf, B.cf) + std::max(0.0, -vdote));
+        const double approach = std::max(0.0, -vdote);
+        const double vsig_ab = std::max(A.cf, B.cf) + approach;
+        vsig = inside ? std::max(vsig, vsig_ab) : vsig;
 
-        // isotropic stress -(P + B^2/2) I, plus viscous pressure q for approaching pairs
+        // isotropic stress -(P + B^2/2) I, plus the viscous pressure q of approaching pairs
         double pe = -(A.p * ga + B.p * gb);
         if constexpr (Diss) {
-          if (visc && vdote < 0.0) {
-            const double w = -vdote;
-            const double qa = 0.5 * A.rho * (alpha_v * A.cf + beta_v * w) * w;
-            const double qb = 0.5 * B.rho * (alpha_v * B.cf + beta_v * w) * w;
+          if (visc) {  // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
+            const double qa = 0.5 * A.rho * (alpha_v * A.cf + beta_v * approach) * approach;
+            const double qb = 0.5 * B.rho * (alpha_v * B.cf + beta_v * approach) * approach;
             pe -= qa * ga + qb * gb;
             heat += qa * ga * vdote;
           }
@@ -520,7 +537,8 @@ class Spm final : public SpmRhs {
           div += (bae - bbe) * fa;
           if constexpr (Diss) {
             if (resist) {
-              // K_ab = (1/2) alpha_ab v_sig,ab [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)] m_b
+              // K_ab = (1/2) alpha_ab v_sig,ab m_b [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)],
+              // alpha_ab = (alpha_a + alpha_b)/2, v_sig,ab = (c_f,a + c_f,b)/2
               const double kab = 0.125 * (A.alpha_b + B.alpha_b) * (A.cf + B.cf) * (ga + gb);
               double bab2 = 0.0;
               for (int k = 0; k < 3; ++k) {
@@ -533,31 +551,32 @@ class Spm final : public SpmRhs {
           }
         }
       }
+      pairs += inside_count;
 
       for (int d = 0; d < D; ++d) xdot[a * D + d] = A.v[d];
       const double xi_corr = Corr ? xi_[a] * corr : 0.0;
       for (int k = 0; k < 3; ++k) vdot[a * 3 + k] = acc[k] - xi_corr * A.B[k];
       if constexpr (Mag) {
-        const double inv_omega_rho = A.s * A.rho;  // 1 / (Omega rho)
+        const double inv_omega_rho = s_a * A.rho;  // 1 / (Omega rho)
         for (int k = 0; k < 3; ++k) {
           if (b_form)  // dB/dt = -1/(Omega rho) sum m_b [v_ab (B_a.gradW) - B_a (v_ab.gradW)]
             bdot[a * 3 + k] = -inv_omega_rho * (ind[k] - A.B[k] * vgrad) + A.rho * res[k];
           else         // d(B/rho)/dt = -1/(Omega rho^2) sum m_b v_ab (B_a.gradW)
-            bdot[a * 3 + k] = -A.s * ind[k] + res[k];
+            bdot[a * 3 + k] = -s_a * ind[k] + res[k];
         }
         const double divb = -inv_omega_rho * div;
         const double bmag = std::sqrt(A.B[0] * A.B[0] + A.B[1] * A.B[1] + A.B[2] * A.B[2]);
         fields_.divb[a] = divb;
-        fields_.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
+        fields_.divb_err[a] = bmag > 0.0 ? h_a * std::abs(divb) / bmag : 0.0;
       } else {
         for (int k = 0; k < 3; ++k) bdot[a * 3 + k] = 0.0;
         fields_.divb[a] = 0.0;
         fields_.divb_err[a] = 0.0;
       }
       // du/dt = P_a/(Omega_a rho_a^2) sum m_b v_ab . grad W_a + heating
-      if (energy) udot[a] = fields_.pressure[a] * A.s * vgrad + heat;
+      if (energy) udot[a] = fields_.pressure[a] * s_a * vgrad + heat;
       fields_.vsig[a] = vsig;
-      if (vsig > 0.0) min_dt = std::min(min_dt, A.h / vsig);
+      if (vsig > 0.0) min_dt = std::min(min_dt, h_a / vsig);
     }
     courant_dt_ = min_dt;
     counters_.force_pairs = pairs;
@@ -575,7 +594,7 @@ class Spm final : public SpmRhs {
   std::vector<std::vector<std::uint32_t>> brute_lists_;
   std::size_t brute_builds_ = 0;
   std::vector<double> h_built_;  // h at the last brute-force build
-  double length_[D], half_length_[D];
+  double length_[D], half_length_[D], period_[D], half_period_[D];
   bool periodic_[D];
   double hfact_pow_d_ = 1.0;
 

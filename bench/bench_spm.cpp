@@ -1,0 +1,237 @@
+// SPM right-hand side throughput: RHS evaluations per second and pair interactions per
+// second on 3D periodic cubic lattices (M4, hfact 1.2: ~58 neighbours inside 2h), hydro
+// only and full MHD with the correction, fixed and variable h, 1 and 2 threads; then the
+// cost of each option a scene may skip (B, correction, h iteration, energy equation,
+// dissipation), each measured against its skipped twin within the same run.
+//
+//   bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--no-skips]
+//
+// Each evaluation alternates between two states whose positions differ by ~1e-3 of the
+// spacing (inside the skin), so the list is reused and variable h takes realistic Newton
+// steps from the previous state's h. Reported time: the median over --reps evaluations.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "spmode/scheme.hpp"
+#include "spmode/schemes/spm.hpp"
+
+using namespace spmode;
+
+namespace {
+
+struct Config {
+  std::string name;
+  bool magnetic = false;       // B != 0
+  double xi = 0.0;
+  bool fixed_h = true;
+  EosKind eos = EosKind::isothermal;
+  bool dissipation = false;
+  double tiny_field = 0.0;     // > 0: B of this size, forcing the MHD loop with no physical effect
+};
+
+struct Result {
+  double seconds = 0.0;        // median wall time per evaluation
+  double cpu_seconds = 0.0;    // median process CPU time per evaluation (all threads)
+  double pairs = 0.0;          // force pairs per evaluation
+  double density_sums = 0.0;   // neighbour sums per particle in the density/h stage
+  std::size_t builds = 0;
+};
+
+struct Scene {
+  SchemeSetup setup;
+  std::vector<double> y0, y1;
+};
+
+Scene make_scene(int nside, const Config& c) {
+  Scene s;
+  s.setup.dim = 3;
+  for (int d = 0; d < 3; ++d) {
+    s.setup.box_min[d] = 0.0;
+    s.setup.box_max[d] = 1.0;
+    s.setup.periodic[d] = true;
+  }
+  PhysicsOptions& p = s.setup.physics;
+  p.kernel = KernelKind::cubic;
+  p.hfact = 1.2;
+  p.fixed_h = c.fixed_h;
+  p.xi = c.xi;
+  p.eos = c.eos;
+  p.cs = 1.0;
+  p.viscosity = p.resistivity = c.dissipation;
+  const std::size_t n = static_cast<std::size_t>(nside) * nside * nside;
+  const double dx = 1.0 / nside;
+  s.setup.masses.assign(n, dx * dx * dx);
+  s.setup.h0.assign(n, 1.2 * dx);
+  const StateLayout L = layout_for(s.setup);
+  s.y0.assign(L.size(), 0.0);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double* x = s.y0.data();
+  double* v = x + L.offset(Block::velocity);
+  double* b = x + L.offset(Block::magnetic);
+  for (std::size_t a = 0; a < n; ++a) {
+    const std::size_t i = a % nside, j = (a / nside) % nside, k = a / (nside * nside);
+    x[a * 3 + 0] = (i + 0.5 + 0.05 * u(rng)) * dx;  // slightly perturbed lattice
+    x[a * 3 + 1] = (j + 0.5 + 0.05 * u(rng)) * dx;
+    x[a * 3 + 2] = (k + 0.5 + 0.05 * u(rng)) * dx;
+    for (int q = 0; q < 3; ++q) v[a * 3 + q] = 0.01 * u(rng);
+    if (c.magnetic) {
+      b[a * 3 + 0] = 1.0;
+      b[a * 3 + 1] = 0.5 + 0.01 * u(rng);
+      b[a * 3 + 2] = 0.2;
+    } else if (c.tiny_field > 0.0) {
+      b[a * 3 + 0] = c.tiny_field;
+    }
+    if (L.has_energy) x[L.offset(Block::energy) + a] = 1.5;
+  }
+  s.y1 = s.y0;
+  for (std::size_t a = 0; a < n * 3; ++a) s.y1[a] += 1e-3 * dx * u(rng);
+  return s;
+}
+
+// Process CPU time: on a loaded machine the 1-thread CPU time is close to the undisturbed
+// wall time, while wall time also counts the time other processes held the core.
+double cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+Result run(int nside, const Config& c, int threads, int reps) {
+  omp_set_num_threads(threads);
+  Scene s = make_scene(nside, c);
+  auto rhs = make_spm(s.setup);
+  std::vector<double> ydot(s.y0.size());
+  auto eval = [&](const std::vector<double>& y) {
+    if (rhs->evaluate(0.0, y.data(), ydot.data()) != 0) {
+      std::fprintf(stderr, "bench_spm: evaluate failed: %s\n", rhs->last_error().c_str());
+      std::exit(1);
+    }
+  };
+  eval(s.y0);  // builds the list and converges h
+  eval(s.y1);
+  std::vector<double> times, cpu;
+  Result r;
+  for (int i = 0; i < reps; ++i) {
+    const double c0 = cpu_now();
+    const auto t0 = std::chrono::steady_clock::now();
+    eval(i % 2 ? s.y1 : s.y0);
+    const auto t1 = std::chrono::steady_clock::now();
+    cpu.push_back(cpu_now() - c0);
+    times.push_back(std::chrono::duration<double>(t1 - t0).count());
+    r.density_sums += static_cast<double>(rhs->counters().density_passes) / s.setup.masses.size();
+  }
+  std::sort(times.begin(), times.end());
+  std::sort(cpu.begin(), cpu.end());
+  r.seconds = times[times.size() / 2];
+  r.cpu_seconds = cpu[cpu.size() / 2];
+  r.pairs = static_cast<double>(rhs->counters().force_pairs);
+  r.density_sums /= reps;
+  r.builds = rhs->counters().neighbour_builds;
+  return r;
+}
+
+std::vector<int> parse_list(const char* s) {
+  std::vector<int> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(std::stoi(item));
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<int> sizes{32, 64}, thread_counts{1, 2};
+  int reps = 5;
+  bool skips = true;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--sizes") && i + 1 < argc) sizes = parse_list(argv[++i]);
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) thread_counts = parse_list(argv[++i]);
+    else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--no-skips")) skips = false;
+    else {
+      std::fprintf(stderr, "usage: bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--no-skips]\n");
+      return 2;
+    }
+  }
+  std::printf("# bench_spm: 3D periodic cubic lattice (5%% jitter), M4, hfact 1.2; omp_get_num_procs() = %d\n\n",
+              omp_get_num_procs());
+
+  const std::vector<Config> main_configs{
+      {"hydro, fixed h", false, 0.0, true, EosKind::isothermal, false, 0.0},
+      {"hydro, variable h", false, 0.0, false, EosKind::isothermal, false, 0.0},
+      {"MHD + correction, fixed h", true, 0.5, true, EosKind::isothermal, false, 0.0},
+      {"MHD + correction, variable h", true, 0.5, false, EosKind::isothermal, false, 0.0},
+  };
+  std::printf("| N | configuration | threads | wall ms / RHS | CPU ms / RHS | RHS / s (wall) | pairs / RHS | Mpairs / s (wall) | Mpairs / CPU s | density sums / particle |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  for (int nside : sizes) {
+    const int r = nside >= 64 ? std::max(3, reps / 2) : reps;
+    for (const Config& c : main_configs) {
+      double t1 = 0.0;
+      for (int th : thread_counts) {
+        const Result res = run(nside, c, th, r);
+        if (th == thread_counts.front()) t1 = res.seconds;
+        std::printf("| %d^3 | %s | %d | %.1f | %.1f | %.2f | %.3g | %.1f | %.1f | %.2f |%s\n", nside, c.name.c_str(), th,
+                    1e3 * res.seconds, 1e3 * res.cpu_seconds, 1.0 / res.seconds, res.pairs,
+                    1e-6 * res.pairs / res.seconds, 1e-6 * res.pairs / res.cpu_seconds, res.density_sums,
+                    th != thread_counts.front() ? (" speed-up " + std::to_string(t1 / res.seconds).substr(0, 4)).c_str() : "");
+        std::fflush(stdout);
+      }
+    }
+  }
+
+  if (!skips) return 0;
+  // Each skip against its twin that does the work: same particles, same threads.
+  struct Pair {
+    const char* what;
+    Config skipped, full;
+  };
+  const std::vector<Pair> pairs{
+      {"no magnetic work (B = 0 vs B = 1e-150)",
+       {"B = 0", false, 0.0, true, EosKind::isothermal, false, 0.0},
+       {"B tiny", false, 0.0, true, EosKind::isothermal, false, 1e-150}},
+      {"no correction sum (xi = 0 vs 0.5, MHD)",
+       {"xi 0", true, 0.0, true, EosKind::isothermal, false, 0.0},
+       {"xi 0.5", true, 0.5, true, EosKind::isothermal, false, 0.0}},
+      {"no h iteration (fixed vs variable h, hydro)",
+       {"fixed", false, 0.0, true, EosKind::isothermal, false, 0.0},
+       {"variable", false, 0.0, false, EosKind::isothermal, false, 0.0}},
+      {"no energy equation (isothermal vs adiabatic, hydro)",
+       {"iso", false, 0.0, true, EosKind::isothermal, false, 0.0},
+       {"adiabatic", false, 0.0, true, EosKind::adiabatic, false, 0.0}},
+      {"no dissipation (off vs viscosity + resistivity, MHD)",
+       {"off", true, 0.5, true, EosKind::isothermal, false, 0.0},
+       {"on", true, 0.5, true, EosKind::isothermal, true, 0.0}},
+  };
+  const int nside = sizes.front();
+  std::printf("\n## Skips (N = %d^3)\n\n| skip | threads | wall ms skipped | wall ms with the work | CPU ms skipped | CPU ms with the work | cost of the work (CPU) | (wall) |\n|---|---|---|---|---|---|---|---|\n", nside);
+  for (const Pair& p : pairs)
+    for (int th : thread_counts) {
+      // interleave to share the machine's noise: skipped, full, skipped, full; best of each
+      double ts = 1e300, tf = 1e300, cs = 1e300, cf = 1e300;
+      for (int k = 0; k < 2; ++k) {
+        const Result a = run(nside, p.skipped, th, reps), b = run(nside, p.full, th, reps);
+        ts = std::min(ts, a.seconds);
+        cs = std::min(cs, a.cpu_seconds);
+        tf = std::min(tf, b.seconds);
+        cf = std::min(cf, b.cpu_seconds);
+      }
+      std::printf("| %s | %d | %.1f | %.1f | %.1f | %.1f | %+.0f%% | %+.0f%% |\n", p.what, th, 1e3 * ts, 1e3 * tf,
+                  1e3 * cs, 1e3 * cf, 100.0 * (cf / cs - 1.0), 100.0 * (tf / ts - 1.0));
+      std::fflush(stdout);
+    }
+  return 0;
+}
