@@ -10,11 +10,11 @@
 // by the RHS is not used: the drift uses the velocity block, as a symplectic KDK must.
 //
 // Restart: the cached derivative is the one evaluated at the PREDICTED state. A fresh
-// integrator built from a saved (t, y) re-evaluates f at the corrected state
-// (x1, v1, B1, u1): bit-identical when f depends on the state only through x (pure
-// force fields), otherwise different by O(dt^2) in f, i.e. O(dt^3) per restart, the
-// order of the local error. Within one integrator, advance_to in pieces is
-// bit-identical to one call (the cache is kept while the caller leaves y untouched).
+// integrator built from a saved (t, y) alone re-evaluates f at the corrected state
+// (x1, v1, B1, u1): different by O(dt^2) in f, i.e. O(dt^3) per restart. restart_data()
+// and resume() carry the cache (snapshots store it in /Restart/Derivative), so a resumed
+// run is bit-identical to one that was not stopped. Within one integrator, advance_to in
+// pieces is bit-identical to one call (the cache is kept while the caller leaves y untouched).
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -94,6 +94,21 @@ class LeapfrogIntegrator final : public Integrator {
     last_y_ = y;
     last_t_ = t;
     stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  }
+
+  IntegratorRestart restart_data() const override {
+    if (!cache_valid_) return {};
+    return {f_, dt_cfl_};
+  }
+  void resume(const IntegratorRestart& data) override {
+    if (data.derivative.empty()) return;
+    if (data.derivative.size() != f_.size())
+      throw std::invalid_argument("leapfrog resume: derivative has " +
+                                  std::to_string(data.derivative.size()) + " values, the state " +
+                                  std::to_string(f_.size()));
+    f_ = data.derivative;
+    dt_cfl_ = data.courant_dt;
+    cache_valid_ = true;
   }
 
   const IntegratorStats& stats() const override { return stats_; }

@@ -35,8 +35,9 @@ std::string position_of(const StateLayout& layout, const std::vector<double>& y,
 
 // Everything a snapshot needs from the current state (fields from an evaluate of it).
 Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSide& rhs,
-                       const std::vector<double>& y, double t, const IntegratorStats& stats,
+                       const std::vector<double>& y, double t, const Integrator& integrator,
                        int index) {
+  const IntegratorStats& stats = integrator.stats();
   const StateLayout& L = rhs.layout();
   const ParticleFields& f = rhs.fields();
   Snapshot s;
@@ -92,6 +93,9 @@ Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSi
   s.restart_time = t;
   s.restart_dt = stats.last_dt;
   s.restart_step = stats.steps;
+  IntegratorRestart restart = integrator.restart_data();
+  s.restart_derivative = std::move(restart.derivative);
+  s.restart_courant_dt = restart.courant_dt;
   return s;
 }
 
@@ -123,8 +127,10 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
 
+  IntegratorRestart resume;
   if (!options.restart_from.empty()) {
     Snapshot snap = read_snapshot(options.restart_from);
+    resume = {std::move(snap.restart_derivative), snap.restart_courant_dt};
     if (snap.solver_state.size() != L.size())
       throw std::runtime_error(options.restart_from + ": its state has " +
                                std::to_string(snap.solver_state.size()) +
@@ -145,6 +151,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   RunResult result;
   result.particles = L.n;
   auto integrator = make_integrator(config.integrator, *rhs, t, y);
+  integrator->resume(resume);
   result.integrator = integrator->name();
   ProgressReporter progress(t, config.scene.t_end, options.progress);
   integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
@@ -163,7 +170,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     }
     if (write_snapshot_file && config.output.snapshots) {
       const std::string path = snapshot_name(dir, index);
-      write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, integrator->stats(), index));
+      write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index));
       result.snapshots.push_back(path);
     }
     return diag;
@@ -186,8 +193,11 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       const std::string path = dir + "/last_good.h5";
       t = t_good;
       y = y_good;
-      if (rhs->evaluate(t, y.data(), ydot.data()) == 0)
-        write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, integrator->stats(), index - 1));
+      if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
+        Snapshot good = make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1);
+        good.restart_derivative.clear();  // the integrator's cache belongs to a later state
+        write_snapshot(path, good);
+      }
       throw RunError(why + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
     };
     try {

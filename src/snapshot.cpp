@@ -239,6 +239,18 @@ void write_file(const std::string& file_name, const Snapshot& s) {
       attribute(d, "StepCount", static_cast<long long>(s.restart_step));
       set.close("cannot close dataset /Restart/State");
     }
+    if (!s.restart_derivative.empty()) {
+      std::vector<hsize_t> dims{s.restart_derivative.size()};
+      Handle sp = space(dims);
+      Handle set(H5Dcreate2(restart.get(), "Derivative", H5T_IEEE_F64LE, sp.get(), H5P_DEFAULT,
+                            H5P_DEFAULT, H5P_DEFAULT),
+                 H5Dclose, "cannot create dataset /Restart/Derivative");
+      check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                     s.restart_derivative.data()),
+            "cannot write dataset /Restart/Derivative");
+      attribute(set.get(), "CourantDt", s.restart_courant_dt);
+      set.close("cannot close dataset /Restart/Derivative");
+    }
     restart.close("cannot close group /Restart");
   }
   check(H5Fflush(file.get(), H5F_SCOPE_LOCAL), "cannot flush the file");
@@ -446,6 +458,13 @@ Snapshot read_file(const std::string& path) {
       throw Failure("/Restart/State Dimension is not 1, 2 or 3");
     read_dataset(restart.get(), "/Restart", "State", H5T_NATIVE_DOUBLE, s.state_layout.size(), 1,
                  false, s.solver_state);
+    read_dataset(restart.get(), "/Restart", "Derivative", H5T_NATIVE_DOUBLE,
+                 s.state_layout.size(), 1, true, s.restart_derivative);
+    if (!s.restart_derivative.empty()) {
+      Handle dset(H5Dopen2(restart.get(), "Derivative", H5P_DEFAULT), H5Dclose,
+                  "cannot open dataset /Restart/Derivative");
+      s.restart_courant_dt = read_double(dset.get(), "/Restart/Derivative", "CourantDt");
+    }
   }
   file.close("cannot close the file");
   return s;

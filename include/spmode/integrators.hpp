@@ -53,6 +53,13 @@ struct IntegrationError : std::runtime_error {
 // Called after every accepted internal step: time reached, step size, total steps.
 using StepCallback = std::function<void(double t, double dt, long steps)>;
 
+// What an integrator needs beyond (t, y) to continue bit-identically after a restart:
+// the leapfrog's cached derivative (evaluated at its predicted state) and Courant step.
+struct IntegratorRestart {
+  std::vector<double> derivative;  // empty: nothing beyond (t, y) is needed
+  double courant_dt = 0.0;
+};
+
 class Integrator {
  public:
   virtual ~Integrator() = default;
@@ -65,6 +72,10 @@ class Integrator {
   virtual void advance_to(double t_out, std::vector<double>& y, double& t) = 0;
   virtual const IntegratorStats& stats() const = 0;
   virtual std::string name() const = 0;  // e.g. "erk:dormand_prince"
+  // Restart data of the state last returned by advance_to, and resuming from it (call
+  // resume right after construction with the (t0, y0) the data belongs to).
+  virtual IntegratorRestart restart_data() const { return {}; }
+  virtual void resume(const IntegratorRestart&) {}
   // Observe progress; the callback does not change the results (the steppers always run
   // in one-step mode internally).
   void set_step_callback(StepCallback callback) { step_callback_ = std::move(callback); }

@@ -18,6 +18,8 @@
 //   /Restart/State       the flat ODE state (state.hpp layout), attributes Time, Dimension,
 //                        NumParticles, HasEnergy, StepSize, StepCount; only when
 //                        solver_state is not empty
+//   /Restart/Derivative  the integrator's cached derivative (attribute CourantDt), when
+//                        restart_derivative is not empty
 #include <array>
 #include <cstdint>
 #include <map>
@@ -60,6 +62,10 @@ struct Snapshot {
   double restart_time = 0.0;   // time of solver_state (normally == time)
   double restart_dt = 0.0;     // last step size, 0 if unknown
   long restart_step = 0;       // steps taken so far
+  // The integrator's own restart data (IntegratorRestart: the leapfrog's cached
+  // derivative and Courant step); empty for integrators that need none.
+  std::vector<double> restart_derivative;  // /Restart/Derivative, size of solver_state
+  double restart_courant_dt = 0.0;
 
   std::size_t num_particles() const { return masses.size(); }
 };

@@ -1,0 +1,213 @@
+// Runs end to end: the spmode command, case validation at the command line, snapshots a
+// reader can open, restart equivalence, blow-up handling, and the physics of the Iwasaki
+// pulse (xi = 1/2 travels at c_s, xi = 1 too fast).
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "spmode/case.hpp"
+#include "spmode/pulse_analysis.hpp"
+#include "spmode/run.hpp"
+#include "spmode/snapshot.hpp"
+
+using namespace spmode;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path scratch(const std::string& name) {
+  fs::path p = fs::temp_directory_path() / ("spmode_test_run_" + name);
+  fs::remove_all(p);
+  return p;
+}
+
+struct Command {
+  int status;
+  std::string output;  // stdout and stderr
+};
+
+Command shell(const std::string& command) {
+  Command c{0, ""};
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  REQUIRE(pipe != nullptr);
+  char buffer[4096];
+  while (std::fgets(buffer, sizeof buffer, pipe)) c.output += buffer;
+  const int rc = pclose(pipe);
+  c.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return c;
+}
+
+// A small 1D standing slow wave along B (beta = 0.5): cheap enough for many runs.
+std::string wave_case(const std::string& method, const std::string& extra = "") {
+  return R"(
+[scene]
+dim = 1
+box_min = [0.0]
+box_max = [1.0]
+n = 32
+t_end = 0.4
+ic = "wave"
+[scene.wave]
+mode = "slow"
+kx_index = 2
+amplitude = 1e-3
+standing = true
+[physics]
+beta = 0.5
+xi = 0.5
+[integrator]
+method = ")" + method + "\"\n" + extra + R"(
+[output]
+count = 4
+)";
+}
+
+RunResult run_text(const std::string& text, const fs::path& dir, const std::string& restart = "") {
+  CaseConfig c = parse_case(text, "test.toml");
+  RunOptions o;
+  o.out_dir = dir.string();
+  o.restart_from = restart;
+  o.progress = false;
+  o.quiet = true;
+  return run_case(c, o);
+}
+
+double max_abs_difference(const std::vector<double>& a, const std::vector<double>& b) {
+  REQUIRE(a.size() == b.size());
+  double d = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("spmode run writes snapshots, the time series and the stats line") {
+  const fs::path dir = scratch("cli");
+  fs::create_directories(dir);
+  { std::ofstream(dir / "wave.toml") << wave_case("leapfrog"); }
+  const auto c = shell(std::string(SPMODE_BINARY) + " run " + (dir / "wave.toml").string() +
+                       " --out " + (dir / "out").string() + " --quiet");
+  INFO(c.output);
+  REQUIRE(c.status == 0);
+  CHECK(c.output.find("stats: particles=32 steps=") != std::string::npos);
+  for (int i = 0; i <= 4; ++i) CHECK(fs::exists(snapshot_name((dir / "out").string(), i)));
+  std::ifstream ts(dir / "out" / "timeseries.csv");
+  std::string header, line;
+  std::getline(ts, header);
+  CHECK(header.rfind("time,ekin,etherm,emag,etot,px,py,pz", 0) == 0);
+  int rows = 0;
+  while (std::getline(ts, line)) ++rows;
+  CHECK(rows == 5);
+  // The last snapshot is at t_end and stores the case and the solver statistics.
+  Snapshot s = read_snapshot(snapshot_name((dir / "out").string(), 4));
+  CHECK(s.time == doctest::Approx(0.4).epsilon(1e-14));
+  CHECK(s.case_toml.find("method = \"leapfrog\"") != std::string::npos);
+  CHECK(s.stats.at("steps") > 0);
+  CHECK(s.num_particles() == 32);
+}
+
+TEST_CASE("a bad case or override fails with one message and writes nothing") {
+  const fs::path dir = scratch("bad");
+  fs::create_directories(dir);
+  { std::ofstream(dir / "wave.toml") << wave_case("leapfrog"); }
+  const std::string base = std::string(SPMODE_BINARY) + " run " + (dir / "wave.toml").string() +
+                           " --out " + (dir / "out").string() + " --quiet";
+  const auto bad_value = shell(base + " --set physics.kernel=foo");
+  CHECK(bad_value.status != 0);
+  CHECK(bad_value.output.find("physics.kernel") != std::string::npos);
+  CHECK(bad_value.output.find("foo") != std::string::npos);
+  const auto bad_key = shell(base + " --set physics.colour=1");
+  CHECK(bad_key.status != 0);
+  CHECK(bad_key.output.find("physics.colour") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "out"));
+  { std::ofstream(dir / "typo.toml") << wave_case("leapfrog") << "[physics.extra]\n"; }
+  const auto typo = shell(std::string(SPMODE_BINARY) + " run " + (dir / "typo.toml").string() +
+                          " --out " + (dir / "out").string());
+  CHECK(typo.status != 0);
+  CHECK(typo.output.find("typo.toml:") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "out"));
+}
+
+TEST_CASE("a restarted leapfrog or fixed-step ERK run reaches the state of an uninterrupted one") {
+  // Both step sequences are a function of the state alone, output times are step
+  // boundaries, and the snapshot carries the leapfrog's cached derivative
+  // (/Restart/Derivative): the restart from snapshot 2 repeats the same arithmetic.
+  for (const std::string method : {"leapfrog", "erk"}) {
+    CAPTURE(method);
+    const std::string extra = method == "erk" ? "fixed_dt = 0.002\n" : "";
+    const std::string text = wave_case(method, extra);
+    const fs::path full = scratch("full_" + method), part = scratch("part_" + method);
+    const RunResult a = run_text(text, full);
+    const RunResult b = run_text(text, part, snapshot_name(full.string(), 2));
+    CHECK(b.t == a.t);
+    const double diff = max_abs_difference(a.y, b.y);
+    CHECK(diff == 0.0);
+  }
+  // Adaptive ERK forgets its step-size history at a restart: the restarted run is a
+  // different (equally valid) discretisation, so the states agree to the tolerance.
+  const std::string text = wave_case("erk", "rtol = 1e-8\n");
+  const fs::path full = scratch("full_adaptive"), part = scratch("part_adaptive");
+  const RunResult a = run_text(text, full);
+  const RunResult b = run_text(text, part, snapshot_name(full.string(), 2));
+  CHECK(max_abs_difference(a.y, b.y) < 1e-8);
+}
+
+TEST_CASE("an integrator failure stops the run with when and why and keeps the last good state") {
+  const fs::path dir = scratch("blowup");
+  // max_steps = 3 per output interval cannot reach the next output: ARKODE gives up.
+  const std::string text = wave_case("erk", "max_steps = 3\n");
+  try {
+    run_text(text, dir);
+    FAIL("the run should have failed");
+  } catch (const RunError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("integration failed") != std::string::npos);
+    CHECK(what.find("t = ") != std::string::npos);
+    REQUIRE(fs::exists(e.last_good));
+    Snapshot s = read_snapshot(e.last_good);
+    CHECK(s.time == 0.0);  // no output interval was completed
+    CHECK(s.num_particles() == 32);
+  }
+}
+
+TEST_CASE("a non-finite state is reported with the quantity, particle and position") {
+  StateLayout L{1, 4, false};
+  std::vector<double> y(L.size(), 0.0);
+  for (std::size_t a = 0; a < 4; ++a) y[a] = 0.25 * a;
+  CHECK_FALSE(find_non_finite(L, y).has_value());
+  y[L.offset(Block::magnetic) + 3 * 2 + 1] = std::nan("");
+  const auto msg = find_non_finite(L, y);
+  REQUIRE(msg.has_value());
+  CHECK(msg->find("magnetic field component 1") != std::string::npos);
+  CHECK(msg->find("particle 2") != std::string::npos);
+  CHECK(msg->find("(0.5)") != std::string::npos);
+}
+
+TEST_CASE("the Iwasaki pulse: xi = 1/2 travels at c_s, xi = 1 too fast (METHOD.md §2)") {
+  // 1D, beta = 0.1, M4 h = 1.2 dx, 200 particles to t = 0.3. d'Alembert: the peak sits at
+  // c_s t. Measured at this resolution: xi = 1/2 within 5% of c_s (SPH's own dispersion at
+  // k of the pulse, ~2.5%), xi = 1 at least 20% fast (the spurious B^2/2 pressure; ~1.3 c_s).
+  CaseConfig c = load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/pulse1d.toml",
+                           {"scene.n=200", "scene.t_end=0.3", "output.count=1"});
+  for (const double xi : {0.5, 1.0}) {
+    c.physics.xi = xi;
+    RunOptions o;
+    o.out_dir = scratch("pulse").string();
+    o.progress = false;
+    const RunResult r = run_case(c, o);
+    const std::size_t n = r.particles;
+    std::vector<double> x(n), vx(n);
+    for (std::size_t a = 0; a < n; ++a) x[a] = r.y[a], vx[a] = r.y[n + 3 * a];
+    const double width = 3 * 1.2 * c.scene.dx;
+    const auto m = measure_pulse(x, vx, r.t, 1.0, 0.01, width, -2, 2);
+    CAPTURE(xi);
+    CAPTURE(m.peak_speed);
+    if (xi == 0.5) CHECK(std::abs(m.peak_speed - 1.0) < 0.05);
+    else CHECK(m.peak_speed > 1.2);
+  }
+}
