@@ -1,6 +1,7 @@
 // The run driver (run.hpp): outputs at the case's times, blow-up handling, restart.
 #include "spmode/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -78,6 +79,21 @@ Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSi
   }
   s.ids.resize(n);
   for (std::size_t a = 0; a < n; ++a) s.ids[a] = a + 1;
+  // output.fields: the optional per-particle fields not asked for are left out (the
+  // required ones, coordinates, velocities, masses and ids, are always written).
+  if (!config.output.fields.empty()) {
+    auto wanted = [&](const char* name) {
+      return std::find(config.output.fields.begin(), config.output.fields.end(), name) !=
+             config.output.fields.end();
+    };
+    if (!wanted("smoothing_length")) s.smoothing_length.clear();
+    if (!wanted("density")) s.density.clear();
+    if (!wanted("magnetic_field")) s.magnetic_field.clear();
+    if (!wanted("pressure")) s.pressure.clear();
+    if (!wanted("divb")) s.divb.clear();
+    if (!wanted("divb_err")) s.divb_err.clear();
+    if (!wanted("internal_energy")) s.internal_energy.clear();
+  }
   s.case_toml = config.resolved_toml();
   s.stats = {{"steps", double(stats.steps)},
              {"rhs_evals", double(stats.rhs_evals)},

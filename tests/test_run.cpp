@@ -109,6 +109,19 @@ TEST_CASE("spmode run writes snapshots, the time series and the stats line") {
   CHECK(s.case_toml.find("method = \"leapfrog\"") != std::string::npos);
   CHECK(s.stats.at("steps") > 0);
   CHECK(s.num_particles() == 32);
+  CHECK(s.density.size() == 32);
+}
+
+TEST_CASE("output.fields leaves out the optional fields not asked for") {
+  const fs::path dir = scratch("fields");
+  std::string text = wave_case("leapfrog");
+  text += "fields = [\"density\"]\n";
+  run_text(text, dir);
+  Snapshot s = read_snapshot(snapshot_name(dir.string(), 4));
+  CHECK(s.density.size() == 32);
+  CHECK(s.coordinates.size() == 3 * 32);
+  CHECK(s.magnetic_field.empty());
+  CHECK(s.pressure.empty());
 }
 
 TEST_CASE("a bad case or override fails with one message and writes nothing") {
