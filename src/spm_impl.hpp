@@ -283,7 +283,7 @@ class Spm final : public SpmRhs {
       int it = 0;
       double rho = 0.0, dsum = 0.0;
       bool polished = false;
-      for (it = 1; it <= max_it; ++it) {
+      for (it = 1; it <= max_it || polished; ++it) {  // a polish sum may be the (max_it+1)-th
         // rho = sigma h^-D sum m f(q),  sum m dW/dh = -sigma h^-(D+1) sum m [D f + q f']
         const double hinv = 1.0 / h;
         double sum_f = A.m * Kern::f(0.0), sum_g = A.m * D * Kern::f(0.0);
@@ -321,7 +321,7 @@ class Spm final : public SpmRhs {
         if (!(h < h_limit)) { status = 3; break; }
         if (h > h_cover) { status = 4; break; }
       }
-      passes += static_cast<std::size_t>(std::min(it, max_it));
+      passes += static_cast<std::size_t>(std::min(it, max_it + 1));
       if (status == 0) {
         const double omega = 1.0 + h / (D * rho) * dsum;
         if (!(omega > 0.0 && std::isfinite(omega))) status = 2;
