@@ -146,6 +146,8 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   IntegratorRestart resume;
   if (!options.restart_from.empty()) {
     Snapshot snap = read_snapshot(options.restart_from);
+    if (!snap.stats.count("output_index") || snap.solver_state.empty())
+      throw std::runtime_error(options.restart_from + ": not a spmode snapshot with restart data");
     resume = {std::move(snap.restart_derivative), snap.restart_courant_dt};
     if (snap.solver_state.size() != L.size())
       throw std::runtime_error(options.restart_from + ": its state has " +
@@ -156,6 +158,13 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     index = static_cast<int>(snap.stats.at("output_index")) + 1;
   }
 
+  RunResult result;
+  result.particles = L.n;
+  auto integrator = make_integrator(config.integrator, *rhs, t, y);
+  integrator->resume(resume);
+  result.integrator = integrator->name();
+
+  // Files only once everything that validates the case (scene, scheme, integrator) passed.
   std::filesystem::create_directories(dir);
   std::unique_ptr<TimeSeriesWriter> series;
   if (config.output.timeseries)
@@ -164,11 +173,6 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
         options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate
                                      : TimeSeriesWriter::Mode::append);
 
-  RunResult result;
-  result.particles = L.n;
-  auto integrator = make_integrator(config.integrator, *rhs, t, y);
-  integrator->resume(resume);
-  result.integrator = integrator->name();
   ProgressReporter progress(t, config.scene.t_end, options.progress);
   integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
 

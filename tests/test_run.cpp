@@ -138,6 +138,11 @@ TEST_CASE("a bad case or override fails with one message and writes nothing") {
   CHECK(bad_key.status != 0);
   CHECK(bad_key.output.find("physics.colour") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "out"));
+  // A table name only the integrator can judge: still one message, still nothing written.
+  const auto bad_table = shell(base + " --set integrator.method=erk --set integrator.table=foo");
+  CHECK(bad_table.status != 0);
+  CHECK(bad_table.output.find("foo") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "out"));
   { std::ofstream(dir / "typo.toml") << wave_case("leapfrog") << "[physics.extra]\n"; }
   const auto typo = shell(std::string(SPMODE_BINARY) + " run " + (dir / "typo.toml").string() +
                           " --out " + (dir / "out").string());
