@@ -1,0 +1,308 @@
+// GSPM right-hand side (METHOD.md §3, docs/gspm.md): equilibrium, conservation, the
+// Riemann force at a velocity jump, the V^2 interpolation, options and errors, thread
+// determinism, and the linear analysis of the slow wave along B (dispersion.hpp).
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "spmode/dispersion.hpp"
+#include "spmode/riemann.hpp"
+#include "spmode/schemes/gspm.hpp"
+#include "test_spm_support.hpp"
+
+using namespace spmode;
+using namespace spm_test;
+
+namespace {
+
+PhysicsOptions gspm_physics(EosKind eos, int order, const char* interp, bool fixed_h = true, double xi = 0.5) {
+  PhysicsOptions p;
+  p.scheme = Scheme::gspm;
+  p.kernel = KernelKind::cubic;
+  p.hfact = 1.2;
+  p.fixed_h = fixed_h;
+  p.eos = eos;
+  p.cs = 1.0;
+  p.gamma = 5.0 / 3.0;
+  p.xi = xi;
+  p.gspm_order = order;
+  p.gspm_interpolation = interp;
+  return p;
+}
+
+// B/rho from a physical field with the scene's own summation density (one evaluation).
+void set_uniform_field(Scene& s, const std::array<double, 3>& B) {
+  auto rhs = make_gspm(s.setup);
+  evaluate(*rhs, s.y);
+  const auto rho = rhs->fields().rho;
+  double* b = s.block(Block::magnetic);
+  for (std::size_t a = 0; a < s.n(); ++a)
+    for (int k = 0; k < 3; ++k) b[a * 3 + k] = B[k] / rho[a];
+}
+
+void set_energy(Scene& s, double u0) {
+  if (!s.layout.has_energy) return;
+  double* u = s.block(Block::energy);
+  for (std::size_t a = 0; a < s.n(); ++a) u[a] = u0;
+}
+
+
+}  // namespace
+
+// 1. A uniform periodic lattice with uniform B and v is an equilibrium: every pair has its
+// mirror image and every pair Riemann problem is a uniform state (which returns itself).
+// Tolerance 1e-12 of (P + B^2)/(rho h), the size of a single pair term.
+TEST_CASE("GSPM: uniform lattice with uniform B and v gives a zero RHS") {
+  for (int dim = 1; dim <= 2; ++dim)
+    for (EosKind eos : {EosKind::isothermal, EosKind::adiabatic})
+      for (int order : {1, 2})
+        for (const char* interp : {"point", "linear", "cubic"})
+          for (bool fixed_h : {true, false}) {
+            CAPTURE(dim); CAPTURE(static_cast<int>(eos)); CAPTURE(order); CAPTURE(interp); CAPTURE(fixed_h);
+            Scene s = lattice(dim, dim == 1 ? 16 : 10, gspm_physics(eos, order, interp, fixed_h));
+            const std::array<double, 3> B{0.42, -0.56, 0.3};
+            set_energy(s, 1.3);
+            set_uniform_field(s, B);
+            double* v = s.block(Block::velocity);
+            for (std::size_t a = 0; a < s.n(); ++a) { v[a * 3] = 0.3; v[a * 3 + 1] = -0.2; v[a * 3 + 2] = 0.1; }
+            auto rhs = make_gspm(s.setup);
+            const auto f = evaluate(*rhs, s.y);
+            const auto& fl = rhs->fields();
+            const double scale = (fl.pressure[0] + 0.5) / (fl.rho[0] * fl.h[0]);
+            CHECK(max_abs(f.data() + s.layout.offset(Block::velocity), s.n() * 3) <= 1e-12 * scale);
+            CHECK(max_abs(f.data() + s.layout.offset(Block::magnetic), s.n() * 3) <= 1e-12 * scale);
+            if (s.layout.has_energy)
+              CHECK(max_abs(f.data() + s.layout.offset(Block::energy), s.n()) <= 1e-12 * scale);
+            CHECK(rhs->courant_dt() > 0.0);
+            CHECK(rhs->counters().riemann_solves > 0);
+          }
+}
+
+// 2. xi = 0: the pair force is antisymmetric (mirror-symmetric Riemann problem, symmetric
+// G_ab), so total momentum is conserved; with B = 0 the energy equation (p* v* work)
+// conserves total energy sum m (v^2/2 + u). Random particles, velocities, fields.
+// Tolerance 1e-10 of sum m |dv/dt| (the Riemann solver's Newton tolerance is 1e-12 on
+// ln P*, mirrored solves agree to that level, not bit for bit).
+TEST_CASE("GSPM: xi = 0 conserves momentum; B = 0 adiabatic conserves energy") {
+  for (int dim = 1; dim <= 2; ++dim)
+    for (EosKind eos : {EosKind::isothermal, EosKind::adiabatic})
+      for (int order : {1, 2})
+        for (const char* interp : {"point", "linear", "cubic"})
+          for (bool magnetic : {true, false}) {
+            CAPTURE(dim); CAPTURE(static_cast<int>(eos)); CAPTURE(order); CAPTURE(interp); CAPTURE(magnetic);
+            Scene s = lattice(dim, dim == 1 ? 24 : 14, gspm_physics(eos, order, interp, false, 0.0), 0.15, 0.2, 11);
+            randomise(s, Block::velocity, 0.3, 5);
+            if (magnetic) randomise(s, Block::magnetic, 0.8, 6);
+            if (s.layout.has_energy) {
+              double* u = s.block(Block::energy);
+              for (std::size_t a = 0; a < s.n(); ++a) u[a] = 1.0 + 0.5 * std::sin(7.0 * a);
+            }
+            auto rhs = make_gspm(s.setup);
+            const auto f = evaluate(*rhs, s.y);
+            const auto m = rhs->masses();
+            const double* dv = f.data() + s.layout.offset(Block::velocity);
+            const double* v = s.block(Block::velocity);
+            double total[3] = {0, 0, 0}, size = 0.0, power = 0.0, power_size = 0.0;
+            for (std::size_t a = 0; a < s.n(); ++a)
+              for (int k = 0; k < 3; ++k) {
+                total[k] += m[a] * dv[a * 3 + k];
+                size += m[a] * std::abs(dv[a * 3 + k]);
+                power += m[a] * v[a * 3 + k] * dv[a * 3 + k];
+                power_size += m[a] * std::abs(v[a * 3 + k] * dv[a * 3 + k]);
+              }
+            for (int k = 0; k < 3; ++k) CHECK(std::abs(total[k]) <= 1e-10 * size);
+            if (!magnetic && s.layout.has_energy) {
+              const double* du = f.data() + s.layout.offset(Block::energy);
+              for (std::size_t a = 0; a < s.n(); ++a) power += m[a] * du[a];
+              CHECK(std::abs(power) <= 1e-10 * power_size);
+            }
+          }
+}
+
+// 3. A velocity jump in a uniform-pressure isothermal gas (first order, fixed h): every
+// pair that straddles the jump sees the two-shock Riemann problem, so the particles near
+// the jump on the left feel in total  -(P* - P) S  along x, where S = sum over straddling
+// pairs of m_a m_b |G_ab| with G_ab = (2/rho^2) dW(r, sqrt2 h)/dr (the uniform P cancels
+// against the far side, lattice symmetry). P* from the tested exact solver; S computed here
+// from the kernel. Tolerance 1e-9 relative (Newton tolerance and summation order).
+TEST_CASE("GSPM: first order at a velocity jump decelerates both sides by the two-shock P*") {
+  const int n = 64;
+  Scene s = lattice(1, n, gspm_physics(EosKind::isothermal, 1, "linear"));
+  const double u0 = 0.5;
+  double* x = s.block(Block::position);
+  double* v = s.block(Block::velocity);
+  for (std::size_t a = 0; a < s.n(); ++a) v[a * 3] = x[a] < 0.5 ? u0 : -u0;  // jump at x = 0.5
+  auto rhs = make_gspm(s.setup);
+  const auto f = evaluate(*rhs, s.y);
+  const double* dv = f.data() + s.layout.offset(Block::velocity);
+  const double rho = rhs->fields().rho[0], h = rhs->fields().h[0], m = rhs->masses()[0];
+  const double reach = 2.0 * std::sqrt(2.0) * h;
+  double left_force = 0.0, right_force = 0.0, S = 0.0;
+  for (std::size_t a = 0; a < s.n(); ++a) {
+    if (std::abs(x[a] - 0.5) > 2.0 * reach) continue;  // far from the jump: uniform state
+    if (x[a] < 0.5) left_force += m * dv[a * 3];
+    else right_force += m * dv[a * 3];
+    if (x[a] < 0.5)
+      for (std::size_t b = 0; b < s.n(); ++b)
+        if (x[b] > 0.5) {
+          const double r = x[b] - x[a];
+          S += m * m * 2.0 / (rho * rho) * std::abs(kernel_dWdr(KernelKind::cubic, 1, r, std::sqrt(2.0) * h));
+        }
+  }
+  RiemannSide L, R;
+  L.rho = R.rho = rho;
+  L.vn = u0;
+  R.vn = -u0;
+  RiemannOptions opt;
+  const double pstar = solve_compressive_riemann(L, R, opt)[0];
+  const double P = rho;  // cs = 1
+  CHECK(pstar > P);      // colliding streams compress
+  CHECK(left_force == doctest::Approx(-(pstar - P) * S).epsilon(1e-9));
+  CHECK(right_force == doctest::Approx((pstar - P) * S).epsilon(1e-9));
+  // The particles right at the jump decelerate, those far from it feel nothing.
+  for (std::size_t a = 0; a < s.n(); ++a) {
+    if (std::abs(x[a] - 0.5) < 1.0 / n) CHECK(dv[a * 3] * v[a * 3] < 0.0);
+    if (std::abs(x[a] - 0.5) > 2.0 * reach && std::abs(x[a] - 0.5) < 0.5 - 2.0 * reach)
+      CHECK(std::abs(dv[a * 3]) <= 1e-12 * (pstar - P) / (rho * h));
+  }
+}
+
+// 4. V^2 interpolation: uniform V gives V^2 for every kind; the cubic Hermite through a
+// linear V (end slopes equal to the chord) reduces to the linear formula; point is V_a^2.
+TEST_CASE("GSPM: V^2 interpolation reduces correctly") {
+  const double va = 0.8, vb = 1.3, r = 0.11, h = 0.12;
+  for (auto kind : {VolumeInterpolation::point, VolumeInterpolation::linear, VolumeInterpolation::cubic})
+    CHECK(interpolated_v2(kind, va, va, 0.0, 0.0, r, h) == doctest::Approx(va * va).epsilon(1e-15));
+  const double chord = (vb - va) / r;
+  CHECK(interpolated_v2(VolumeInterpolation::cubic, va, vb, chord, chord, r, h) ==
+        doctest::Approx(interpolated_v2(VolumeInterpolation::linear, va, vb, 0.0, 0.0, r, h)).epsilon(1e-13));
+  CHECK(interpolated_v2(VolumeInterpolation::linear, va, vb, 0.0, 0.0, r, h) ==
+        doctest::Approx(0.25 * (va + vb) * (va + vb) + chord * chord * h * h / 4.0).epsilon(1e-15));
+  CHECK(interpolated_v2(VolumeInterpolation::point, va, vb, 0.0, 0.0, r, h) == va * va);
+  // Cubic with wild end slopes stays positive (mean of a square).
+  CHECK(interpolated_v2(VolumeInterpolation::cubic, va, vb, -40.0, 55.0, r, h) > 0.0);
+}
+
+// 5. Gather form: bit-identical for 1 and 2 threads; brute-force neighbours give the same.
+TEST_CASE("GSPM: deterministic across thread counts and neighbour searches") {
+  Scene s = lattice(2, 14, gspm_physics(EosKind::adiabatic, 2, "cubic", false, 1.0), 0.15, 0.2, 3);
+  randomise(s, Block::velocity, 0.2, 8);
+  randomise(s, Block::magnetic, 0.5, 9);
+  set_energy(s, 1.1);
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  auto r1 = make_gspm(s.setup);
+  const auto f1 = evaluate(*r1, s.y);
+  omp_set_num_threads(2);
+  auto r2 = make_gspm(s.setup);
+  const auto f2 = evaluate(*r2, s.y);
+  omp_set_num_threads(threads);
+  CHECK(f1 == f2);
+  GspmOptions brute;
+  brute.brute_force_neighbours = true;
+  auto r3 = make_gspm(s.setup, brute);
+  const auto f3 = evaluate(*r3, s.y);
+  double diff = 0.0, size = 0.0;
+  for (std::size_t i = 0; i < f1.size(); ++i) {
+    diff = std::max(diff, std::abs(f1[i] - f3[i]));
+    size = std::max(size, std::abs(f1[i]));
+  }
+  double hdiff = 0.0;
+  for (std::size_t a = 0; a < s.n(); ++a) hdiff = std::max(hdiff, std::abs(r1->fields().h[a] - r3->fields().h[a]));
+  CHECK(hdiff <= 1e-9 * r1->fields().h[0]);
+  // Same pairs; the variable-h Newton starts from other h after a rebuild, so h agrees to
+  // its tolerance (1e-10 relative) and the RHS to ~1e-9 of its size.
+  CHECK(diff <= 1e-8 * size);
+}
+
+// 6. Bad options and states give one clear error.
+TEST_CASE("GSPM: bad input gives one clear error") {
+  Scene s = lattice(1, 16, gspm_physics(EosKind::adiabatic, 2, "linear"));
+  s.setup.physics.gspm_order = 3;
+  CHECK_THROWS_WITH_AS(make_gspm(s.setup), doctest::Contains("gspm_order"), std::invalid_argument);
+  s.setup.physics.gspm_order = 2;
+  s.setup.physics.gspm_interpolation = "quadratic";
+  CHECK_THROWS_WITH_AS(make_gspm(s.setup), doctest::Contains("gspm_interpolation"), std::invalid_argument);
+  s.setup.physics.gspm_interpolation = "linear";
+  s.setup.physics.induction = Induction::b;
+  CHECK_THROWS_WITH_AS(make_gspm(s.setup), doctest::Contains("induction"), std::invalid_argument);
+  s.setup.physics.induction = Induction::b_over_rho;
+  set_energy(s, 1.0);
+  s.block(Block::energy)[5] = -1.0;
+  auto rhs = make_gspm(s.setup);
+  std::vector<double> f(s.y.size());
+  CHECK(rhs->evaluate(0.0, s.y.data(), f.data()) == 1);
+  CHECK(rhs->last_error().find("particle 5") != std::string::npos);
+}
+
+// 7. Linear analysis (METHOD.md §4) of first-order GSPM through the Bloch Jacobian of the
+// actual RHS: slow (sound) wave along B, isothermal, beta = 0.1, M4 kernel, h = 1.2 dx.
+// Findings (docs/gspm.md §6): xi = 1/2 is EXACTLY hydro GSPM (the induction keeps B_x/rho
+// on the summation density, the force terms along B cancel); xi = 1 is too fast (the
+// spurious B^2/2 pressure) but damped like hydro; xi = 0 keeps SPM's tensile instability
+// (Im omega > 0): the Riemann dissipation does not cure it. First order: the limiter of
+// second order is not differentiable at a uniform state.
+namespace {
+std::vector<DispersionPoint> gspm_dispersion(double xi, double beta, GspmForceKernel kernel, int nk,
+                                             int order = 1) {
+  DispersionSetup d;
+  d.dim = 1;
+  d.physics = gspm_physics(EosKind::isothermal, order, "linear", true, xi);
+  d.beta = beta;
+  LinearisationOptions o;
+  o.nk = nk;
+  const RhsFactory factory = [kernel](const DispersionSetup& setup, const PeriodicLattice& lat, const Medium& md) {
+    SchemeSetup s;
+    s.dim = setup.dim;
+    const auto len = lat.box_length();
+    for (int i = 0; i < setup.dim; ++i) {
+      s.box_max[i] = len[i];
+      s.periodic[i] = true;
+    }
+    s.masses.assign(lat.size(), md.mass);
+    s.h0.assign(lat.size(), md.h);
+    s.physics = setup.physics;
+    s.skin_fraction = 0.0;
+    GspmOptions g;
+    g.force_kernel = kernel;
+    return std::unique_ptr<RightHandSide>(make_gspm(s, g));
+  };
+  return linearised_dispersion(d, o, factory);
+}
+}  // namespace
+
+TEST_CASE("GSPM: linear slow wave along B: xi = 1/2 is hydro GSPM, xi = 1 too fast, xi = 0 unstable") {
+  const int nk = 8;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (GspmForceKernel kernel : {GspmForceKernel::sqrt2_h, GspmForceKernel::h}) {
+    CAPTURE(static_cast<int>(kernel));
+    const auto hydro = gspm_dispersion(0.5, inf, kernel, nk);
+    const auto half = gspm_dispersion(0.5, 0.1, kernel, nk);
+    const auto one = gspm_dispersion(1.0, 0.1, kernel, nk);
+    const auto zero = gspm_dispersion(0.0, 0.1, kernel, nk);
+    int unstable = 0;
+    for (int m = 0; m < nk; ++m) {
+      CAPTURE(m);
+      const std::complex<double> wh = hydro[m][WaveBranch::fast].omega;  // B0 = 0: sound is "fast"
+      const std::complex<double> w5 = half[m][WaveBranch::slow].omega, w1 = one[m][WaveBranch::slow].omega;
+      // xi = 1/2 equals hydro GSPM to the finite-difference accuracy of the Jacobian
+      // (relative step 1e-4, 4th order: ~1e-8 of |omega|; tolerance 1e-6).
+      CHECK(std::abs(w5 - wh) <= 1e-6 * (std::abs(wh) + 1e-3));
+      // Damped, never growing (Im omega <= 0 up to the same accuracy).
+      CHECK(w5.imag() <= 1e-6 * std::abs(w5));
+      CHECK(w1.imag() <= 1e-6 * std::abs(w1));
+      // xi = 1: faster than hydro where hydro propagates (the spurious magnetic pressure).
+      if (wh.real() > 0.0 && m < nk - 1) CHECK(w1.real() > wh.real());
+      if (zero[m][WaveBranch::slow].omega.imag() > 1e-6) ++unstable;
+    }
+    CHECK(unstable >= nk / 2);  // xi = 0, beta = 0.1: growth over most of the zone
+    // Long waves are sound waves, damped by the first-order Riemann dissipation (kdx = pi/8:
+    // phase speed within 3% of c_s, damping rate below 20% of the frequency; measured 14%
+    // with W(sqrt2 h), 11% with W(h)).
+    CHECK(half[0][WaveBranch::slow].omega.real() / half[0].k.x() == doctest::Approx(1.0).epsilon(0.03));
+    CHECK(-half[0][WaveBranch::slow].omega.imag() < 0.2 * half[0][WaveBranch::slow].omega.real());
+  }
+}
