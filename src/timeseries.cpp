@@ -104,10 +104,16 @@ void TimeSeriesWriter::append(const TimeSeriesRow& row) {
                              std::to_string(extra_columns_.size()));
   std::string line;
   for (double x : {row.time, row.ekin, row.etherm, row.emag, row.etot, row.px, row.py, row.pz,
-                   row.divb_err_mean, row.divb_err_max})
-    line += (line.empty() ? "" : ",") + format_number(x);
-  for (double x : row.extras) line += "," + format_number(x);
-  write_all(line + "\n");
+                   row.divb_err_mean, row.divb_err_max}) {
+    if (!line.empty()) line += ',';
+    line += format_number(x);
+  }
+  for (double x : row.extras) {
+    line += ',';
+    line += format_number(x);
+  }
+  line += '\n';
+  write_all(line);
 }
 
 }  // namespace spmode
