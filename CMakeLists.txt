@@ -54,7 +54,10 @@ if(SPMODE_BUILD_TESTS)
     add_test(NAME ${room} COMMAND spmode_tests --source-file=*/${room}.cpp --no-intro)
     # doctest exits 0 when a filter matches nothing: fail a room that ran no test.
     set_tests_properties(${room} PROPERTIES FAIL_REGULAR_EXPRESSION "test cases: +0 \\|"
-                         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+                         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                         # ctest -j runs rooms side by side: threads that spin at barriers
+                         # on shared cores cost ~10x (measured on the 1D pulse), so they sleep.
+                         ENVIRONMENT "OMP_WAIT_POLICY=passive")
   endforeach()
 endif()
 
