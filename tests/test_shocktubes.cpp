@@ -1,0 +1,107 @@
+// Shock tubes (cases/briowu.toml, cases/briowu_iso.toml) with GSPM and with SPM plus
+// artificial dissipation, against the independent 1D grid HLLD reference (grid_mhd.hpp):
+// the L1 error of rho, v_x and B_y on [-0.5, 0.5] decreases with resolution and stays
+// below stated bounds. Kept small for CI (n = 100 and 200 particles in the left state).
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "spmode/case.hpp"
+#include "spmode/grid_mhd.hpp"
+#include "spmode/integrators.hpp"
+#include "spmode/scene.hpp"
+#include "spmode/schemes/gspm.hpp"
+#include "spmode/schemes/spm.hpp"
+
+using namespace spmode;
+
+namespace {
+
+struct Errors {
+  double rho = 0, vx = 0, by = 0;
+};
+
+double interp(const std::vector<double>& x, const std::vector<double>& q, double xa) {
+  const auto it = std::lower_bound(x.begin(), x.end(), xa);
+  if (it == x.begin()) return q.front();
+  if (it == x.end()) return q.back();
+  const std::size_t i = static_cast<std::size_t>(it - x.begin());
+  const double w = (xa - x[i - 1]) / (x[i] - x[i - 1]);
+  return (1 - w) * q[i - 1] + w * q[i];
+}
+
+// Runs the case to t_end with the scheme, returns the L1 errors (1/L) sum |q - q_ref| m/rho
+// over the particles in [-0.5, 0.5].
+Errors run_tube(const std::string& name, const std::string& scheme, int n, const GridState& ref) {
+  CaseConfig config = load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/" + name + ".toml",
+                                {"scene.n=" + std::to_string(n)});
+  const Scheme wanted = scheme == "gspm" ? Scheme::gspm : Scheme::spm;
+  config.physics.scheme = Scheme::spm;  // the scene's density pass (same W(h) summation)
+  Scene scene = build_scene(config);
+  scene.setup.physics.scheme = wanted;
+  std::unique_ptr<RightHandSide> rhs;
+  if (wanted == Scheme::gspm) rhs = make_gspm(scene.setup);
+  else rhs = make_spm(scene.setup);
+  std::vector<double> y = scene.y0;
+  double t = 0.0;
+  auto integrator = make_integrator(config.integrator, *rhs, 0.0, y);
+  integrator->advance_to(config.scene.t_end, y, t);
+  std::vector<double> f(y.size());
+  REQUIRE(rhs->evaluate(t, y.data(), f.data()) == 0);
+  const auto& fl = rhs->fields();
+  const auto m = rhs->masses();
+  const StateLayout& L = scene.layout;
+  Errors e;
+  for (std::size_t a = 0; a < L.n; ++a) {
+    const double x = y[a];
+    if (x < -0.5 || x > 0.5) continue;
+    const double w = m[a] / fl.rho[a];
+    const double vx = y[L.offset(Block::velocity) + 3 * a];
+    const double by = y[L.offset(Block::magnetic) + 3 * a + 1] * fl.rho[a];  // B/rho -> B
+    e.rho += w * std::abs(fl.rho[a] - interp(ref.x, ref.rho, x));
+    e.vx += w * std::abs(vx - interp(ref.x, ref.vx, x));
+    e.by += w * std::abs(by - interp(ref.x, ref.by, x));
+  }
+  MESSAGE(name << " " << scheme << " n = " << n << ": L1 rho " << e.rho << ", vx " << e.vx << ", By " << e.by);
+  return e;
+}
+
+// vx_converges = false for GSPM Brio-Wu only: its v_x overshoots behind the slow compound
+// wave (the pair solver's compressive part has no slow waves, docs/gspm.md §7), and the
+// measured L1(v_x) is 0.0725 at n = 100, 0.0738 at n = 200 and 0.062 at n = 400: it
+// converges only from n = 200 on, which is too slow for CI; its bound is still checked.
+void check_tube(const std::string& name, const std::string& scheme, const Errors& bound,
+                bool vx_converges = true) {
+  const GridProblem p = standard_shock_tube(name);
+  // 800 cells: its own L1 error (docs/riemann.md, ~1e-3) is well below the SPH errors.
+  const GridState ref = solve_shock_tube_grid(p.setup, 800, p.t_end, p.isothermal, p.gamma_or_cs, p.bx);
+  const Errors coarse = run_tube(name, scheme, 100, ref);
+  const Errors fine = run_tube(name, scheme, 200, ref);
+  // Convergence: each error falls when the resolution doubles (observed orders in
+  // docs/gspm.md; shocks limit L1 convergence to order <= 1).
+  CHECK(fine.rho < coarse.rho);
+  if (vx_converges) CHECK(fine.vx < coarse.vx);
+  CHECK(fine.by < coarse.by);
+  // Bounds at n = 200: the measured values (docs/gspm.md table) x ~1.3.
+  CHECK(fine.rho < bound.rho);
+  CHECK(fine.vx < bound.vx);
+  CHECK(fine.by < bound.by);
+}
+
+}  // namespace
+
+TEST_CASE("shock tubes: Brio-Wu converges to the grid reference with GSPM") {
+  check_tube("briowu", "gspm", {0.023, 0.1, 0.065}, false);
+}
+TEST_CASE("shock tubes: Brio-Wu converges to the grid reference with SPM + dissipation") {
+  check_tube("briowu", "spm", {0.032, 0.125, 0.08});
+}
+TEST_CASE("shock tubes: isothermal Brio-Wu converges with GSPM") {
+  check_tube("briowu_iso", "gspm", {0.028, 0.13, 0.078});
+}
+TEST_CASE("shock tubes: isothermal Brio-Wu converges with SPM + dissipation") {
+  check_tube("briowu_iso", "spm", {0.028, 0.09, 0.066});
+}
