@@ -39,7 +39,7 @@ enum class GspmForceKernel {
 };
 
 struct GspmOptions {
-  GspmForceKernel force_kernel = GspmForceKernel::sqrt2_h;
+  GspmForceKernel force_kernel = GspmForceKernel::sqrt2_h;  // the choice: docs/gspm.md §3
   // Test/verification only: O(N^2) neighbour search on every evaluation.
   bool brute_force_neighbours = false;
 };
