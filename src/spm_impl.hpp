@@ -1,8 +1,18 @@
 #pragma once
+// The pair loops below are `omp simd` loops. GCC if-converts their comparisons (minimum
+// image, max(0, x), support tests) into vector selects and vectorises sqrt only when FP
+// operations may be assumed not to trap. That changes no computed value (no reassociation,
+// no contraction); spmode never enables FP traps. Set before any include so every inlined
+// helper gets the same option. (sqrt stays scalar in `omp simd` loops even with
+// no-math-errno set this way, hence sqrt_and_inverse below.)
+#pragma GCC optimize("no-trapping-math")
 // Private to the SPM implementation: the class template Spm<K, D> behind make_spm().
 // Included only by src/spm_<kernel>.cpp, each of which instantiates one kernel in 1-3D.
 // Equations: METHOD.md §2 and docs/spm.md (code units, mu0 = 1).
 #include <omp.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include <algorithm>
 #include <cmath>
@@ -43,6 +53,34 @@ struct alignas(64) ParticleData {
 };
 static_assert(sizeof(ParticleData) == 128);
 
+// r = sqrt(r2) and rinv = 1/r (0 for r2 = 0: coincident particles, grad W(0) = 0) for n
+// values, two at a time with SSE2 where available (the same IEEE results as the scalar
+// std::sqrt and division, which GCC does not vectorise without -fno-math-errno).
+inline void sqrt_and_inverse(const double* r2, double* r, double* rinv, std::size_t n) {
+  std::size_t j = 0;
+#if defined(__SSE2__)
+  const __m128d one = _mm_set1_pd(1.0), zero = _mm_setzero_pd();
+  for (; j + 2 <= n; j += 2) {
+    const __m128d x = _mm_loadu_pd(r2 + j);
+    const __m128d root = _mm_sqrt_pd(x);
+    _mm_storeu_pd(r + j, root);
+    _mm_storeu_pd(rinv + j, _mm_and_pd(_mm_cmpgt_pd(x, zero), _mm_div_pd(one, root)));
+  }
+#endif
+  for (; j < n; ++j) {
+    r[j] = std::sqrt(r2[j]);
+    rinv[j] = r2[j] > 0.0 ? 1.0 / r[j] : 0.0;
+  }
+}
+
+// One thread's buffers for the force loop's compaction pass (index, dx, r^2 of the pairs
+// inside the support), sized to the longest neighbour list at each list build.
+struct PairScratch {
+  std::vector<std::uint32_t> index;
+  std::vector<double> dx[3];
+  std::vector<double> r2, r, rinv;
+};
+
 template <KernelKind K, int D>
 class Spm final : public SpmRhs {
   using Kern = Kernel<K, D>;
@@ -62,8 +100,8 @@ class Spm final : public SpmRhs {
       length_[d] = box_.length(d);
       half_length_[d] = 0.5 * box_.length(d);
       periodic_[d] = box_.periodic[d];
-      period_[d] = periodic_[d] ? length_[d] : 0.0;
-      half_period_[d] = periodic_[d] ? half_length_[d] : std::numeric_limits<double>::infinity();
+      min_image_.period[d] = periodic_[d] ? length_[d] : 0.0;
+      min_image_.half[d] = periodic_[d] ? half_length_[d] : std::numeric_limits<double>::infinity();
     }
     const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
     for (int d = 0; d < D; ++d)
@@ -122,14 +160,20 @@ class Spm final : public SpmRhs {
   }
 
   // ---- per-pair geometry ---------------------------------------------------------
+  // Periods of the box (0 in open dimensions) and half-periods (infinity there). The pair
+  // loops copy it into a local first, so the compiler sees plain values it may select
+  // between (a member read inside the conditional would be a conditional load).
+  struct MinImage {
+    double period[D], half[D];
+  };
   // dx = x_a - x_b at its minimum image (both wrapped, so one shift suffices); returns r^2.
   // Branch-free: open dimensions have period 0 and half-period infinity.
-  double separation(const double* xa, const double* xb, double* dx) const {
+  static double separation(const MinImage& mi, const double* xa, const double* xb, double* dx) {
     double r2 = 0.0;
     for (int d = 0; d < D; ++d) {
       double delta = xa[d] - xb[d];
-      delta -= delta > half_period_[d] ? period_[d] : 0.0;
-      delta += delta < -half_period_[d] ? period_[d] : 0.0;
+      delta -= delta > mi.half[d] ? mi.period[d] : 0.0;
+      delta += delta < -mi.half[d] ? mi.period[d] : 0.0;
       dx[d] = delta;
       r2 += delta * delta;
     }
@@ -173,6 +217,7 @@ class Spm final : public SpmRhs {
     }
     if (int rc = particle_state(y); rc != 0) return rc;
 
+    size_scratch();
     const bool magnetic = any_field_;
     const bool correction = magnetic && any_xi_;
     const bool dissipation = physics_.viscosity || (physics_.resistivity && magnetic);
@@ -198,6 +243,26 @@ class Spm final : public SpmRhs {
     }
     counters_.neighbour_builds = brute_ ? brute_builds_ : list_.rebuild_count();
     return 0;
+  }
+
+  // Scratch for the force loop: one per thread, as long as the longest list. Resized only
+  // after a list build (or a change of the thread count), so evaluate() does not allocate.
+  void size_scratch() {
+    const std::size_t builds = brute_ ? brute_builds_ : list_.rebuild_count();
+    const std::size_t threads = static_cast<std::size_t>(std::max(1, omp_get_max_threads()));
+    if (builds == scratch_builds_ && scratch_.size() >= threads) return;
+    std::size_t longest = 0;
+    for (std::size_t a = 0; a < n_; ++a) longest = std::max(longest, neighbours(a).size());
+    if (scratch_.size() < threads) scratch_.resize(threads);
+    for (PairScratch& s : scratch_) {
+      if (s.index.size() >= longest) continue;
+      s.index.resize(longest);
+      for (auto& c : s.dx) c.resize(longest);
+      s.r2.resize(longest);
+      s.r.resize(longest);
+      s.rinv.resize(longest);
+    }
+    scratch_builds_ = builds;
   }
 
   void build_brute(std::span<const double> x) {
@@ -241,12 +306,17 @@ class Spm final : public SpmRhs {
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
+      const MinImage mi = min_image_;
       const double hinv = 1.0 / fields_.h[a];
       double sum = A.m * Kern::f(0.0);
-      for (std::uint32_t b : neighbours(a)) {
-        const ParticleData& B = pd_[b];
+      const std::span<const std::uint32_t> nb = neighbours(a);
+      const std::size_t count = nb.size();
+      const std::uint32_t* idx = nb.data();
+#pragma omp simd reduction(+ : sum)
+      for (std::size_t j = 0; j < count; ++j) {
+        const ParticleData& B = pd_[idx[j]];
         double dx[D];
-        const double r2 = separation(A.x, B.x, dx);
+        const double r2 = separation(mi, A.x, B.x, dx);
         sum += B.m * Kern::f(std::sqrt(r2) * hinv);
       }
       const double rho = Kern::sigma * detail::ipow<D>(hinv) * sum;  // W = sigma h^-D f(q)
@@ -274,6 +344,7 @@ class Spm final : public SpmRhs {
     reduction(| : any_short)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
+      const MinImage mi = min_image_;
       const double m_eta = A.m * hfact_pow_d_;
       double h = fields_.h[a], lo = 0.0, hi = std::numeric_limits<double>::infinity();
       // The list covers this particle's neighbours up to about h_built + skin/support; past
@@ -290,7 +361,7 @@ class Spm final : public SpmRhs {
         for (std::uint32_t b : neighbours(a)) {
           const ParticleData& B = pd_[b];
           double dx[D];
-          const double q = std::sqrt(separation(A.x, B.x, dx)) * hinv;
+          const double q = std::sqrt(separation(mi, A.x, B.x, dx)) * hinv;
           const double fq = Kern::f(q);
           sum_f += B.m * fq;
           sum_g += B.m * (D * fq + q * Kern::df(q));
@@ -432,12 +503,13 @@ class Spm final : public SpmRhs {
 #pragma omp parallel for schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
+      const MinImage mi = min_image_;
       const double h = fields_.h[a], r2max = sq(kSupport * h);
       double g[D][3] = {};
       for (std::uint32_t b : neighbours(a)) {
         const ParticleData& B = pd_[b];
         double dx[D];
-        const double r2 = separation(A.x, B.x, dx);
+        const double r2 = separation(mi, A.x, B.x, dx);
         if (!(r2 < r2max) || r2 == 0.0) continue;
         const double r = std::sqrt(r2);
         const double w = B.m * Kern::dWdr(r, h) / r;
@@ -466,18 +538,56 @@ class Spm final : public SpmRhs {
     const bool b_form = physics_.induction == Induction::b;
     const bool visc = physics_.viscosity, resist = physics_.resistivity;
     const double alpha_v = physics_.alpha_visc, beta_v = physics_.beta_visc;
+    const double visc_on = visc ? 0.5 : 0.0;  // the 1/2 of q = (1/2) rho v_sig w, or off
+    const double resist_on = resist ? 1.0 : 0.0;
     constexpr double support2 = kSupport * kSupport;
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
 
-    // Branch-free over the listed neighbours: f'(q) = 0 beyond the support, so pairs
-    // outside it add exact zeros (only vsig and the pair count test the support).
-#pragma omp parallel for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
+    // Two passes per particle a. (1) Compaction: the list holds every pair within
+    // support max(h_a, h_b) + skin; those beyond support max(h_a, h_b) (1 + 1e-12) have
+    // q_a, q_b >= support, where f' is exactly 0, so they would add exact zeros: keep the
+    // others (index, dx, r^2) in this thread's scratch (~30% fewer pairs with a 10% skin).
+    // (2) The pair physics over the kept pairs, an `omp simd` loop with all sums as
+    // reductions (the compiler vectorises it: gathers of the neighbour records, sqrt and
+    // division in vector registers). Only vsig and the pair count test the exact support.
+#pragma omp parallel
+    {
+      PairScratch& S = scratch_[omp_get_thread_num()];
+      std::uint32_t* kept = S.index.data();
+      double* kdx[3] = {S.dx[0].data(), S.dx[1].data(), S.dx[2].data()};
+      double* kr2 = S.r2.data();
+      double* kr = S.r.data();
+      double* krinv = S.rinv.data();
+#pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
+      const MinImage mi = min_image_;
       const double h_a = fields_.h[a];
       const double s_a = 1.0 / (fields_.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
       const double norm_a = dw_norm(A.hinv);                       // dW/dr(h_a) = norm_a f'(q_a)
+      std::size_t count = 0;
+      {
+        constexpr double keep2 = support2 * (1.0 + 1e-12);
+        for (std::uint32_t b : neighbours(a)) {
+          const ParticleData& B = pd_[b];
+          double dx[D];
+          const double r2 = separation(mi, A.x, B.x, dx);
+          const double hinv_min = std::min(A.hinv, B.hinv);
+          kept[count] = b;
+          for (int d = 0; d < D; ++d) kdx[d][count] = dx[d];
+          kr2[count] = r2;
+          count += r2 * (hinv_min * hinv_min) < keep2;  // branch-free compaction
+        }
+      }
+      sqrt_and_inverse(kr2, kr, krinv, count);
+      // Plain local pointers for the simd loop (it must read no pointer from memory).
+      const double* const kdx0 = kdx[0];
+      const double* const kdx1 = kdx[1];
+      const double* const kdx2 = kdx[2];
+      const double* const r_of = kr;
+      const double* const rinv_of = krinv;
+      const std::uint32_t* const kept_of = kept;
       double acc[3] = {0.0, 0.0, 0.0};  // dv_a/dt without the correction
       double ind[3] = {0.0, 0.0, 0.0};  // sum m_b v_ab (B_a . grad W_a)
       double res[3] = {0.0, 0.0, 0.0};  // resistive sum m_b K_ab B_ab
@@ -487,15 +597,20 @@ class Spm final : public SpmRhs {
       double heat = 0.0;                // dissipative heating
       double vsig = A.cf;
       std::size_t inside_count = 0;
-      for (std::uint32_t b : neighbours(a)) {
-        const ParticleData& B = pd_[b];
+#pragma omp simd reduction(+ : acc[:3], ind[:3], res[:3], corr, div, vgrad, heat, inside_count) \
+    reduction(max : vsig)
+      for (std::size_t j = 0; j < count; ++j) {
+        const ParticleData& B = pd_[kept_of[j]];
         double dx[D];
-        const double r2 = separation(A.x, B.x, dx);
+        dx[0] = kdx0[j];
+        if constexpr (D > 1) dx[1] = kdx1[j];
+        if constexpr (D > 2) dx[2] = kdx2[j];
+        const double r2 = kr2[j];
         const double hinv_min = std::min(A.hinv, B.hinv);
         const bool inside = r2 * (hinv_min * hinv_min) < support2;  // r < support max(h_a, h_b)
         inside_count += inside;
-        const double r = std::sqrt(r2);
-        const double rinv = r2 > 0.0 ? 1.0 / r : 0.0;  // coincident particles: grad W(0) = 0
+        const double r = r_of[j];
+        const double rinv = rinv_of[j];  // 1/r, 0 for coincident particles: grad W(0) = 0
         double e[D];
         for (int d = 0; d < D; ++d) e[d] = dx[d] * rinv;
         const double dfa = Kern::df(r * A.hinv), dfb = Kern::df(r * B.hinv);
@@ -509,14 +624,15 @@ class Spm final : public SpmRhs {
         vgrad += vdote * fa;
         const double approach = std::max(0.0, -vdote);
         const double vsig_ab = std::max(A.cf, B.cf) + approach;
-        vsig = inside ? std::max(vsig, vsig_ab) : vsig;
+        vsig = std::max(vsig, inside ? vsig_ab : 0.0);
 
         // isotropic stress -(P + B^2/2) I, plus the viscous pressure q of approaching pairs
         double pe = -(A.p * ga + B.p * gb);
         if constexpr (Diss) {
-          if (visc) {  // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
-            const double qa = 0.5 * A.rho * (alpha_v * A.cf + beta_v * approach) * approach;
-            const double qb = 0.5 * B.rho * (alpha_v * B.cf + beta_v * approach) * approach;
+          {  // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
+             // (visc_on = 1 or 0: a factor, not a branch, so the loop stays vectorisable)
+            const double qa = visc_on * A.rho * (alpha_v * A.cf + beta_v * approach) * approach;
+            const double qb = visc_on * B.rho * (alpha_v * B.cf + beta_v * approach) * approach;
             pe -= qa * ga + qb * gb;
             heat += qa * ga * vdote;
           }
@@ -536,10 +652,11 @@ class Spm final : public SpmRhs {
           for (int k = 0; k < 3; ++k) ind[k] += vab[k] * bf;
           div += (bae - bbe) * fa;
           if constexpr (Diss) {
-            if (resist) {
+            {
+              // resist_on = 1 or 0 (a factor, not a branch).
               // K_ab = (1/2) alpha_ab v_sig,ab m_b [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)],
               // alpha_ab = (alpha_a + alpha_b)/2, v_sig,ab = (c_f,a + c_f,b)/2
-              const double kab = 0.125 * (A.alpha_b + B.alpha_b) * (A.cf + B.cf) * (ga + gb);
+              const double kab = resist_on * 0.125 * (A.alpha_b + B.alpha_b) * (A.cf + B.cf) * (ga + gb);
               double bab2 = 0.0;
               for (int k = 0; k < 3; ++k) {
                 const double bab = A.B[k] - B.B[k];
@@ -578,6 +695,7 @@ class Spm final : public SpmRhs {
       fields_.vsig[a] = vsig;
       if (vsig > 0.0) min_dt = std::min(min_dt, h_a / vsig);
     }
+    }  // omp parallel
     courant_dt_ = min_dt;
     counters_.force_pairs = pairs;
   }
@@ -594,11 +712,14 @@ class Spm final : public SpmRhs {
   std::vector<std::vector<std::uint32_t>> brute_lists_;
   std::size_t brute_builds_ = 0;
   std::vector<double> h_built_;  // h at the last brute-force build
-  double length_[D], half_length_[D], period_[D], half_period_[D];
+  double length_[D], half_length_[D];
+  MinImage min_image_;
   bool periodic_[D];
   double hfact_pow_d_ = 1.0;
 
   std::vector<ParticleData> pd_;
+  std::vector<PairScratch> scratch_;  // per thread (size_scratch)
+  std::size_t scratch_builds_ = 0;    // list builds when scratch_ was last sized
   std::vector<int> status_;
   std::vector<double> xi_;
   ParticleFields fields_;
