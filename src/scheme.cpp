@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "spmode/schemes/gspm.hpp"
 #include "spmode/schemes/spm.hpp"
 
 namespace spmode {
@@ -63,7 +64,7 @@ void validate_setup(const SchemeSetup& s) {
 std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup) {
   switch (setup.physics.scheme) {
     case Scheme::spm: return make_spm(setup);
-    case Scheme::gspm: throw std::invalid_argument("scheme setup: physics.scheme = gspm is not implemented yet");
+    case Scheme::gspm: return make_gspm_rhs(setup);
   }
   throw std::invalid_argument("scheme setup: unknown physics.scheme value " +
                               std::to_string(static_cast<int>(setup.physics.scheme)));

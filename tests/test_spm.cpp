@@ -483,8 +483,9 @@ TEST_CASE("SPM: bad setups and failing h iterations give clear errors") {
   bad.masses[3] = -1.0;
   CHECK_THROWS_WITH_AS(make_rhs(bad), doctest::Contains("particle 3"), std::invalid_argument);
   bad = s.setup;
-  bad.physics.scheme = Scheme::gspm;
-  CHECK_THROWS_WITH_AS(make_rhs(bad), doctest::Contains("not implemented"), std::invalid_argument);
+  bad.physics.scheme = Scheme::gspm;  // make_rhs dispatches on the scheme: GSPM's own check
+  bad.physics.induction = Induction::b;
+  CHECK_THROWS_WITH_AS(make_rhs(bad), doctest::Contains("induction"), std::invalid_argument);
   bad = s.setup;
   bad.h0.assign(bad.h0.size(), 0.3);  // support 0.6 > half the unit box
   CHECK_THROWS_AS(make_rhs(bad), std::invalid_argument);
