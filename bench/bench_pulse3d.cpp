@@ -1,0 +1,153 @@
+// The 3D Iwasaki pulse (cases/pulse3d.toml: close-packed, M4 h = 1.2 dx, beta = 0.1,
+// xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
+// `spmode run` does but without outputs, for each thread count and skin fraction given:
+// particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
+// time of one tree build + neighbour search against one RHS evaluation.
+//
+//   bench_pulse3d [--case cases/pulse3d.toml] [--threads 1,2] [--skins 0.1] [--repeats 1]
+//                 [--set section.key=value ...]
+//
+// Each (threads, skin) runs --repeats times; the best wall time is reported with its CPU
+// time. Peak resident memory (ru_maxrss) of the whole process is printed at the end.
+#include <omp.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "spmode/case.hpp"
+#include "spmode/integrators.hpp"
+#include "spmode/neighbours.hpp"
+#include "spmode/scene.hpp"
+#include "spmode/schemes/spm.hpp"
+
+using namespace spmode;
+
+namespace {
+
+double cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+template <class T>
+std::vector<T> parse_list(const char* s) {
+  std::vector<T> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(static_cast<T>(std::stod(item)));
+  return out;
+}
+
+// One wrapper that counts the RHS calls and their time (the integrator sees the SPM RHS).
+class TimedRhs : public RightHandSide {
+ public:
+  explicit TimedRhs(SpmRhs& inner) : inner_(inner) {}
+  const StateLayout& layout() const override { return inner_.layout(); }
+  int evaluate(double t, const double* y, double* ydot) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const int rc = inner_.evaluate(t, y, ydot);
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++calls;
+    return rc;
+  }
+  double courant_dt() const override { return inner_.courant_dt(); }
+  const std::string& last_error() const override { return inner_.last_error(); }
+  const ParticleFields& fields() const override { return inner_.fields(); }
+  std::span<const double> masses() const override { return inner_.masses(); }
+  double seconds = 0.0;
+  long calls = 0;
+
+ private:
+  SpmRhs& inner_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string case_path = "cases/pulse3d.toml";
+  std::vector<int> threads{1, 2};
+  std::vector<double> skins{0.1};
+  std::vector<std::string> overrides;
+  int repeats = 1;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--case") && i + 1 < argc) case_path = argv[++i];
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = parse_list<int>(argv[++i]);
+    else if (!std::strcmp(argv[i], "--skins") && i + 1 < argc) skins = parse_list<double>(argv[++i]);
+    else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) repeats = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--set") && i + 1 < argc) overrides.push_back(argv[++i]);
+    else {
+      std::fprintf(stderr, "usage: bench_pulse3d [--case F] [--threads 1,2] [--skins 0.1] [--repeats N] [--set k=v]\n");
+      return 2;
+    }
+  }
+  const CaseConfig config = load_case(case_path, overrides);
+  std::printf("# bench_pulse3d %s: omp_get_num_procs() = %d\n", case_path.c_str(), omp_get_num_procs());
+  std::printf("| threads | skin_fraction | N | steps | RHS evals | list builds | wall s | CPU s | RHS wall s | particle-RHS / s (wall) | particle-RHS / CPU s | pairs / RHS | list pairs / particle | build+search ms | one RHS ms | build / RHS |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (double skin : skins)
+    for (int th : threads) {
+      double best_wall = 1e300, best_cpu = 0, best_rhs = 0, build_ms = 0;
+      long steps = 0, evals = 0;
+      std::size_t builds = 0, pairs = 0, listed = 0, n = 0;
+      for (int rep = 0; rep < repeats; ++rep) {
+        omp_set_num_threads(th);
+        Scene scene = build_scene(config);
+        scene.setup.skin_fraction = skin;
+        auto spm = make_spm(scene.setup);
+        TimedRhs rhs(*spm);
+        std::vector<double> y = scene.y0;
+        double t = 0.0;
+        n = scene.setup.masses.size();
+        const double c0 = cpu_now();
+        const auto w0 = std::chrono::steady_clock::now();
+        auto integrator = make_integrator(config.integrator, rhs, t, y);
+        integrator->advance_to(config.scene.t_end, y, t);
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+        const double cpu = cpu_now() - c0;
+        // One tree build + search on the final positions against one RHS evaluation there.
+        const std::span<const double> x(y.data(), n * 3);
+        Box<3> box;
+        for (int d = 0; d < 3; ++d) {
+          box.lo[d] = scene.setup.box_min[d];
+          box.hi[d] = scene.setup.box_max[d];
+          box.periodic[d] = scene.setup.periodic[d];
+        }
+        double mean_h = 0.0;
+        for (double h : scene.setup.h0) mean_h += h / double(n);
+        NeighbourList<3> list(box, 2.0, skin * 2.0 * mean_h);
+        list.build(x, spm->fields().h);  // warm-up
+        const auto b0 = std::chrono::steady_clock::now();
+        list.build(x, spm->fields().h);
+        const double bms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
+        if (wall < best_wall) {
+          best_wall = wall;
+          best_cpu = cpu;
+          best_rhs = rhs.seconds;
+          steps = integrator->stats().steps;
+          evals = rhs.calls;
+          builds = spm->counters().neighbour_builds;
+          pairs = spm->counters().force_pairs;
+          listed = spm->counters().listed_pairs;
+          build_ms = bms;
+        }
+      }
+      const double one_rhs_ms = 1e3 * best_rhs / double(evals);
+      std::printf("| %d | %.3g | %zu | %ld | %ld | %zu | %.2f | %.2f | %.2f | %.3g | %.3g | %.3g | %.1f | %.2f | %.2f | %.2f |\n", th, skin, n,
+                  steps, evals, builds, best_wall, best_cpu, best_rhs, double(n) * evals / best_wall,
+                  double(n) * evals / best_cpu, double(pairs), double(listed) / double(n), build_ms, one_rhs_ms,
+                  build_ms / one_rhs_ms);
+      std::fflush(stdout);
+    }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  std::printf("\npeak RSS (ru_maxrss) %ld KiB\n", ru.ru_maxrss);
+  return 0;
+}
