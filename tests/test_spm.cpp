@@ -436,6 +436,33 @@ TEST_CASE("SPM: neighbour list and brute-force neighbours give the same f") {
     }
 }
 
+// 6b. The force loop drops the listed pairs beyond the support before the pair physics
+// (compaction). The skin only changes which pairs are listed, so f must not depend on it:
+// a pair wrongly dropped would change f at O(1). Skins 0, 0.1 and 0.4 of support*mean h;
+// tolerance 1e-12 of each block's largest entry (the density sum, a simd reduction over the
+// list, may round differently when the list is longer).
+TEST_CASE("SPM: f does not depend on the neighbour skin") {
+  for (int dim : {2, 3})
+    for (bool fixed_h : {true, false}) {
+      CAPTURE(dim); CAPTURE(fixed_h);
+      Scene s = full_physics_scene(dim, fixed_h);
+      std::vector<std::vector<double>> fs;
+      for (double skin : {0.0, 0.1, 0.4}) {
+        s.setup.skin_fraction = skin;
+        auto rhs = make_spm(s.setup);
+        fs.push_back(evaluate(*rhs, s.y));
+        if (skin > 0.0) CHECK(rhs->counters().listed_pairs > rhs->counters().force_pairs);
+      }
+      for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+        const std::size_t off = s.layout.offset(b), len = s.layout.block_size(b);
+        const double scale = max_abs(fs[0].data() + off, len);
+        for (std::size_t k = 1; k < fs.size(); ++k)
+          for (std::size_t i = 0; i < len; ++i)
+            REQUIRE(std::abs(fs[k][off + i] - fs[0][off + i]) <= 1e-12 * scale);
+      }
+    }
+}
+
 // 7. Determinism: gather formulation, fixed summation order: identical bits for 1 and 2
 // threads (memcmp of f and of the per-particle fields).
 TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads") {
