@@ -1,5 +1,5 @@
 // Study 3 (docs/results.md): work against precision for every integrator on the 1D
-// standing slow wave (M4, h/dx = 1.2, beta = 0.1, xi = 1/2, 512 particles, k dx = 2 pi 32/512,
+// standing slow wave (M4, h/dx = 1.2, beta = 0.1, xi = 1/2, drho/rho = 1e-2, 512 particles, k dx = 2 pi 32/512,
 // two periods). Error: against verner at rtol 1e-13 on the same particles (state_error:
 // rms position and velocity error relative to the mode's rms, the larger of the two).
 //   build/study_work_precision [--quick] [--out DIR]
@@ -26,6 +26,9 @@ int main(int argc, char** argv) {
   SlowWaveSpec wave;
   wave.n = 512;
   wave.mode = 32;
+  // drho/rho0 = 1%: the displacement (1e-2/k = 5e-5) must stand well above rtol x |x| ~
+  // rtol 0.5 of the absolute positions, or the reference itself is no better than ~1e-7.
+  wave.amplitude = 1e-2;
   const WorkPrecisionProblem p = slow_wave_problem(wave, 2.0);
   std::vector<double> rtols = {1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10};
   std::vector<double> cfls = {0.025, 0.05, 0.1, 0.2, 0.4, 0.8};
@@ -35,8 +38,7 @@ int main(int argc, char** argv) {
     cfls = {0.1, 0.4};
   }
   // ERK with no Courant cap (cfl = 0): the error controller alone picks the step.
-  // The reference: verner at rtol 1e-13; its distance to rtol 1e-12 bounds its own error
-  // (positions are absolute, ~0.5, so rtol limits the ~1e-6 displacement at ~rtol 0.5/1e-6).
+  // The reference: verner at rtol 1e-13; its distance to rtol 1e-12 bounds its own error.
   const DriveResult ref = integrate_problem(p, {"integrator.method=erk", "integrator.table=verner", "integrator.rtol=1e-13"}, 0.0);
   const DriveResult ref2 = integrate_problem(p, {"integrator.method=erk", "integrator.table=verner", "integrator.rtol=1e-12"}, 0.0);
   std::cout << "reference verner rtol 1e-13: " << ref.stats.rhs_evals << " RHS evals; rtol 1e-12 differs by "

@@ -91,6 +91,45 @@ OscillationFit fit_oscillation(std::span<const double> t, std::span<const double
   return f;
 }
 
+OscillationFit fit_damped_oscillation(std::span<const double> t, std::span<const double> y,
+                                      double omega_guess) {
+  OscillationFit f = fit_oscillation(t, y, omega_guess);
+  const std::size_t n = t.size();
+  // Start: the undamped fit, gamma from the decay of the amplitude between the halves.
+  const LinearFit lin = linear_fit(t, y, f.omega);
+  Eigen::Vector4d p(lin.a, lin.b, f.omega, 0.0);
+  Eigen::MatrixXd J(n, 4);
+  Eigen::VectorXd r(n);
+  auto residuals = [&](const Eigen::Vector4d& q) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const double c = std::cos(q[2] * t[i]), s = std::sin(q[2] * t[i]), e = std::exp(-q[3] * t[i]);
+      const double m = e * (q[0] * c + q[1] * s);
+      r[i] = y[i] - m;
+      J(i, 0) = e * c;
+      J(i, 1) = e * s;
+      J(i, 2) = e * t[i] * (-q[0] * s + q[1] * c);
+      J(i, 3) = -t[i] * m;
+    }
+  };
+  for (int it = 0; it < 100; ++it) {
+    residuals(p);
+    const Eigen::Vector4d step = (J.transpose() * J).ldlt().solve(J.transpose() * r);
+    p += step;
+    if (std::abs(step[2]) < 1e-15 * std::abs(p[2]) && std::abs(step[3]) < 1e-15 * std::abs(p[2])) break;
+  }
+  residuals(p);
+  const double ssr = r.squaredNorm();
+  f.omega = std::abs(p[2]);
+  f.damping = p[3];
+  f.amplitude = std::hypot(p[0], p[1]);
+  f.rms_residual = std::sqrt(ssr / static_cast<double>(n));
+  const Eigen::Matrix4d cov = (J.transpose() * J).inverse() * (ssr / static_cast<double>(n - 4));
+  f.omega_err = std::sqrt(std::max(0.0, cov(2, 2)));
+  f.damping_err = std::sqrt(std::max(0.0, cov(3, 3)));
+  f.omega_spread = 0;  // not computed for the damped fit
+  return f;
+}
+
 GrowthFit fit_growth(std::span<const double> t, std::span<const double> q, double lo, double hi) {
   GrowthFit g;
   std::size_t start = t.size();

@@ -100,7 +100,8 @@ std::string slow_wave_toml(const SlowWaveSpec& spec, double t_end) {
     << "\nt_end = " << number(t_end) << "\nic = \"wave\"\n"
     << "[scene.wave]\nmode = \"slow\"\nkx_index = " << spec.mode
     << "\namplitude = " << number(spec.amplitude) << "\nstanding = true\n"
-    << "[physics]\nkernel = \"" << kernel_name(spec.kernel) << "\"\nhfact = " << number(spec.hfact)
+    << "[physics]\nscheme = \"" << spec.scheme << "\"\ngspm_order = " << spec.gspm_order
+    << "\nkernel = \"" << kernel_name(spec.kernel) << "\"\nhfact = " << number(spec.hfact)
     << "\nxi = " << number(spec.xi) << "\nbeta = " << number(spec.beta) << "\ncs = 1.0\n"
     << "[integrator]\nmethod = \"erk\"\ntable = \"dormand_prince\"\nrtol = 1e-9\n" << output_off();
   return s.str();
@@ -110,7 +111,18 @@ SlowWaveResult measure_slow_wave(const SlowWaveSpec& spec) {
   SlowWaveResult r;
   const double dx = 1.0 / spec.n, k = 2 * kPi * spec.mode;
   r.k_dx = k * dx;
-  r.omega_theory = longitudinal_lattice_omega(spec.kernel, spec.hfact, spec.beta, spec.xi, r.k_dx) / dx;
+  const bool gspm = spec.scheme == "gspm";
+  if (gspm) {
+    PhysicsOptions physics;
+    physics.scheme = Scheme::gspm;
+    physics.kernel = spec.kernel;
+    physics.hfact = spec.hfact;
+    physics.xi = spec.xi;
+    physics.gspm_order = spec.gspm_order;
+    r.omega_theory = longitudinal_linearised_omegas(physics, spec.beta, spec.n / 2)[spec.mode - 1] / dx;
+  } else {
+    r.omega_theory = longitudinal_lattice_omega(spec.kernel, spec.hfact, spec.beta, spec.xi, r.k_dx) / dx;
+  }
   r.omega_sound = k;
   const double omega_for_length = r.omega_theory.real() > 0 ? r.omega_theory.real() : r.omega_sound;
   const double t_end = spec.periods * 2 * kPi / omega_for_length;
@@ -132,7 +144,9 @@ SlowWaveResult measure_slow_wave(const SlowWaveSpec& spec) {
                         amp.push_back(2.0 * sum / static_cast<double>(n));
                         return true;
                       });
-  if (ts.size() >= 8) r.fit = fit_oscillation(ts, amp, zero_crossing_omega(ts, amp));
+  if (ts.size() >= 8)
+    r.fit = gspm ? fit_damped_oscillation(ts, amp, zero_crossing_omega(ts, amp))
+                 : fit_oscillation(ts, amp, zero_crossing_omega(ts, amp));
   return r;
 }
 
@@ -204,9 +218,20 @@ PulseResult measure_pulse_run(const PulseSpec& spec) {
 StabilityResult measure_stability(const StabilitySpec& spec) {
   StabilityResult r;
   const double dx = 1.0 / spec.n;
+  const bool gspm = spec.scheme == "gspm";
+  std::vector<std::complex<double>> linearised;
+  if (gspm) {
+    PhysicsOptions physics;
+    physics.scheme = Scheme::gspm;
+    physics.kernel = spec.kernel;
+    physics.hfact = spec.hfact;
+    physics.xi = spec.xi;
+    physics.gspm_order = 1;
+    linearised = longitudinal_linearised_omegas(physics, spec.beta, spec.n / 2);
+  }
   for (int m = 1; m <= spec.n / 2; ++m) {  // the k the periodic box allows
     const double kdx = 2 * kPi * m / spec.n;
-    const double g = longitudinal_lattice_omega(spec.kernel, spec.hfact, spec.beta, spec.xi, kdx).imag() / dx;
+    const double g = (gspm ? linearised[m - 1] : longitudinal_lattice_omega(spec.kernel, spec.hfact, spec.beta, spec.xi, kdx)).imag() / dx;
     if (g > r.growth_theory) r.growth_theory = g, r.k_dx_fastest = kdx;
   }
   r.t_end = spec.crossings * dx;
@@ -217,9 +242,10 @@ StabilityResult measure_stability(const StabilitySpec& spec) {
   s << "[scene]\ndim = 1\nbox_min = [0.0]\nbox_max = [1.0]\nn = " << spec.n
     << "\nt_end = " << number(r.t_end) << "\nic = \"noise\"\n"
     << "[scene.noise]\namplitude = " << number(spec.noise) << "\nseed = 1\n"
-    << "[physics]\nkernel = \"" << kernel_name(spec.kernel) << "\"\nhfact = " << number(spec.hfact)
+    << "[physics]\nscheme = \"" << spec.scheme << "\"\ngspm_order = 1\nkernel = \"" << kernel_name(spec.kernel)
+    << "\"\nhfact = " << number(spec.hfact)
     << "\nxi = " << number(spec.xi) << "\nbeta = " << number(spec.beta) << "\ncs = 1.0\n"
-    << "[integrator]\nmethod = \"erk\"\ntable = \"dormand_prince\"\nrtol = 1e-8\n" << output_off();
+    << "[integrator]\nmethod = \"erk\"\ntable = \"dormand_prince\"\nrtol = 1e-7\n" << output_off();
   const CaseConfig config = study_case(s.str(), spec.overrides);
   const Scene scene = build_scene(config);
   const std::size_t n = scene.layout.n;
@@ -234,7 +260,7 @@ StabilityResult measure_stability(const StabilitySpec& spec) {
                       });
   const double v0 = r.vrms.front();
   for (double v : r.vrms) r.max_growth = std::max(r.max_growth, v / v0);
-  r.fit = fit_growth(r.t, r.vrms, 1000 * v0, spec.nonlinear / 3);
+  r.fit = fit_growth(r.t, r.vrms, 100 * v0, spec.nonlinear / 3);
   r.unstable_measured = r.max_growth > 10 || r.run.failed;
   return r;
 }

@@ -16,11 +16,18 @@ struct OscillationFit {
   double amplitude = 0;     // sqrt(a^2 + b^2)
   double rms_residual = 0;  // sqrt(residual sum of squares / N)
   int samples = 0;
+  double damping = 0;       // fit_damped_oscillation only: gamma of exp(-gamma t)
+  double damping_err = 0;
 };
 // omega_guess > 0 centres the scan (0.3 to 3 times the guess). Needs >= 8 samples,
 // throws std::invalid_argument otherwise.
 OscillationFit fit_oscillation(std::span<const double> t, std::span<const double> a,
                                double omega_guess);
+
+// The same with damping: A(t) = exp(-gamma t) (a cos(omega t) + b sin(omega t)), Gauss-Newton
+// on (a, b, omega, gamma) from the undamped fit (GSPM's Riemann solver damps waves).
+OscillationFit fit_damped_oscillation(std::span<const double> t, std::span<const double> a,
+                                      double omega_guess);
 
 // Least-squares line through ln q(t) over the samples with lo <= q <= hi that follow the
 // first sample reaching lo (the window of exponential growth): q ~ exp(rate t).

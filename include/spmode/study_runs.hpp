@@ -57,19 +57,21 @@ struct SlowWaveSpec {
   double periods = 4;         // record length in periods of the lattice theory
   int samples_per_period = 32;
   double amplitude = 1e-4;    // drho/rho0
+  std::string scheme = "spm"; // or "gspm": theory from the linearised RHS, damped fit
+  int gspm_order = 1;         // GSPM: first order (the second's limiter is not differentiable)
   std::vector<std::string> overrides;  // extra case overrides (integrator.*)
 };
 
 struct SlowWaveResult {
   double k_dx = 0;
-  std::complex<double> omega_theory;  // lattice theory (★), longitudinal branch
+  std::complex<double> omega_theory;  // SPM: lattice theory (★); GSPM: linearised RHS (Im < 0 damping)
   double omega_sound = 0;             // c_s k (the continuum answer)
   OscillationFit fit;                 // of the displacement mode amplitude X(t)
   DriveResult run;
 };
 
 // Mode amplitude X(t) = (2/N) sum_a (x_a - x0_a) sin(k x0_a) of the standing wave,
-// fitted by X = a cos(omega t) + b sin(omega t).
+// fitted by X = a cos(omega t) + b sin(omega t) (GSPM: times exp(-gamma t)).
 SlowWaveResult measure_slow_wave(const SlowWaveSpec& spec);
 
 // The study's case text: 1D unit box, standing slow wave.
@@ -109,16 +111,18 @@ struct StabilitySpec {
   double beta = 0.1;
   double xi = 0.5;
   int n = 64;               // unit box
-  double noise = 1e-10;     // velocity noise amplitude (uniform in [-a, a]) / c_s
+  double noise = 1e-8;      // velocity noise amplitude (uniform in [-a, a]) / c_s; much less
+                            // sinks below the round-off of the B^2 terms that cancel at xi = 1/2
   double crossings = 300;   // t_end = crossings * dx / c_s
-  double nonlinear = 1e-4;  // stop once v_rms > this (c_s units): the linear phase is over
+  double nonlinear = 1e-3;  // stop once v_rms > this (c_s units): the linear phase is over
+  std::string scheme = "spm";  // or "gspm" (first order; theory from the linearised RHS)
   std::vector<std::string> overrides;
 };
 
 struct StabilityResult {
-  double growth_theory = 0;     // max over the box's k of Im ω, lattice theory
+  double growth_theory = 0;     // max over the box's k of Im ω: lattice theory (SPM), linearised RHS (GSPM)
   double k_dx_fastest = 0;      // where
-  GrowthFit fit;                // of ln v_rms over [1000 v_rms0, nonlinear / 3]: late enough
+  GrowthFit fit;                // of ln v_rms over [100 v_rms0, nonlinear / 3]: late enough
                                 // that the fastest mode dominates the noise
   double max_growth = 0;        // max_t v_rms / v_rms(0)
   double t_end = 0;
@@ -150,7 +154,7 @@ double state_error(const WorkPrecisionProblem& p, const std::vector<double>& y,
 
 struct ConservationSpec {
   int n = 16;                  // n x n particles in the unit square
-  double beta = 1.0;
+  double beta = 2.0;           // xi = 0 needs beta >= 1 (tensile, METHOD.md §4); 2 keeps a margin
   double angle = 0.5235987755982988;  // B0 angle from x (30 degrees)
   double xi = 0.0;
   double noise = 0.01;         // velocity noise amplitude / c_s
