@@ -1,11 +1,12 @@
-// Neighbour lists: nanoflann k-d tree over wrapped positions, periodic images by shifted
-// queries, exact pair filter shared with the brute-force twin. See neighbours.hpp for the
-// pair criterion and the skin rule (S).
+// Neighbour lists: a cell list (default) or a nanoflann k-d tree over wrapped positions,
+// the exact pair filter shared with the brute-force twin. See neighbours.hpp for the pair
+// criterion and the skin rule (S).
 #include "spmode/neighbours.hpp"
 
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -18,8 +19,8 @@ namespace spmode {
 
 namespace {
 
-// Particle counts from which the build queries and the skin check run in parallel.
-constexpr std::size_t kParallelBuildMin = 1000;
+// Particle counts from which the build searches and the skin check run in parallel.
+constexpr std::size_t kParallelBuildMin = 2000;
 constexpr std::size_t kParallelSkinMin = 20000;
 
 // |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
@@ -123,6 +124,21 @@ struct NeighbourList<D>::Tree {
   std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
   std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread, reused
   std::vector<std::vector<std::uint32_t>> thread_candidates;
+
+  // Cell list: particles sorted by cell (stable, so by index within a cell), their wrapped
+  // coordinates (one array per dimension), h and index in that order; cell_start[c] is the
+  // first sorted position of cell c (cells + 1 entries).
+  std::vector<std::uint32_t> cell_of, cell_start, sorted_index;
+  std::vector<double> sorted_x[3], sorted_h;
+  std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
+  std::vector<std::size_t> cursor;         // CSR fill positions of the transpose
+  // Per thread: the candidates of one cell (coordinates with the periodic image applied,
+  // h, sorted position), and the survivors of the coarse test for one particle.
+  struct Candidates {
+    std::vector<double> x[3], h, d2;
+    std::vector<std::uint32_t> pos, kept;
+  };
+  std::vector<Candidates> thread_cells;
 };
 
 template <int D>
@@ -153,8 +169,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   Tree& tree = *tree_;
 
   // Search radius: every pair has |r_ab| < support*max(h_a,h_b) + skin <= support*h_max + skin.
-  // The tree sees wrapped positions, the filter the given ones, so widen the tree radius by a
-  // few round-offs of the coordinates; the exact filter below removes the extra candidates.
+  // The search sees wrapped positions, the filter the given ones, so widen the radius by a
+  // few round-offs of the coordinates; the exact filter removes the extra candidates.
   double h_max = 0.0, coord_max = 0.0;
   for (std::size_t a = 0; a < n; ++a) h_max = std::max(h_max, h[a]);
   for (double xi : x) coord_max = std::max(coord_max, std::abs(xi));
@@ -171,118 +187,338 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           std::to_string(range) + " (support * h_max + skin = " + std::to_string(support_) +
           " * " + std::to_string(h_max) + " + " + std::to_string(skin_) + ")");
   }
+  const bool parallel = n >= kParallelBuildMin;
+  const int max_threads = parallel ? std::max(1, omp_get_max_threads()) : 1;
 
-  // Wrapped positions and the tree.
-  tree.cloud.points.resize(n * D);
+  // Wrapped positions.
+  tree.scratch.resize(n * D);
 #pragma omp parallel for if (n >= kParallelSkinMin)
   for (std::size_t a = 0; a < n; ++a)
-    for (int d = 0; d < D; ++d) tree.cloud.points[a * D + d] = box_.wrap(x[a * D + d], d);
-  if (n > 0) {
-    if (!tree.index)
-      tree.index = std::make_unique<typename Tree::Index>(
-          D, tree.cloud, nanoflann::KDTreeSingleIndexAdaptorParams(Tree::kLeafSize));
-    else
-      tree.index->buildIndex();
-    // Store the points in the tree's order and make its index map the identity: the nodes
-    // keep ranges [left, right) into that map, so they stay valid, and a leaf's points are
-    // now contiguous. (Uses nanoflann 1.4's public vAcc; queries then return positions.)
-    auto& order = tree.index->vAcc;
-    tree.tree_order.assign(order.begin(), order.end());
-    tree.scratch.resize(n * D);
-    tree.x_sorted.resize(n * D);
-    tree.h_sorted.resize(n);
-    tree.cloud.points.swap(tree.scratch);  // scratch: particle order
-#pragma omp parallel for if (n >= kParallelSkinMin)
-    for (std::size_t p = 0; p < n; ++p) {
-      const std::size_t a = tree.tree_order[p];
-      for (int d = 0; d < D; ++d) {
-        tree.cloud.points[p * D + d] = tree.scratch[a * D + d];
-        tree.x_sorted[p * D + d] = x[a * D + d];
-      }
-      tree.h_sorted[p] = h[a];
-      order[p] = static_cast<std::uint32_t>(p);
-    }
-  }
-  const auto t1 = clock::now();
-  const std::clock_t c1 = std::clock();
+    for (int d = 0; d < D; ++d) tree.scratch[a * D + d] = box_.wrap(x[a * D + d], d);
 
-  // Queries in the tree's point order (neighbouring queries visit the same leaves, which
-  // stay in cache); each thread takes one contiguous block of that order. A particle's list
-  // depends on nothing but the particle, so the CSR is the same for any thread count.
+  // The cell grid: in each dimension floor(extent / radius) cells (at least 1), so a cell
+  // is at least one search radius wide and every neighbour lies in the 3^D cells around a
+  // particle's own. Periodic: the box; open: the particles' extent.
+  std::array<std::size_t, D> cells{};
+  std::array<double, D> origin{}, extent{};
+  double cell_count = 1.0;
+  for (int d = 0; d < D; ++d) {
+    if (box_.periodic[d]) {
+      origin[d] = box_.lo[d];
+      extent[d] = box_.length(d);
+    } else {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (std::size_t a = 0; a < n; ++a) {
+        lo = std::min(lo, tree.scratch[a * D + d]);
+        hi = std::max(hi, tree.scratch[a * D + d]);
+      }
+      origin[d] = n > 0 ? lo : 0.0;
+      extent[d] = n > 0 ? hi - lo : 0.0;
+    }
+    const double m = std::floor(extent[d] / (radius * (1.0 + 1e-9)));
+    cells[d] = m >= 1.0 ? static_cast<std::size_t>(std::min(m, 1e9)) : 1;
+    cell_count *= double(cells[d]);
+  }
+  // More cells than a few per particle: sparse, or an outlier far out in an open dimension.
+  const double cell_cap = 4.0 * double(n) + 64.0;
+  NeighbourSearch search = search_;
+  if (search == NeighbourSearch::automatic)
+    search = cell_count <= cell_cap ? NeighbourSearch::cells : NeighbourSearch::kd_tree;
+  if (search == NeighbourSearch::cells)
+    while (cell_count > cell_cap) {  // forced cells: coarsen (wider cells stay correct)
+      cell_count = 1.0;
+      for (int d = 0; d < D; ++d) {
+        cells[d] = std::max<std::size_t>(1, cells[d] / 2);
+        cell_count *= double(cells[d]);
+      }
+    }
+  last_search_ = search;
+
+  offsets_.assign(n + 1, 0);
   tree.counts.assign(n, 0);
   tree.local_start.resize(n);
-  const std::uint32_t* query_order = tree.tree_order.data();
-  const double* xs = tree.x_sorted.data();
-  const double* hs = tree.h_sorted.data();
-  offsets_.assign(n + 1, 0);
-  // Below a thousand particles a parallel region costs more than it saves.
-  const int max_threads = n < kParallelBuildMin ? 1 : std::max(1, omp_get_max_threads());
   if (tree.thread_lists.size() < static_cast<std::size_t>(max_threads)) {
     tree.thread_lists.resize(max_threads);
     tree.thread_candidates.resize(max_threads);
+    tree.thread_cells.resize(max_threads);
   }
-  const auto& index = tree.index;
   const Box<D>& box = box_;
   const double support = support_, skin = skin_;
+  std::clock_t c1;
+  clock::time_point t1;
+
+  if (search == NeighbourSearch::cells) {
+    // Bin: counting sort by cell, stable.
+    const std::size_t n_cells = static_cast<std::size_t>(cell_count);
+    std::array<double, D> inv_width{};
+    for (int d = 0; d < D; ++d) inv_width[d] = extent[d] > 0.0 ? double(cells[d]) / extent[d] : 0.0;
+    tree.cell_of.resize(n);
+    tree.cell_start.assign(n_cells + 1, 0);
+    for (std::size_t a = 0; a < n; ++a) {
+      std::size_t id = 0;
+      for (int d = D - 1; d >= 0; --d) {
+        const double f = (tree.scratch[a * D + d] - origin[d]) * inv_width[d];
+        const std::size_t c = f <= 0.0 ? 0 : std::min(cells[d] - 1, static_cast<std::size_t>(f));
+        id = id * cells[d] + c;
+      }
+      tree.cell_of[a] = static_cast<std::uint32_t>(id);
+      ++tree.cell_start[id + 1];
+    }
+    for (std::size_t c = 0; c < n_cells; ++c) tree.cell_start[c + 1] += tree.cell_start[c];
+    tree.cursor.assign(tree.cell_start.begin(), tree.cell_start.end() - 1);
+    tree.sorted_index.resize(n);
+    tree.sorted_h.resize(n);
+    for (int d = 0; d < D; ++d) tree.sorted_x[d].resize(n);
+    for (std::size_t a = 0; a < n; ++a) {
+      const std::size_t p = tree.cursor[tree.cell_of[a]]++;
+      tree.sorted_index[p] = static_cast<std::uint32_t>(a);
+      tree.sorted_h[p] = h[a];
+      for (int d = 0; d < D; ++d) tree.sorted_x[d][p] = tree.scratch[a * D + d];
+    }
+    t1 = clock::now();
+    c1 = std::clock();
+
+    // Coarse test on the wrapped coordinates (image shift of the neighbouring cell applied):
+    // with band = 2 (radius - range) >= twice the round-off bound between that distance and
+    // the exact minimum-image one, d < range_ab - band is surely a pair, d >= range_ab + band
+    // surely not, and the few in between get the exact is_pair (accepted only at the image
+    // nearest in every periodic dimension, so a pair is never taken twice). The result is
+    // exactly is_pair, which is symmetric: the transposition below then gives sorted lists.
+    const double band = 2.0 * (radius - range);
+    const std::uint32_t* cell_start = tree.cell_start.data();
+    const std::uint32_t* sorted_index = tree.sorted_index.data();
+    const double* sorted_h = tree.sorted_h.data();
+    const double* sorted_x[3] = {tree.sorted_x[0].data(), D > 1 ? tree.sorted_x[1].data() : nullptr,
+                                 D > 2 ? tree.sorted_x[2].data() : nullptr};
+    int stencil = 1;
+    for (int d = 0; d < D; ++d) stencil *= 3;
+    tree.list_thread.resize(n);
+#pragma omp parallel num_threads(max_threads)
+    {
+      const int t = omp_get_thread_num();
+      std::vector<std::uint32_t>& out = tree.thread_lists[t];
+      typename Tree::Candidates& cand = tree.thread_cells[t];
+      out.clear();
+#pragma omp for schedule(static)
+      for (std::size_t c = 0; c < n_cells; ++c) {
+        const std::size_t first = cell_start[c], last = cell_start[c + 1];
+        if (first == last) continue;
+        std::size_t coord[D];
+        for (std::size_t rest = c, d = 0; d < std::size_t(D); ++d) {
+          coord[d] = rest % cells[d];
+          rest /= cells[d];
+        }
+        // Gather the candidates of the 3^D cells around c, periodic images applied.
+        std::size_t n_cand = 0;
+        for (int s = 0; s < 2; ++s) {  // s = 0 counts, s = 1 fills
+          if (s == 1) {
+            if (cand.h.size() < n_cand) {
+              for (int d = 0; d < D; ++d) cand.x[d].resize(n_cand);
+              cand.h.resize(n_cand);
+              cand.d2.resize(n_cand);
+              cand.pos.resize(n_cand);
+              cand.kept.resize(n_cand);
+            }
+            n_cand = 0;
+          }
+          for (int o = 0; o < stencil; ++o) {
+            std::size_t id = 0;
+            double shift[D];
+            bool skip = false;
+            for (int d = D - 1; d >= 0; --d) {
+              int r = o;
+              for (int e = 0; e < d; ++e) r /= 3;
+              long k = static_cast<long>(coord[d]) + (r % 3 - 1);  // offset -1, 0, +1
+              shift[d] = 0.0;
+              if (k < 0 || k >= static_cast<long>(cells[d])) {
+                if (!box.periodic[d]) { skip = true; break; }
+                shift[d] = k < 0 ? -box.length(d) : box.length(d);  // image of the far side
+                k = k < 0 ? k + static_cast<long>(cells[d]) : k - static_cast<long>(cells[d]);
+              }
+              id = id * cells[d] + static_cast<std::size_t>(k);
+            }
+            if (skip) continue;
+            const std::size_t q0 = cell_start[id], q1 = cell_start[id + 1];
+            if (s == 1)
+              for (std::size_t q = q0; q < q1; ++q) {
+                const std::size_t j = n_cand + (q - q0);
+                for (int d = 0; d < D; ++d) cand.x[d][j] = sorted_x[d][q] + shift[d];
+                cand.h[j] = sorted_h[q];
+                cand.pos[j] = static_cast<std::uint32_t>(q);
+              }
+            n_cand += q1 - q0;
+          }
+        }
+        const double* cx0 = cand.x[0].data();
+        const double* cx1 = D > 1 ? cand.x[1].data() : cx0;
+        const double* cx2 = D > 2 ? cand.x[2].data() : cx0;
+        const double* ch = cand.h.data();
+        double* cd2 = cand.d2.data();
+        std::uint32_t* kept = cand.kept.data();
+        for (std::size_t p = first; p < last; ++p) {
+          const std::size_t a = sorted_index[p];
+          const double ha = sorted_h[p];
+          double xa[3] = {sorted_x[0][p], 0.0, 0.0};
+          if constexpr (D > 1) xa[1] = sorted_x[1][p];
+          if constexpr (D > 2) xa[2] = sorted_x[2][p];
+          std::size_t n_kept = 0;
+          for (std::size_t j = 0; j < n_cand; ++j) {  // branch-free: keep d < range + band
+            double d2 = (xa[0] - cx0[j]) * (xa[0] - cx0[j]);
+            if constexpr (D > 1) d2 += (xa[1] - cx1[j]) * (xa[1] - cx1[j]);
+            if constexpr (D > 2) d2 += (xa[2] - cx2[j]) * (xa[2] - cx2[j]);
+            const double outer = support * std::max(ha, ch[j]) + skin + band;
+            kept[n_kept] = static_cast<std::uint32_t>(j);
+            cd2[n_kept] = d2;
+            n_kept += d2 < outer * outer;
+          }
+          const std::size_t before = out.size();
+          for (std::size_t k = 0; k < n_kept; ++k) {
+            const std::size_t j = kept[k];
+            const std::uint32_t b = sorted_index[cand.pos[j]];
+            if (b == a) continue;
+            const double inner = support * std::max(ha, ch[j]) + skin - band;
+            bool take = inner > 0.0 && cd2[k] < inner * inner;
+            if (!take) {  // in the band: the exact criterion, at the nearest image only
+              bool nearest = true;
+              const double cx[3] = {cx0[j], cx1[j], cx2[j]};
+              for (int d = 0; d < D; ++d)
+                if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) nearest = false;
+              take = nearest && is_pair<D>(box, &x[a * D], &x[std::size_t(b) * D], ha, ch[j], support, skin);
+            }
+            if (take) out.push_back(b);
+          }
+          tree.local_start[a] = before;
+          tree.counts[a] = out.size() - before;
+          tree.list_thread[a] = static_cast<std::uint32_t>(t);
+        }
+      }
+#pragma omp barrier
+#pragma omp single
+      {
+        for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
+        indices_.resize(offsets_[n]);
+        tree.cursor.assign(offsets_.begin(), offsets_.end() - 1);
+      }  // implicit barrier
+      // Transposition: a runs up, and appends itself to the list of each of its neighbours
+      // b, so every list comes out sorted; thread t fills only its block of lists b.
+      const int nt = omp_get_num_threads();
+      const std::uint32_t b_lo = static_cast<std::uint32_t>(n * t / nt);
+      const std::uint32_t b_hi = static_cast<std::uint32_t>(n * (t + 1) / nt);
+      std::size_t* cursor = tree.cursor.data();
+      std::uint32_t* indices = indices_.data();
+      for (std::size_t a = 0; a < n; ++a) {
+        const std::uint32_t* list = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
+        const std::size_t count = tree.counts[a];
+        for (std::size_t k = 0; k < count; ++k) {
+          const std::uint32_t b = list[k];
+          if (b >= b_lo && b < b_hi) indices[cursor[b]++] = static_cast<std::uint32_t>(a);
+        }
+      }
+    }
+    for (std::size_t b = 0; b < n; ++b)
+      if (tree.cursor[b] != offsets_[b + 1])
+        throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
+                               std::to_string(b) + " (a bug: the criterion is symmetric)");
+  } else {
+    // The k-d tree over the wrapped positions.
+    tree.cloud.points.assign(tree.scratch.begin(), tree.scratch.end());
+    if (n > 0) {
+      if (!tree.index)
+        tree.index = std::make_unique<typename Tree::Index>(
+            D, tree.cloud, nanoflann::KDTreeSingleIndexAdaptorParams(Tree::kLeafSize));
+      else
+        tree.index->buildIndex();
+      // Store the points in the tree's order and make its index map the identity: the nodes
+      // keep ranges [left, right) into that map, so they stay valid, and a leaf's points are
+      // now contiguous. (Uses nanoflann 1.4's public vAcc; queries then return positions.)
+      auto& order = tree.index->vAcc;
+      tree.tree_order.assign(order.begin(), order.end());
+      tree.scratch.resize(n * D);
+      tree.x_sorted.resize(n * D);
+      tree.h_sorted.resize(n);
+      tree.cloud.points.swap(tree.scratch);  // scratch: particle order
+#pragma omp parallel for if (n >= kParallelSkinMin)
+      for (std::size_t p = 0; p < n; ++p) {
+        const std::size_t a = tree.tree_order[p];
+        for (int d = 0; d < D; ++d) {
+          tree.cloud.points[p * D + d] = tree.scratch[a * D + d];
+          tree.x_sorted[p * D + d] = x[a * D + d];
+        }
+        tree.h_sorted[p] = h[a];
+        order[p] = static_cast<std::uint32_t>(p);
+      }
+    }
+    t1 = clock::now();
+    c1 = std::clock();
+
+    // Queries in the tree's point order (neighbouring queries visit the same leaves, which
+    // stay in cache); each thread takes one contiguous block of that order. A particle's list
+    // depends on nothing but the particle, so the CSR is the same for any thread count.
+    const std::uint32_t* query_order = tree.tree_order.data();
+    const double* xs = tree.x_sorted.data();
+    const double* hs = tree.h_sorted.data();
+    const auto& index = tree.index;
 
 #pragma omp parallel num_threads(max_threads)
-  {
-    const int t = omp_get_thread_num();
-    const int nt = omp_get_num_threads();
-    const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
-    std::vector<std::uint32_t>& out = tree.thread_lists[t];
-    std::vector<std::uint32_t>& candidates = tree.thread_candidates[t];
-    out.clear();
+    {
+      const int t = omp_get_thread_num();
+      const int nt = omp_get_num_threads();
+      const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
+      std::vector<std::uint32_t>& out = tree.thread_lists[t];
+      std::vector<std::uint32_t>& candidates = tree.thread_candidates[t];
+      out.clear();
 
-    for (std::size_t position = begin; position < end; ++position) {
-      const std::size_t a = query_order[position];
-      // Shifts per periodic dimension: a query ball crossing the lo face must also look
-      // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
-      // means at most one of the two per dimension, so at most 2^D query images.
-      const double* q = &tree.cloud.points[position * D];
-      double shift[D];
-      int n_shifted = 0;
-      int shifted_dim[D];
-      for (int d = 0; d < D; ++d) {
-        shift[d] = 0.0;
-        if (!box.periodic[d]) continue;
-        if (q[d] - box.lo[d] < radius) shift[d] = box.length(d);
-        else if (box.hi[d] - q[d] < radius) shift[d] = -box.length(d);
-        if (shift[d] != 0.0) shifted_dim[n_shifted++] = d;
+      for (std::size_t position = begin; position < end; ++position) {
+        const std::size_t a = query_order[position];
+        // Shifts per periodic dimension: a query ball crossing the lo face must also look
+        // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
+        // means at most one of the two per dimension, so at most 2^D query images.
+        const double* q = &tree.cloud.points[position * D];
+        double shift[D];
+        int n_shifted = 0;
+        int shifted_dim[D];
+        for (int d = 0; d < D; ++d) {
+          shift[d] = 0.0;
+          if (!box.periodic[d]) continue;
+          if (q[d] - box.lo[d] < radius) shift[d] = box.length(d);
+          else if (box.hi[d] - q[d] < radius) shift[d] = -box.length(d);
+          if (shift[d] != 0.0) shifted_dim[n_shifted++] = d;
+        }
+        candidates.clear();
+        for (int mask = 0; mask < (1 << n_shifted); ++mask) {
+          double image[D];
+          for (int d = 0; d < D; ++d) image[d] = q[d];
+          for (int k = 0; k < n_shifted; ++k)
+            if (mask & (1 << k)) image[shifted_dim[k]] += shift[shifted_dim[k]];
+          append_points_within(*index, image, radius, candidates);
+        }
+        // Candidates are tree positions c: exact filter on the given (unwrapped) positions,
+        // then back to particle indices, sorted. L > 2 radius: no particle is found twice,
+        // but unique() costs nothing and guards the CSR.
+        const std::size_t before = out.size();
+        for (std::uint32_t c : candidates)
+          if (c != position && is_pair<D>(box, &xs[position * D], &xs[std::size_t(c) * D],
+                                          hs[position], hs[c], support, skin))
+            out.push_back(query_order[c]);
+        std::sort(out.begin() + before, out.end());
+        out.erase(std::unique(out.begin() + before, out.end()), out.end());
+        tree.local_start[a] = before;
+        tree.counts[a] = out.size() - before;
       }
-      candidates.clear();
-      for (int mask = 0; mask < (1 << n_shifted); ++mask) {
-        double image[D];
-        for (int d = 0; d < D; ++d) image[d] = q[d];
-        for (int k = 0; k < n_shifted; ++k)
-          if (mask & (1 << k)) image[shifted_dim[k]] += shift[shifted_dim[k]];
-        append_points_within(*index, image, radius, candidates);
-      }
-      // Candidates are tree positions c: exact filter on the given (unwrapped) positions,
-      // then back to particle indices, sorted. L > 2 radius: no particle is found twice,
-      // but unique() costs nothing and guards the CSR.
-      const std::size_t before = out.size();
-      for (std::uint32_t c : candidates)
-        if (c != position && is_pair<D>(box, &xs[position * D], &xs[std::size_t(c) * D],
-                                        hs[position], hs[c], support, skin))
-          out.push_back(query_order[c]);
-      std::sort(out.begin() + before, out.end());
-      out.erase(std::unique(out.begin() + before, out.end()), out.end());
-      tree.local_start[a] = before;
-      tree.counts[a] = out.size() - before;
-    }
 
 #pragma omp barrier
 #pragma omp single
-    {
-      for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
-      indices_.resize(offsets_[n]);
-    }  // implicit barrier
-    for (std::size_t position = begin; position < end; ++position) {
-      const std::size_t a = query_order[position];
-      const auto first = out.begin() + tree.local_start[a];
-      std::copy(first, first + tree.counts[a], indices_.begin() + offsets_[a]);
+      {
+        for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
+        indices_.resize(offsets_[n]);
+      }  // implicit barrier
+      for (std::size_t position = begin; position < end; ++position) {
+        const std::size_t a = query_order[position];
+        const auto first = out.begin() + tree.local_start[a];
+        std::copy(first, first + tree.counts[a], indices_.begin() + offsets_[a]);
+      }
     }
+
   }
 
   x0_.assign(x.begin(), x.end());

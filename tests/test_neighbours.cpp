@@ -1,6 +1,7 @@
-// Box (wrap, minimum image) and NeighbourList (k-d tree, periodic images, skin rule).
+// Box (wrap, minimum image) and NeighbourList (cell list and k-d tree, periodic images,
+// skin rule). Every comparison with brute force runs for both searches.
 //
-// Neighbour sets are compared for exact equality: the tree and the brute force share the
+// Neighbour sets are compared for exact equality: the searches and the brute force share the
 // pair criterion bit for bit, so no tolerance is involved. An independent image search
 // written here (no Box::min_image) and lattice counts from integer enumeration guard
 // against a wrong wrap that both the tree and the brute force might share.
@@ -23,6 +24,7 @@ using namespace spmode;
 namespace {
 
 constexpr double kSupport = 2.0;  // M4 cubic spline q_max
+constexpr NeighbourSearch kSearches[2] = {NeighbourSearch::cells, NeighbourSearch::kd_tree};
 
 // lo = -0.3 (not 0, to exercise lo), different lengths per dimension.
 template <int D>
@@ -158,9 +160,14 @@ void check_random_against_brute_force(std::array<bool, D> periodic, unsigned see
     const auto brute = brute_force_neighbours<D>(box, p.x, p.h, kSupport, skin);
     const auto reference = reference_neighbours<D>(box, p, kSupport, skin);
     CHECK(brute == reference);
-    NeighbourList<D> list(box, kSupport, skin);
-    list.build(p.x, p.h);
-    check_csr_matches(list, brute);
+    for (NeighbourSearch search : kSearches) {
+      CAPTURE(static_cast<int>(search));
+      NeighbourList<D> list(box, kSupport, skin);
+      list.set_search(search);
+      list.build(p.x, p.h);
+      CHECK(list.last_search() == search);
+      check_csr_matches(list, brute);
+    }
     // A real test: the face/corner particles must have periodic neighbours to find.
     CHECK(count_pairs<D>(brute) > 10 * p.h.size());
   }
@@ -228,20 +235,28 @@ void check_lattice(int m) {
   for (double hfact : {1.2, 1.0}) {
     CAPTURE(hfact);
     const Particles p = lattice<D>(m, dx, hfact * dx);
-    NeighbourList<D> list(box, kSupport, 0.0);
-    list.build(p.x, p.h);
-    const std::size_t expected = lattice_count<D>(std::pow(kSupport * hfact, 2));
-    for (std::size_t a = 0; a < list.size(); ++a) REQUIRE(list.of(a).size() == expected);
-    check_csr_matches(list, brute_force_neighbours<D>(box, p.x, p.h, kSupport, 0.0));
+    for (NeighbourSearch search : kSearches) {
+      CAPTURE(static_cast<int>(search));
+      NeighbourList<D> list(box, kSupport, 0.0);
+      list.set_search(search);
+      list.build(p.x, p.h);
+      const std::size_t expected = lattice_count<D>(std::pow(kSupport * hfact, 2));
+      for (std::size_t a = 0; a < list.size(); ++a) REQUIRE(list.of(a).size() == expected);
+      check_csr_matches(list, brute_force_neighbours<D>(box, p.x, p.h, kSupport, 0.0));
+    }
   }
   // Open box: the interior keeps the full count, the faces lose their periodic partners.
   const Box<D> open = cube<D>(m * dx, false);
   Particles p = lattice<D>(m, dx, 1.2 * dx);
   for (std::size_t i = 0; i < p.x.size(); ++i) p.x[i] = std::fmod(p.x[i] + 4 * m * dx, m * dx);
-  NeighbourList<D> list(open, kSupport, 0.0);
-  list.build(p.x, p.h);
-  check_csr_matches(list, brute_force_neighbours<D>(open, p.x, p.h, kSupport, 0.0));
-  CHECK(list.of(0).size() < lattice_count<D>(std::pow(kSupport * 1.2, 2)));  // corner particle
+  for (NeighbourSearch search : kSearches) {
+    CAPTURE(static_cast<int>(search));
+    NeighbourList<D> list(open, kSupport, 0.0);
+    list.set_search(search);
+    list.build(p.x, p.h);
+    check_csr_matches(list, brute_force_neighbours<D>(open, p.x, p.h, kSupport, 0.0));
+    CHECK(list.of(0).size() < lattice_count<D>(std::pow(kSupport * 1.2, 2)));  // corner particle
+  }
 }
 
 }  // namespace
@@ -354,20 +369,26 @@ TEST_CASE("NeighbourList: identical CSR for any thread count") {
   const int saved = omp_get_max_threads();
   std::vector<std::size_t> offsets;
   std::vector<std::uint32_t> indices;
-  for (int threads : {1, 2, 3, 5}) {
-    CAPTURE(threads);
-    omp_set_num_threads(threads);
-    NeighbourList<3> list(box, kSupport, 0.1 * h0);
-    list.build(p.x, p.h);
-    if (offsets.empty()) {
-      offsets = list.offsets();
-      indices = list.indices();
-      CHECK(indices.size() > 20 * p.h.size());
-    } else {
-      CHECK(list.offsets() == offsets);
-      CHECK(list.indices() == indices);
+  // Both searches, each with every thread count, must give the one CSR (the first one,
+  // itself checked against brute force).
+  for (NeighbourSearch search : kSearches)
+    for (int threads : {1, 2, 3, 5}) {
+      CAPTURE(static_cast<int>(search));
+      CAPTURE(threads);
+      omp_set_num_threads(threads);
+      NeighbourList<3> list(box, kSupport, 0.1 * h0);
+      list.set_search(search);
+      list.build(p.x, p.h);
+      if (offsets.empty()) {
+        offsets = list.offsets();
+        indices = list.indices();
+        CHECK(indices.size() > 20 * p.h.size());
+        check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0));
+      } else {
+        CHECK(list.offsets() == offsets);
+        CHECK(list.indices() == indices);
+      }
     }
-  }
   omp_set_num_threads(saved);
 }
 
@@ -495,6 +516,54 @@ TEST_CASE("NeighbourList skin rule: the threshold, h growth, and periodic wrappi
   x.resize(x.size() - 3);
   h.resize(h.size() - 1);
   CHECK(list.needs_rebuild(x, h));
+}
+
+TEST_CASE("NeighbourList: automatic search, cells unless the grid would be too sparse") {
+  // A cloud in an open box: cells. The same cloud with one particle 1e6 box lengths away:
+  // the cell grid would need ~1e6 cells per particle, so the tree; forcing cells then
+  // coarsens the grid (wider cells), and both still equal brute force.
+  const Box<3> box = make_box<3>({false, false, false});
+  const double h0 = h_for_neighbours<3>(300, box.volume(), 20.0);
+  Particles p = awkward_particles<3>(box, 300, h0, 17);
+  NeighbourList<3> list(box, kSupport, 0.0);
+  list.build(p.x, p.h);
+  CHECK(list.last_search() == NeighbourSearch::cells);
+  check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0));
+  p.x[0] += 1e6;
+  const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0);
+  CHECK(brute[0].empty());
+  list.build(p.x, p.h);
+  CHECK(list.last_search() == NeighbourSearch::kd_tree);
+  check_csr_matches(list, brute);
+  list.set_search(NeighbourSearch::cells);
+  list.build(p.x, p.h);
+  CHECK(list.last_search() == NeighbourSearch::cells);
+  check_csr_matches(list, brute);
+}
+
+TEST_CASE("NeighbourList: cells on a tiny periodic box (1 and 2 cells per dimension)") {
+  // Periodic lengths just over 2 and 3.5 search radii: 1 and 2 cells in a dimension, where
+  // the 3 neighbouring cells are the same cell seen through different images.
+  for (double cells_per_length : {2.05, 3.5}) {
+    CAPTURE(cells_per_length);
+    Box<2> box = cube<2>(1.0, true);
+    const double range = 1.0 / cells_per_length;
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    Particles p;
+    for (int i = 0; i < 60; ++i) {
+      p.x.push_back(unit(rng));
+      p.x.push_back(unit(rng) + 2.0);  // unwrapped
+      p.h.push_back(range / kSupport * (0.6 + 0.4 * unit(rng)));
+    }
+    p.h[5] = range / kSupport;  // the largest h sets the radius
+    for (NeighbourSearch search : kSearches) {
+      NeighbourList<2> list(box, kSupport, 0.0);
+      list.set_search(search);
+      list.build(p.x, p.h);
+      check_csr_matches(list, brute_force_neighbours<2>(box, p.x, p.h, kSupport, 0.0));
+    }
+  }
 }
 
 TEST_CASE("NeighbourList: periodic box too small for the search radius") {

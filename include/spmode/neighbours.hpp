@@ -1,7 +1,9 @@
 #pragma once
-// Neighbour lists for symmetric SPH: a k-d tree (nanoflann) over the wrapped positions,
-// periodic images by shifted queries, a Verlet skin so a list can be reused for several
-// right-hand-side evaluations, and an O(N^2) brute-force twin for the tests.
+// Neighbour lists for symmetric SPH: a cell list (bins at least one search radius wide,
+// 3^D neighbouring cells, periodic wrap of the cell indices) or a k-d tree (nanoflann,
+// periodic images by shifted queries) over the wrapped positions, a Verlet skin so a list
+// can be reused for several right-hand-side evaluations, and an O(N^2) brute-force twin
+// for the tests. Both searches give the same lists (the exact criterion below decides).
 //
 // Pair criterion (both the list and the brute force use it, bit for bit):
 //   b != a is a neighbour of a  <=>  |r_ab| < support * max(h_a, h_b) + skin,
@@ -30,8 +32,14 @@
 
 namespace spmode {
 
-// Split of the last build(): wrapping + k-d tree construction, and the neighbour queries +
-// CSR assembly; wall clock, and the process CPU time (all threads, std::clock) beside it.
+// Which search build() uses. automatic: the cell list, unless the particles' extent in an
+// open dimension would need more cells than a few per particle (a far outlier, say), where
+// bins could no longer be one search radius wide; then the k-d tree.
+enum class NeighbourSearch { automatic, cells, kd_tree };
+
+// Split of the last build(): wrapping + binning (cells) or tree construction, and the
+// neighbour search + CSR assembly; wall clock, and the process CPU time (all threads,
+// std::clock) beside it.
 struct NeighbourBuildTimings {
   double tree_seconds = 0.0;
   double query_seconds = 0.0;
@@ -75,9 +83,12 @@ class NeighbourList {
   double support() const { return support_; }
   double skin() const { return skin_; }
   const NeighbourBuildTimings& last_timings() const { return timings_; }
+  // The search of the next builds (default automatic) and the one the last build used.
+  void set_search(NeighbourSearch search) { search_ = search; }
+  NeighbourSearch last_search() const { return last_search_; }
 
  private:
-  struct Tree;  // nanoflann lives in src/neighbours.cpp only
+  struct Tree;  // the search buffers; nanoflann lives in src/neighbours.cpp only
   Box<D> box_;
   double support_;
   double skin_;
@@ -88,6 +99,8 @@ class NeighbourList {
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
+  NeighbourSearch search_ = NeighbourSearch::automatic;
+  NeighbourSearch last_search_ = NeighbourSearch::automatic;
 };
 
 // The O(N^2) twin: the same criterion as NeighbourList, one sorted list per particle.
