@@ -1,6 +1,8 @@
 // Neighbour lists: a cell list (default) or a nanoflann k-d tree over wrapped positions,
 // the exact pair filter shared with the brute-force twin. See neighbours.hpp for the pair
 // criterion and the skin rule (S).
+// Comparisons and max() in the vector loops may become selects: no FP traps are enabled.
+#pragma GCC optimize("no-trapping-math")
 #include "spmode/neighbours.hpp"
 
 #include <omp.h>
@@ -361,26 +363,33 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           double xa[3] = {sorted_x[0][p], 0.0, 0.0};
           if constexpr (D > 1) xa[1] = sorted_x[1][p];
           if constexpr (D > 2) xa[2] = sorted_x[2][p];
+          // d^2 - (range + band)^2 for every candidate (a vector loop), then the compaction.
+          const double x0 = xa[0], x1 = xa[1], x2 = xa[2];
+#pragma omp simd
+          for (std::size_t j = 0; j < n_cand; ++j) {
+            double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
+            if constexpr (D > 1) d2 += (x1 - cx1[j]) * (x1 - cx1[j]);
+            if constexpr (D > 2) d2 += (x2 - cx2[j]) * (x2 - cx2[j]);
+            const double outer = support * std::max(ha, ch[j]) + skin + band;
+            cd2[j] = d2 - outer * outer;
+          }
           std::size_t n_kept = 0;
           for (std::size_t j = 0; j < n_cand; ++j) {  // branch-free: keep d < range + band
-            double d2 = (xa[0] - cx0[j]) * (xa[0] - cx0[j]);
-            if constexpr (D > 1) d2 += (xa[1] - cx1[j]) * (xa[1] - cx1[j]);
-            if constexpr (D > 2) d2 += (xa[2] - cx2[j]) * (xa[2] - cx2[j]);
-            const double outer = support * std::max(ha, ch[j]) + skin + band;
             kept[n_kept] = static_cast<std::uint32_t>(j);
-            cd2[n_kept] = d2;
-            n_kept += d2 < outer * outer;
+            n_kept += cd2[j] < 0.0;
           }
           const std::size_t before = out.size();
           for (std::size_t k = 0; k < n_kept; ++k) {
             const std::size_t j = kept[k];
             const std::uint32_t b = sorted_index[cand.pos[j]];
             if (b == a) continue;
+            const double cx[3] = {cx0[j], cx1[j], cx2[j]};
+            double d2 = 0.0;
+            for (int d = 0; d < D; ++d) d2 += (xa[d] - cx[d]) * (xa[d] - cx[d]);
             const double inner = support * std::max(ha, ch[j]) + skin - band;
-            bool take = inner > 0.0 && cd2[k] < inner * inner;
+            bool take = inner > 0.0 && d2 < inner * inner;
             if (!take) {  // in the band: the exact criterion, at the nearest image only
               bool nearest = true;
-              const double cx[3] = {cx0[j], cx1[j], cx2[j]};
               for (int d = 0; d < D; ++d)
                 if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) nearest = false;
               take = nearest && is_pair<D>(box, &x[a * D], &x[std::size_t(b) * D], ha, ch[j], support, skin);
