@@ -403,7 +403,7 @@ class Gspm final : public GspmRhs {
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
       const double va = 1.0 / A.q[q_rho];
       double acc[3] = {0, 0, 0}, ind[3] = {0, 0, 0};
-      double corr = 0.0, heat = 0.0, div = 0.0, vsig = A.cf;
+      double corr = 0.0, heat = 0.0, div = 0.0, krho = 0.0, vsig = A.cf;
       try {
         for (std::uint32_t b : neighbours(a)) {
           const Particle& B = part_[b];
@@ -480,13 +480,14 @@ class Gspm final : public GspmRhs {
           }
           corr += bbar_e * G;
           if (adiabatic) {
-            // Gas share of the total star pressure: P*_gas = P_t* Pbar / Pbar_t.
-            const double pg = 0.5 * (L.p + R.p);
-            const double pt = pg + 0.25 * (L.bt[0] * L.bt[0] + L.bt[1] * L.bt[1] +
-                                           R.bt[0] * R.bt[0] + R.bt[1] * R.bt[1]);
+            // Work of the interface stress on the interface velocity, relative to v_a
+            // (docs/gspm.md §5): (T.e_ab)* . (v* - v_a) G = (T.n)* . (v_a - v*) G. The
+            // total-energy flux (T.e_ab)*.v* G is antisymmetric in the pair, so
+            // sum m (v^2/2 + u + B^2/2rho) is conserved once the magnetic energy change
+            // is subtracted below.
             double work = 0.0;
-            for (int k = 0; k < 3; ++k) work += (A.q[q_vx + k] - vstar[k]) * e[k];
-            heat += star.pt * (pg / pt) * work * G;
+            for (int k = 0; k < 3; ++k) work += tn[k] * (A.q[q_vx + k] - vstar[k]);
+            heat += work * G;
           }
           // diagnostics: div B with the density kernel, signal speed
           const double dwa = B.m * Kern::dWdr(r, A.h);
@@ -496,6 +497,7 @@ class Gspm final : public GspmRhs {
             vabe += (A.q[q_vx + k] - B.q[q_vx + k]) * e[k];
           }
           div += dbe * dwa;
+          krho += vabe * dwa;  // Omega_a drho_a/dt = sum_b m_b v_ab.e_ab dW(r, h_a)/dr
           vsig = std::max(vsig, std::max(A.cf, B.cf) + std::max(0.0, -vabe));
         }
       } catch (const std::exception&) {  // bad reconstructed state
@@ -508,7 +510,18 @@ class Gspm final : public GspmRhs {
         vdot[a * 3 + k] = acc[k] - xc * A.q[q_bx + k];
         bdot[a * 3 + k] = -ind[k] / (A.omega * A.q[q_rho] * A.q[q_rho]);  // -1/(Omega rho^2) sum
       }
-      if (adiabatic) udot[a] = heat;
+      if (adiabatic) {
+        // du_a/dt = work - d(B_a^2/2rho_a)/dt, d(rho b^2/2)/dt = (b^2/2) drho/dt + B.db/dt
+        // (b = B/rho): the magnetic energy change of the induction equation, so that the
+        // thermal energy takes up exactly what the pair work leaves (docs/gspm.md §5).
+        const double rho = A.q[q_rho];
+        double b2 = 0.0, bdb = 0.0;
+        for (int k = 0; k < 3; ++k) {
+          b2 += A.q[q_bx + k] * A.q[q_bx + k];
+          bdb += A.q[q_bx + k] * bdot[a * 3 + k];
+        }
+        udot[a] = heat - 0.5 * b2 / (rho * rho) * krho / A.omega - bdb;
+      }
       const double divb = -div / (A.omega * A.q[q_rho]);
       const double bmag = std::sqrt(A.q[q_bx] * A.q[q_bx] + A.q[q_by] * A.q[q_by] + A.q[q_bz] * A.q[q_bz]);
       fields_.divb[a] = divb;

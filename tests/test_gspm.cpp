@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <string>
 
 #include "spmode/dispersion.hpp"
 #include "spmode/riemann.hpp"
@@ -120,6 +121,77 @@ TEST_CASE("GSPM: xi = 0 conserves momentum; B = 0 adiabatic conserves energy") {
               CHECK(std::abs(power) <= 1e-10 * power_size);
             }
           }
+}
+
+// 2b. Total energy with magnetic fields (adiabatic, xi = 0; docs/gspm.md §5): the energy
+// equation is the pair work (T.e_ab)*.(v* - v_a) G_ab minus the magnetic energy change of
+// the induction equation, so dE/dt from f by the chain rule,
+// E = sum m (v^2/2 + u + B^2/2rho), drho/dt = (1/Omega) sum m v_ab.grad W(h_a) (the SPM
+// test helper, independent brute-force pair sum), is the sum over pairs of the
+// antisymmetric flux m_a m_b (T.e_ab)*.v* G_ab: zero up to the mirror asymmetry of the
+// Newton solves (1e-12 on ln P*), hence the tolerance 1e-10 of the sum of magnitudes of
+// the particle terms. The chain-rule drho/dt is checked against a centred difference of
+// GSPM's own summation density along v (eps = 1e-5: the O(eps^2 |v/h|^3) truncation is
+// ~1e-7 of drho/dt at |v| = 0.4, h = 0.05; tolerance 1e-6).
+TEST_CASE("GSPM: adiabatic MHD, xi = 0: dE/dt = 0 per RHS evaluation") {
+  for (int dim = 1; dim <= 2; ++dim)
+    for (int order : {1, 2})
+      for (const char* interp : {"point", "linear", "cubic"})
+        for (bool fixed_h : {true, false}) {
+          CAPTURE(dim); CAPTURE(order); CAPTURE(interp); CAPTURE(fixed_h);
+          PhysicsOptions p = gspm_physics(EosKind::adiabatic, order, interp, fixed_h, 0.0);
+          p.h_tolerance = 1e-13;
+          Scene s = lattice(dim, dim == 1 ? 24 : 14, p, 0.15, 0.2, 31);
+          randomise(s, Block::velocity, 0.4, 32);
+          randomise(s, Block::magnetic, 1.0, 33);
+          double* u = s.block(Block::energy);
+          for (std::size_t a = 0; a < s.n(); ++a) u[a] = 1.0 + 0.5 * std::sin(5.0 * a);
+          auto rhs = make_gspm(s.setup);
+          const auto f = evaluate(*rhs, s.y);
+          const Rate r = dim == 1 ? energy_rate<1>(s, *rhs, f) : energy_rate<2>(s, *rhs, f);
+          CAPTURE(r.value); CAPTURE(r.scale);
+          CHECK(std::abs(r.value) <= 1e-10 * r.scale);
+          // The old gas-share energy equation (P*_gas (v_a - v*).e_ab G) gave |dE/dt| of a
+          // few 1e-2 of the scale here: the check above fails for any formulation that
+          // leaves the magnetic energy out of the pair flux.
+          // xi != 0: the correction force -xi_a B_a sum_b (Bbar.e) G_ab is a per-particle
+          // force without a pair partner (it breaks momentum conservation too), and the
+          // energy changes by exactly its work: dE/dt = sum m v.(dv/dt(xi) - dv/dt(0)).
+          {
+            Scene sx = s;
+            sx.setup.physics.xi = 0.5;
+            auto rx = make_gspm(sx.setup);
+            const auto fx = evaluate(*rx, sx.y);
+            const Rate rxi = dim == 1 ? energy_rate<1>(sx, *rx, fx) : energy_rate<2>(sx, *rx, fx);
+            const double* v = s.block(Block::velocity);
+            const double* a0 = f.data() + s.layout.offset(Block::velocity);
+            const double* ax = fx.data() + s.layout.offset(Block::velocity);
+            double work = 0.0;
+            for (std::size_t a = 0; a < s.n(); ++a)
+              for (int k = 0; k < 3; ++k) work += s.setup.masses[a] * v[a * 3 + k] * (ax[a * 3 + k] - a0[a * 3 + k]);
+            CHECK(std::abs(work) > 1e-6 * rxi.scale);  // the correction does work here
+            CHECK(std::abs(rxi.value - work) <= 1e-10 * rxi.scale);
+          }
+          if (order == 1 && std::string(interp) == "linear") {
+            const std::vector<double> drho = dim == 1 ? density_rate<1>(s, rhs->fields())
+                                                      : density_rate<2>(s, rhs->fields());
+            const double eps = 1e-5;
+            Scene sp = s, sm = s;
+            const double* v = s.block(Block::velocity);
+            for (std::size_t a = 0; a < s.n(); ++a)
+              for (int d = 0; d < dim; ++d) {
+                sp.block(Block::position)[a * dim + d] += eps * v[a * 3 + d];
+                sm.block(Block::position)[a * dim + d] -= eps * v[a * 3 + d];
+              }
+            auto rp = make_gspm(sp.setup), rm = make_gspm(sm.setup);
+            evaluate(*rp, sp.y);
+            evaluate(*rm, sm.y);
+            double worst = 0.0, size = max_abs(drho.data(), drho.size());
+            for (std::size_t a = 0; a < s.n(); ++a)
+              worst = std::max(worst, std::abs((rp->fields().rho[a] - rm->fields().rho[a]) / (2 * eps) - drho[a]));
+            CHECK(worst <= 1e-6 * size);
+          }
+        }
 }
 
 // 3. A velocity jump in a uniform-pressure isothermal gas (first order, fixed h): every

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "spmode/case.hpp"
+#include "spmode/diagnostics.hpp"
 #include "spmode/grid_mhd.hpp"
 #include "spmode/integrators.hpp"
 #include "spmode/scene.hpp"
@@ -22,6 +23,7 @@ namespace {
 
 struct Errors {
   double rho = 0, vx = 0, by = 0;
+  double energy = 0;  // (E(t_end) - E(0)) / E(0), E = sum m (v^2/2 + u + B^2/2rho)
 };
 
 double interp(const std::vector<double>& x, const std::vector<double>& q, double xa) {
@@ -35,9 +37,10 @@ double interp(const std::vector<double>& x, const std::vector<double>& q, double
 
 // Runs the case to t_end with the scheme, returns the L1 errors (1/L) sum |q - q_ref| m/rho
 // over the particles in [-0.5, 0.5].
-Errors run_tube(const std::string& name, const std::string& scheme, int n, const GridState& ref) {
-  CaseConfig config = load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/" + name + ".toml",
-                                {"scene.n=" + std::to_string(n)});
+Errors run_tube(const std::string& name, const std::string& scheme, int n, const GridState& ref,
+               std::vector<std::string> overrides = {}) {
+  overrides.push_back("scene.n=" + std::to_string(n));
+  CaseConfig config = load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/" + name + ".toml", overrides);
   const Scheme wanted = scheme == "gspm" ? Scheme::gspm : Scheme::spm;
   config.physics.scheme = Scheme::spm;  // the scene's density pass (same W(h) summation)
   Scene scene = build_scene(config);
@@ -46,10 +49,12 @@ Errors run_tube(const std::string& name, const std::string& scheme, int n, const
   if (wanted == Scheme::gspm) rhs = make_gspm(scene.setup);
   else rhs = make_spm(scene.setup);
   std::vector<double> y = scene.y0;
+  std::vector<double> f(y.size());
+  REQUIRE(rhs->evaluate(0.0, y.data(), f.data()) == 0);
+  const double e0 = compute_diagnostics(scene.layout, scene.setup.physics, y, rhs->masses(), rhs->fields()).total();
   double t = 0.0;
   auto integrator = make_integrator(config.integrator, *rhs, 0.0, y);
   integrator->advance_to(config.scene.t_end, y, t);
-  std::vector<double> f(y.size());
   REQUIRE(rhs->evaluate(t, y.data(), f.data()) == 0);
   const auto& fl = rhs->fields();
   const auto m = rhs->masses();
@@ -65,7 +70,9 @@ Errors run_tube(const std::string& name, const std::string& scheme, int n, const
     e.vx += w * std::abs(vx - interp(ref.x, ref.vx, x));
     e.by += w * std::abs(by - interp(ref.x, ref.by, x));
   }
-  MESSAGE(name << " " << scheme << " n = " << n << ": L1 rho " << e.rho << ", vx " << e.vx << ", By " << e.by);
+  e.energy = compute_diagnostics(L, scene.setup.physics, y, m, fl).total() / e0 - 1.0;
+  MESSAGE(name << " " << scheme << " n = " << n << ": L1 rho " << e.rho << ", vx " << e.vx << ", By " << e.by
+               << ", energy error " << e.energy);
   return e;
 }
 
@@ -104,4 +111,19 @@ TEST_CASE("shock tubes: isothermal Brio-Wu converges with GSPM") {
 }
 TEST_CASE("shock tubes: isothermal Brio-Wu converges with SPM + dissipation") {
   check_tube("briowu_iso", "spm", {0.028, 0.09, 0.066});
+}
+
+// Total energy (docs/gspm.md §5). With xi = 0 GSPM's energy equation conserves
+// E = sum m (v^2/2 + u + B^2/2rho) per RHS evaluation (test_gspm), so on Brio-Wu E changes
+// only by the time-integration error (measured 2e-10 at n = 400, rtol 1e-5; bound 1e-7).
+// With the case's xi = 1/2 the correction force does work (not conservative, like SPM's):
+// measured +0.64 % at n = 200 (+0.34 % at n = 400); bound 1 %. The old gas-share energy equation lost
+// 2.5 % here.
+TEST_CASE("shock tubes: GSPM Brio-Wu conserves total energy (xi = 0) and nearly (xi = 1/2)") {
+  const GridProblem p = standard_shock_tube("briowu");
+  const GridState ref = solve_shock_tube_grid(p.setup, 400, p.t_end, p.isothermal, p.gamma_or_cs, p.bx);
+  const Errors zero = run_tube("briowu", "gspm", 100, ref, {"physics.xi=0"});
+  CHECK(std::abs(zero.energy) < 1e-7);
+  const Errors half = run_tube("briowu", "gspm", 200, ref);
+  CHECK(std::abs(half.energy) < 0.01);
 }

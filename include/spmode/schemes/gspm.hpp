@@ -14,7 +14,11 @@
 //                 METHOD.md §3's sum m_b B_n (v* - v_a) G_ab: density kernel, Riemann
 //                 upwinding of the transverse velocity only, so B_n/rho follows the
 //                 summation density and xi = 1/2 cancels the force along B exactly)
-//   du_a/dt      = sum_b m_b P*_gas,ab (v_a - v*_ab).e_ab G_ab          (adiabatic)
+//   du_a/dt      = sum_b m_b (T.n)*_ab . (v_a - v*_ab) G_ab - d(B_a^2/2rho_a)/dt   (adiabatic)
+//                 (the work of the interface stress relative to v_a, minus the magnetic
+//                 energy change (|b|^2/2) drho/dt + B.d(B/rho)/dt of the induction above:
+//                 E = sum m (v^2/2 + u + B^2/2rho) is conserved per RHS at xi = 0, the pair
+//                 flux (T.e_ab)*.v* G_ab being antisymmetric; docs/gspm.md §5)
 //
 // (T.e_ab)* = -(T.n)* from riemann_stress, v* = v_n* n + v_t*, Bbar = (B_a + B_b)/2, and
 // V2_ab the interpolated squared specific volume (point, linear, cubic: PhysicsOptions::
