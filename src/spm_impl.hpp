@@ -209,6 +209,7 @@ class Spm final : public SpmRhs {
     }
     counters_.h_rebuild_redos = 0;
     counters_.density_passes = 0;
+    update_parallel();
 
     if (physics_.fixed_h) {
       density_fixed_h();
@@ -265,6 +266,22 @@ class Spm final : public SpmRhs {
     scratch_builds_ = builds;
   }
 
+  // Threads only pay when a pass has enough work: waking a sleeping (passive) thread and
+  // the barrier at the end cost tens of microseconds, and a spinning one on a busy core
+  // far more. Work of one pass ~ listed pairs + particles; the threshold is measured
+  // (docs/performance.md, "Small N"). Serial and parallel runs give the same bits (gather
+  // form: each particle's sums are formed by one thread in the same order either way).
+  static constexpr std::size_t kParallelWork = 40000;
+  void update_parallel() {
+    std::size_t listed = 0;
+    if (brute_) {
+      for (const auto& l : brute_lists_) listed += l.size();
+    } else {
+      listed = list_.total_pairs();
+    }
+    parallel_ = n_ + listed >= kParallelWork;
+  }
+
   void build_brute(std::span<const double> x) {
     brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, kSupport, skin_);
     h_built_ = fields_.h;
@@ -276,7 +293,7 @@ class Spm final : public SpmRhs {
     const double* x = y;
     const double* v = y + layout_.offset(Block::velocity);
     std::size_t first_bad = n_;
-#pragma omp parallel for schedule(static) reduction(min : first_bad)
+#pragma omp parallel for schedule(static) reduction(min : first_bad) if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
       ParticleData& P = pd_[a];
       bool ok = true;
@@ -303,7 +320,7 @@ class Spm final : public SpmRhs {
   // rho_a = sum_b m_b W(r_ab, h_a), self term included; h fixed, Omega = 1.
   // Branch-free over the listed neighbours: f(q) = 0 beyond the support.
   void density_fixed_h() {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
       const MinImage mi = min_image_;
@@ -341,7 +358,7 @@ class Spm final : public SpmRhs {
     std::size_t first_bad = n_, passes = 0;
     int any_short = 0;
 #pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(+ : passes) \
-    reduction(| : any_short)
+    reduction(| : any_short) if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
       const MinImage mi = min_image_;
@@ -453,7 +470,8 @@ class Spm final : public SpmRhs {
     const double alpha_b = physics_.alpha_resist;
     int any_field = 0, any_xi = 0;
     std::size_t first_bad = n_;
-#pragma omp parallel for schedule(static) reduction(| : any_field, any_xi) reduction(min : first_bad)
+#pragma omp parallel for schedule(static) reduction(| : any_field, any_xi) reduction(min : first_bad) \
+    if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
       ParticleData& P = pd_[a];
       const double rho = fields_.rho[a];
@@ -500,7 +518,7 @@ class Spm final : public SpmRhs {
   // |grad B| the Frobenius norm of (grad B)_a = -1/(Omega_a rho_a) sum_b m_b (B_a - B_b) (x) grad_a W_ab(h_a).
   void resistivity_switch() {
     const double alpha_max = physics_.alpha_resist;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
       const MinImage mi = min_image_;
@@ -551,7 +569,7 @@ class Spm final : public SpmRhs {
     // (2) The pair physics over the kept pairs, an `omp simd` loop with all sums as
     // reductions (the compiler vectorises it: gathers of the neighbour records, sqrt and
     // division in vector registers). Only vsig and the pair count test the exact support.
-#pragma omp parallel
+#pragma omp parallel if (parallel_)
     {
       PairScratch& S = scratch_[omp_get_thread_num()];
       std::uint32_t* kept = S.index.data();
@@ -724,6 +742,7 @@ class Spm final : public SpmRhs {
   std::vector<double> xi_;
   ParticleFields fields_;
   bool any_field_ = false, any_xi_ = false;
+  bool parallel_ = false;             // run the passes on OpenMP threads (update_parallel)
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;
   SpmCounters counters_;
