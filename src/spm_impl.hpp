@@ -280,6 +280,7 @@ class Spm final : public SpmRhs {
       listed = list_.total_pairs();
     }
     parallel_ = n_ + listed >= kParallelWork;
+    counters_.threaded = parallel_;
   }
 
   void build_brute(std::span<const double> x) {

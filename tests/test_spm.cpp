@@ -485,6 +485,36 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads") {
   omp_set_num_threads(saved);
 }
 
+// The scenes above are small enough to run serially whatever the thread count; this one
+// (12^3 particles, ~1.2e5 listed pairs) is above the threshold, so 2 threads really split
+// the passes: still the same bits as 1 thread.
+TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are threaded") {
+  const int saved = omp_get_max_threads();
+  for (bool fixed_h : {true, false}) {
+    PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, Induction::b, 0.0);
+    p.xi_policy = XiPolicy::beta_ramp;
+    p.viscosity = p.resistivity = p.resistivity_switch = true;
+    Scene s = lattice(3, 12, p, 0.25, 0.2, 61);
+    randomise(s, Block::velocity, 0.5, 62);
+    randomise(s, Block::magnetic, 1.0, 63);
+    set_energy(s, 0.8);
+    omp_set_num_threads(1);
+    auto r1 = make_spm(s.setup);
+    const auto f1 = evaluate(*r1, s.y);
+    omp_set_num_threads(2);
+    auto r2 = make_spm(s.setup);
+    const auto f2 = evaluate(*r2, s.y);
+    CHECK(r2->counters().threaded);
+    CHECK(std::memcmp(f1.data(), f2.data(), f1.size() * sizeof(double)) == 0);
+    const auto &a = r1->fields(), &b = r2->fields();
+    for (auto member : {&ParticleFields::rho, &ParticleFields::h, &ParticleFields::omega,
+                        &ParticleFields::divb, &ParticleFields::divb_err, &ParticleFields::vsig})
+      CHECK(std::memcmp((a.*member).data(), (b.*member).data(), s.n() * sizeof(double)) == 0);
+    CHECK(r1->courant_dt() == r2->courant_dt());
+  }
+  omp_set_num_threads(saved);
+}
+
 TEST_CASE("SPM: skipping B, correction and dissipation does not change f when they are zero") {
   // B = 0 takes the hydro loop; xi = 0 drops the correction; these must agree with the
   // general loops (forced here by a field B = 1e-150 that cannot change f at double precision).

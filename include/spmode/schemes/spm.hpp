@@ -31,6 +31,7 @@ struct SpmCounters {
   std::size_t density_passes = 0;     // neighbour sums per particle summed over particles
   std::size_t neighbour_builds = 0;   // total list builds so far
   int h_rebuild_redos = 0;            // h iterations redone after an h-driven list rebuild
+  bool threaded = false;              // the passes ran in OpenMP regions (enough work for it)
 };
 
 class SpmRhs : public RightHandSide {
