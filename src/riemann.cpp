@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -73,6 +74,8 @@ struct IsothermalSide {
 // perpendicular fast speed sqrt((gamma P_K + B_t,K^2)/rho_K).
 struct AdiabaticSide {
   double g, rho, pt, a;
+  double shock_a, shock_b;  // Toro's A_K = 2/((g+1) rho), B_K = (g-1)/(g+1) P_K
+  double exponent, raref;   // (g-1)/(2g), 2a/(g-1)
 
   AdiabaticSide(double gamma, const RiemannSide& s) {
     const double bt2 = square(s.bt[0]) + square(s.bt[1]);
@@ -80,70 +83,69 @@ struct AdiabaticSide {
     pt = s.p + 0.5 * bt2;
     g = (gamma * s.p + bt2) / pt;
     a = std::sqrt(g * pt / rho);
+    shock_a = 2.0 / ((g + 1.0) * rho);
+    shock_b = (g - 1.0) / (g + 1.0) * pt;
+    exponent = 0.5 * (g - 1.0) / g;
+    raref = 2.0 * a / (g - 1.0);
   }
 
-  double vacuum_jump() const { return -2.0 * a / (g - 1.0); }  // f(0)
+  double vacuum_jump() const { return -raref; }  // f(0)
 
   WaveFunction operator()(double p) const {
     if (p > pt) {
-      const double A = 2.0 / ((g + 1.0) * rho);
-      const double B = (g - 1.0) / (g + 1.0) * pt;
-      const double q = std::sqrt(A / (p + B));
-      return {(p - pt) * q, q * (1.0 - 0.5 * (p - pt) / (p + B))};
+      const double q = std::sqrt(shock_a / (p + shock_b));
+      return {(p - pt) * q, q * (1.0 - 0.5 * (p - pt) / (p + shock_b))};
     }
+    // f = 2a/(g-1) [(P/P_K)^((g-1)/2g) - 1], f' = (P/P_K)^(-(g+1)/2g)/(rho a): one pow,
+    // since (g+1)/2g = 1 - (g-1)/2g.
     const double ratio = p / pt;
-    const double value = 2.0 * a / (g - 1.0) * (std::pow(ratio, 0.5 * (g - 1.0) / g) - 1.0);
-    return {value, std::pow(ratio, -0.5 * (g + 1.0) / g) / (rho * a)};
+    const double power = std::pow(ratio, exponent);
+    return {raref * (power - 1.0), power / (ratio * rho * a)};
   }
 };
 
-// Root of Phi(P) = f_L(P) + f_R(P) + dv (increasing in P) by Newton on ln P, safeguarded
-// by a bracket [lo, hi] in ln P (bisection whenever Newton leaves it).
+// Root of Phi(P) = f_L(P) + f_R(P) + dv (increasing in P) by Newton on x = ln P from the
+// guess. Every evaluation tightens a bracket [lo, hi] in ln P (lo: Phi < 0, hi: Phi > 0);
+// a Newton step that leaves it (or is not finite) is replaced by bisection once both ends
+// are known; before that, steps are capped at 1, 2, 4, ... in ln P (expansion). The wave values
+// of the last evaluation give v_n* (no re-evaluation).
 template <class Side>
 std::array<double, 2> solve_pressure(const Side& left, const Side& right, double vl, double vr,
                                      double guess, const RiemannOptions& opt) {
   const double dv = vr - vl;
-  auto phi = [&](double p) {
-    const WaveFunction fl = left(p), fr = right(p);
-    return std::array<double, 2>{fl.value + fr.value + dv, fl.derivative + fr.derivative};
-  };
-  double p = guess;
-  std::array<double, 2> f = phi(p);
-  if (f[0] == 0.0) return {p, 0.5 * (vl + vr) + 0.5 * (right(p).value - left(p).value)};
-
-  // Bracket in x = ln P: expand away from the guess with doubling steps.
-  double x = std::log(p);
-  double lo = x, hi = x;
-  double step = 1.0;
-  for (int k = 0; k < 200; ++k, step *= 2.0) {
-    if (f[0] < 0.0) {
-      const double trial = x + step;
-      if (phi(std::exp(trial))[0] > 0.0) { lo = x; hi = trial; break; }
-    } else {
-      const double trial = x - step;
-      if (phi(std::exp(trial))[0] < 0.0) { lo = trial; hi = x; break; }
+  const double inf = std::numeric_limits<double>::infinity();
+  double p = guess, x = std::log(p);
+  WaveFunction fl = left(p), fr = right(p);
+  double f = fl.value + fr.value + dv;
+  double lo = -inf, hi = inf, step = 1.0;
+  int newton = 0;  // Newton/bisection steps once bracketed (at most max_iter)
+  bool converged = f == 0.0;
+  for (int it = 0; !converged && it < opt.max_iter + 200; ++it) {
+    if (f < 0.0) lo = std::max(lo, x); else hi = std::min(hi, x);
+    const bool bracketed = lo > -inf && hi < inf;
+    if (bracketed && ++newton > opt.max_iter) break;
+    double x_new = x - f / (p * (fl.derivative + fr.derivative));
+    if (bracketed) {
+      if (!(x_new >= lo && x_new <= hi) || !std::isfinite(x_new)) x_new = 0.5 * (lo + hi);
+    } else if (!(std::abs(x_new - x) <= step)) {  // also catches a non-finite step
+      x_new = f < 0.0 ? x + step : x - step;
+      step *= 2.0;
     }
-    if (k == 199) throw std::runtime_error("solve_mhd_riemann: could not bracket P_t*");
-  }
-
-  for (int it = 0; it < opt.max_iter; ++it) {
-    if (f[0] < 0.0) lo = std::max(lo, x); else hi = std::min(hi, x);
-    const double dphi_dx = p * f[1];
-    double x_new = x - f[0] / dphi_dx;
-    if (!(x_new >= lo && x_new <= hi) || !std::isfinite(x_new)) x_new = 0.5 * (lo + hi);
     const double dx = x_new - x;
     x = x_new;
     p = std::exp(x);
-    f = phi(p);
-    if (std::abs(dx) < opt.tol || f[0] == 0.0) {
-      const double vstar = 0.5 * (vl + vr) + 0.5 * (right(p).value - left(p).value);
-      return {p, vstar};
-    }
+    fl = left(p);
+    fr = right(p);
+    f = fl.value + fr.value + dv;
+    converged = std::abs(dx) < opt.tol || f == 0.0;
   }
-  std::ostringstream msg;
-  msg << "solve_mhd_riemann: Newton for P_t* did not converge in max_iter = " << opt.max_iter
-      << " iterations (last P_t = " << p << ")";
-  throw std::runtime_error(msg.str());
+  if (!converged) {
+    std::ostringstream msg;
+    msg << "solve_mhd_riemann: Newton for P_t* did not converge in max_iter = " << opt.max_iter
+        << " iterations (last P_t = " << p << ")";
+    throw std::runtime_error(msg.str());
+  }
+  return {p, 0.5 * (vl + vr) + 0.5 * (fr.value - fl.value)};
 }
 
 void check_options(const RiemannOptions& opt) {
@@ -179,7 +181,17 @@ std::array<double, 2> solve_compressive_riemann(const RiemannSide& L, const Riem
     // Vacuum is generated: P_t* = 0, contact velocity between the two vacuum fronts.
     return {0.0, 0.5 * (L.vn + R.vn) + 0.5 * (right.vacuum_jump() - left.vacuum_jump())};
   }
-  // Guess: two-rarefaction approximation (Toro eq. 4.46) with the mean effective index.
+  // Guess: the linearised (acoustic) star pressure with the impedances Z = rho c_f when
+  // the pressures differ by less than a factor 2 and it is positive (no transcendental
+  // function; Toro's PVRS, sec. 9.3); else the two-rarefaction approximation (Toro eq.
+  // 4.46) with the mean effective index.
+  {
+    const double zl = L.rho * left.a, zr = R.rho * right.a;
+    const double acoustic = (zr * left.pt + zl * right.pt - zl * zr * dv) / (zl + zr);
+    const double pmin = std::min(left.pt, right.pt), pmax = std::max(left.pt, right.pt);
+    if (pmax < 2.0 * pmin && acoustic > 0.5 * pmin && acoustic < 2.0 * pmax)
+      return solve_pressure(left, right, L.vn, R.vn, acoustic, opt);
+  }
   const double g = 0.5 * (left.g + right.g);
   const double z = 0.5 * (g - 1.0) / g;
   const double num = left.a + right.a - 0.5 * (g - 1.0) * dv;
@@ -220,16 +232,6 @@ std::array<double, 3> riemann_stress(const RiemannStar& star, double bn,
   for (int k = 0; k < 3; ++k)
     t[k] = normal * e[k] + bn * (star.bt[0] * t1[k] + star.bt[1] * t2[k]);
   return t;
-}
-
-double minmod3(double a, double b, double c) {
-  if (a > 0.0 && b > 0.0 && c > 0.0) return std::min({a, b, c});
-  if (a < 0.0 && b < 0.0 && c < 0.0) return std::max({a, b, c});
-  return 0.0;
-}
-
-double limited_slope(double delta_pair, double delta_grad) {
-  return minmod3(delta_pair, delta_grad, 2.0 * delta_grad - delta_pair);
 }
 
 }  // namespace spmode

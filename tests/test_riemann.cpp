@@ -274,3 +274,41 @@ TEST_CASE("bad input gives a clear error") {
   CHECK_THROWS_AS(solve_mhd_riemann(side(1, 0), side(1, 0), 0, isothermal(0.0)),
                   std::invalid_argument);
 }
+
+// Robustness of the root finder (Newton from the acoustic or two-rarefaction guess, the
+// bracket grown on the way): 20000 random adiabatic and isothermal pair states with
+// transverse fields, including strong jumps (every tenth: density and pressure ratios up
+// to 1e4, |dv| up to 4): every solve converges, P* >= 0 (0 only for adiabatic vacuum), and
+// the mirrored problem returns the same P* and -v_n* (tolerance 1e-10: both converge to
+// tol 1e-12 on ln P from mirrored guesses). A regression test for a Newton step that
+// rounded onto the bracket end and was replaced by bisection from a distant end (30
+// bisections without convergence, seen once the bracket was no longer set up in advance).
+TEST_CASE("root finder converges for random pair states, mirror symmetric") {
+  unsigned state = 12345u;
+  auto uniform = [&state]() {
+    state = state * 1664525u + 1013904223u;
+    return (state >> 8) / 16777216.0;
+  };
+  for (bool iso : {false, true}) {
+    const RiemannOptions opt = iso ? isothermal(1.0) : adiabatic(5.0 / 3.0);
+    for (int i = 0; i < 10000; ++i) {
+      const double big = i % 10 == 0 ? 4.0 : 1.0;  // every tenth: strong jumps
+      const RiemannSide L = side(std::pow(10.0, big * (uniform() - 0.5)), big * (uniform() - 0.5),
+                                 std::pow(10.0, big * (uniform() - 0.5)), {0.0, 0.0},
+                                 {uniform() - 0.5, uniform() - 0.5});
+      const RiemannSide R = side(std::pow(10.0, big * (uniform() - 0.5)), big * (uniform() - 0.5),
+                                 std::pow(10.0, big * (uniform() - 0.5)), {0.0, 0.0},
+                                 {uniform() - 0.5, uniform() - 0.5});
+      RiemannSide Lm = R, Rm = L;
+      Lm.vn = -R.vn;
+      Rm.vn = -L.vn;
+      CAPTURE(i); CAPTURE(iso);
+      std::array<double, 2> a{}, b{};
+      REQUIRE_NOTHROW(a = solve_compressive_riemann(L, R, opt));
+      REQUIRE_NOTHROW(b = solve_compressive_riemann(Lm, Rm, opt));
+      CHECK(a[0] >= 0.0);
+      CHECK(close(b[0], a[0], 1e-10));
+      CHECK(std::abs(b[1] + a[1]) <= 1e-10 * (1.0 + std::abs(a[1])));
+    }
+  }
+}

@@ -22,6 +22,7 @@
 //                / (1/sqrt(rho_L) + 1/sqrt(rho_R)),
 //         v_t* = [sqrt(rho_L) v_t,L + sqrt(rho_R) v_t,R + s (B_t,R - B_t,L)]
 //                / (sqrt(rho_L) + sqrt(rho_R)),      s = sgn(B_n)  (0 when B_n = 0).
+#include <algorithm>
 #include <array>
 
 namespace spmode {
@@ -82,9 +83,15 @@ std::array<double, 3> riemann_stress(const RiemannStar& star, double bn,
 // pair midpoint is q_a + limited_slope(...)/2; for b use dq_pair = q_b - q_a and
 // dq_grad = (grad q)_b . (r_b - r_a), state q_b - limited_slope(...)/2.
 // minmod returns the argument of smallest magnitude if all share a sign, else 0.
-double limited_slope(double delta_pair, double delta_grad);
+// Three-argument minmod used by limited_slope (inline: GSPM calls it 16 times per pair).
+inline double minmod3(double a, double b, double c) {
+  if (a > 0.0 && b > 0.0 && c > 0.0) return std::min({a, b, c});
+  if (a < 0.0 && b < 0.0 && c < 0.0) return std::max({a, b, c});
+  return 0.0;
+}
 
-// Three-argument minmod used by limited_slope.
-double minmod3(double a, double b, double c);
+inline double limited_slope(double delta_pair, double delta_grad) {
+  return minmod3(delta_pair, delta_grad, 2.0 * delta_grad - delta_pair);
+}
 
 }  // namespace spmode
