@@ -385,63 +385,143 @@ class Gspm final : public GspmRhs {
     return s;
   }
 
+  // The Riemann solution of the pair (a, b) with a on the left, in world components:
+  // out[0..2] = (T.n)* (n = (r_b - r_a)/r), out[3..5] = v*. dx = x_a - x_b, r = |dx|.
+  void pair_solution(const Particle& A, const Particle& B, const double* ga, const double* gb,
+                     const double* dx, double r, double* out) const {
+    Vec3 n{0, 0, 0}, t1, t2;
+    for (int d = 0; d < D; ++d) n[d] = -dx[d] / r;
+    triad(n, t1, t2);
+    // Left (a) and right (b) states at the pair midpoint.
+    double qa[kNumQ], qb[kNumQ];
+    for (int i = 0; i < kNumQ; ++i) {
+      qa[i] = A.q[i];
+      qb[i] = B.q[i];
+      if (physics_.gspm_order == 2) {
+        const double dq = B.q[i] - A.q[i];
+        double da = 0.0, db = 0.0;  // (grad q) . (r_b - r_a) = -(grad q) . dx
+        for (int d = 0; d < D; ++d) { da -= ga[i * D + d] * dx[d]; db -= gb[i * D + d] * dx[d]; }
+        qa[i] += 0.5 * limited_slope(dq, da);
+        qb[i] -= 0.5 * limited_slope(dq, db);
+      }
+    }
+    const RiemannSide L = side(qa, n, t1, t2), R = side(qb, n, t1, t2);
+    double bn = 0.0;
+    for (int k = 0; k < 3; ++k) bn += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * n[k];
+    const RiemannStar star = solve_mhd_riemann(L, R, bn, riemann_);
+    const Vec3 tn = riemann_stress(star, bn, n, t1, t2);
+    for (int k = 0; k < 3; ++k) {
+      out[k] = tn[k];
+      out[3 + k] = star.vn * n[k] + star.vt[0] * t1[k] + star.vt[1] * t2[k];
+    }
+  }
+
+  bool in_force_support(const Particle& A, const Particle& B, double r2) const {
+    const double reach = list_support_ * std::max(A.h, B.h);
+    return r2 < reach * reach && r2 != 0.0;
+  }
+
+  // One Riemann solve per unordered pair (a < b, a on the left), stored per list entry
+  // b > a of a's sorted list; the force loop reads it for both partners (b's partner a < b
+  // is found by binary search in a's list). Each pair's solution is computed once, by one
+  // thread, so the gather loop stays bit-identical for any thread count, and the pair
+  // stress is exactly antisymmetric.
+  std::size_t solve_pairs() {
+    const bool need_grad = physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic;
+    upper_offset_.resize(n_ + 1);
+    upper_offset_[0] = 0;
+    for (std::size_t a = 0; a < n_; ++a) {
+      const auto list = neighbours(a);
+      const auto first = std::upper_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a));
+      upper_offset_[a + 1] = upper_offset_[a] + static_cast<std::size_t>(list.end() - first);
+    }
+    if (pair_star_.size() < 6 * upper_offset_[n_]) pair_star_.resize(6 * upper_offset_[n_]);
+    std::size_t solves = 0, first_bad = n_;
+#pragma omp parallel for schedule(dynamic, 64) reduction(min : first_bad) reduction(+ : solves)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const Particle& A = part_[a];
+      const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
+      const auto list = neighbours(a);
+      const auto first = std::upper_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a));
+      double* slot = pair_star_.data() + 6 * upper_offset_[a];
+      try {
+        for (auto it = first; it != list.end(); ++it, slot += 6) {
+          const Particle& B = part_[*it];
+          double dx[D];
+          const double r2 = separation(A.x, B.x, dx);
+          if (!in_force_support(A, B, r2)) continue;
+          ++solves;
+          const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(*it) * kNumQ * D : nullptr;
+          pair_solution(A, B, ga, gb, dx, std::sqrt(r2), slot);
+        }
+      } catch (const std::exception&) {  // bad reconstructed state
+        first_bad = std::min(first_bad, a);
+        bad_[a] = 5;
+      }
+    }
+    pair_failed_ = first_bad;
+    return solves;
+  }
+
+  // (T.n_ab)* and v*_ab of the pair (a, b) from the stored solutions (n_ab from a to b).
+  const double* stored_pair(std::size_t a, std::uint32_t b, double* mirrored) const {
+    if (b > a) {
+      const auto list = neighbours(a);
+      const std::size_t j = static_cast<std::size_t>(std::lower_bound(list.begin(), list.end(), b) - list.begin());
+      const std::size_t first = static_cast<std::size_t>(
+          std::upper_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a)) - list.begin());
+      return pair_star_.data() + 6 * (upper_offset_[a] + j - first);
+    }
+    const auto list = neighbours(b);
+    const std::size_t j = static_cast<std::size_t>(
+        std::lower_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a)) - list.begin());
+    const std::size_t first = static_cast<std::size_t>(std::upper_bound(list.begin(), list.end(), b) - list.begin());
+    const double* s = pair_star_.data() + 6 * (upper_offset_[b] + j - first);
+    for (int k = 0; k < 3; ++k) {
+      mirrored[k] = -s[k];  // (T.n_ab)* = -(T.n_ba)*: the solver is mirror symmetric
+      mirrored[3 + k] = s[3 + k];
+    }
+    return mirrored;
+  }
+
   // The pair loop (gather form). Momentum, correction, induction, energy (header comment).
   int force(double* ydot) {
     double* xdot = ydot;
     double* vdot = ydot + layout_.offset(Block::velocity);
     double* bdot = ydot + layout_.offset(Block::magnetic);
     double* udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
-    const bool second = physics_.gspm_order == 2;
-    const bool need_grad = second || interp_ == VolumeInterpolation::cubic;
+    const bool need_grad = physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic;
     const bool adiabatic = layout_.has_energy;
     const double width = width_;
+    counters_.riemann_solves = solve_pairs();
+    if (pair_failed_ < n_) {
+      error_ = "GSPM: the pair Riemann problem of " + where(pair_failed_) + " failed (bad state)";
+      return 1;
+    }
     double min_dt = std::numeric_limits<double>::infinity();
-    std::size_t solves = 0, first_bad = n_;
-#pragma omp parallel for schedule(static) reduction(min : min_dt, first_bad) reduction(+ : solves)
+#pragma omp parallel for schedule(static) reduction(min : min_dt)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
       const double va = 1.0 / A.q[q_rho];
       double acc[3] = {0, 0, 0}, ind[3] = {0, 0, 0};
       double corr = 0.0, heat = 0.0, div = 0.0, krho = 0.0, vsig = A.cf;
-      try {
+      {
         for (std::uint32_t b : neighbours(a)) {
           const Particle& B = part_[b];
           double dx[D];
           const double r2 = separation(A.x, B.x, dx);
-          const double hmax = std::max(A.h, B.h);
-          if (!(r2 < (list_support_ * hmax) * (list_support_ * hmax)) || r2 == 0.0) continue;
-          ++solves;
+          if (!in_force_support(A, B, r2)) continue;
           const double r = std::sqrt(r2);
-          Vec3 e{0, 0, 0}, n{0, 0, 0}, t1, t2;  // e = e_ab = (r_a - r_b)/r, n = -e
+          Vec3 e{0, 0, 0}, n{0, 0, 0};  // e = e_ab = (r_a - r_b)/r, n = -e
           for (int d = 0; d < D; ++d) { e[d] = dx[d] / r; n[d] = -e[d]; }
-          triad(n, t1, t2);
           const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(b) * kNumQ * D : nullptr;
-
-          // Left (a) and right (b) states at the pair midpoint.
-          double qa[kNumQ], qb[kNumQ];
-          for (int i = 0; i < kNumQ; ++i) {
-            qa[i] = A.q[i];
-            qb[i] = B.q[i];
-            if (second) {
-              const double dq = B.q[i] - A.q[i];
-              double da = 0.0, db = 0.0;  // (grad q) . (r_b - r_a) = -(grad q) . dx
-              for (int d = 0; d < D; ++d) { da -= ga[i * D + d] * dx[d]; db -= gb[i * D + d] * dx[d]; }
-              qa[i] += 0.5 * limited_slope(dq, da);
-              qb[i] -= 0.5 * limited_slope(dq, db);
-            }
-          }
-          const RiemannSide L = side(qa, n, t1, t2), R = side(qb, n, t1, t2);
-          double bn = 0.0, bbar_e = 0.0;
-          for (int k = 0; k < 3; ++k) {
-            const double bbar = 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]);
-            bn += bbar * n[k];
-            bbar_e += bbar * e[k];
-          }
-          const RiemannStar star = solve_mhd_riemann(L, R, bn, riemann_);
-          const Vec3 tn = riemann_stress(star, bn, n, t1, t2);  // (T.n)*, = -(T.e_ab)*
-          Vec3 vstar;
-          for (int k = 0; k < 3; ++k) vstar[k] = star.vn * n[k] + star.vt[0] * t1[k] + star.vt[1] * t2[k];
+          double mirrored[6];
+          const double* sol = stored_pair(a, b, mirrored);
+          const Vec3 tn{sol[0], sol[1], sol[2]};  // (T.n)*, = -(T.e_ab)*
+          const Vec3 vstar{sol[3], sol[4], sol[5]};
+          double bbar_e = 0.0;
+          for (int k = 0; k < 3; ++k) bbar_e += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * e[k];
 
           // G_ab = V2_ab(h_a)/Omega_a dW(r, s h_a) + V2_ab(h_b)/Omega_b dW(r, s h_b)
           double v2a, v2b;
@@ -500,9 +580,6 @@ class Gspm final : public GspmRhs {
           krho += vabe * dwa;  // Omega_a drho_a/dt = sum_b m_b v_ab.e_ab dW(r, h_a)/dr
           vsig = std::max(vsig, std::max(A.cf, B.cf) + std::max(0.0, -vabe));
         }
-      } catch (const std::exception&) {  // bad reconstructed state
-        first_bad = std::min(first_bad, a);
-        bad_[a] = 5;
       }
       for (int d = 0; d < D; ++d) xdot[a * D + d] = A.q[q_vx + d];
       const double xc = A.xi * corr;
@@ -529,11 +606,6 @@ class Gspm final : public GspmRhs {
       fields_.vsig[a] = vsig;
       if (vsig > 0.0) min_dt = std::min(min_dt, A.h / vsig);
     }
-    counters_.riemann_solves = solves;
-    if (first_bad < n_) {
-      error_ = "GSPM: the pair Riemann problem of " + where(first_bad) + " failed (bad state)";
-      return 1;
-    }
     courant_dt_ = min_dt;
     return 0;
   }
@@ -556,6 +628,9 @@ class Gspm final : public GspmRhs {
   std::vector<Particle> part_;
   std::vector<double> grad_;
   std::vector<int> bad_;
+  std::vector<std::size_t> upper_offset_;  // per particle: first slot of its pairs b > a
+  std::vector<double> pair_star_;          // 6 per slot: (T.n)*, v* (solve_pairs)
+  std::size_t pair_failed_ = 0;
   ParticleFields fields_;
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;

@@ -50,7 +50,7 @@ struct GspmOptions {
 
 // Counters of the last evaluate(), for benchmarks and diagnostics.
 struct GspmCounters {
-  std::size_t riemann_solves = 0;    // directed pairs inside the force support
+  std::size_t riemann_solves = 0;    // pair solves: one per unordered pair in the force support
   std::size_t neighbour_builds = 0;  // list builds so far
 };
 
