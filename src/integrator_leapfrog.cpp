@@ -2,10 +2,16 @@
 // (METHOD.md §6). With a^n, dB^n, du^n the derivatives cached from the previous step:
 //   v_half = v + dt/2 a^n                    (kick)
 //   x1     = x + dt v_half[0..dim)           (drift; positions have dim components)
-//   B_pred = B + dt dB^n,  u_pred = u + dt du^n,  v_pred = v_half + dt/2 a^n
+//   B_pred = B + dt [dB^n + dt/(2 dt_prev) (dB^n - dB^{n-1})]   (Adams-Bashforth 2; u alike)
+//   v_pred = v_half + dt/2 a^n
 //   f(t + dt, x1, v_pred, B_pred, u_pred) -> a^{n+1}, dB^{n+1}, du^{n+1}
 //   v1 = v_half + dt/2 a^{n+1}                (kick)
 //   B1 = B + dt/2 (dB^n + dB^{n+1}),  u1 = u + dt/2 (du^n + du^{n+1})   (trapezoid)
+// The second-order field predictor matters: with the first-order B_pred = B + dt dB^n the
+// force at n+1 lags the field by O(dt^2), amplified by v_A^2/c_s^2, and the scheme is
+// unstable for strong fields (1D, beta = 1, xi = 1/2, noise 1e-3, CFL 0.3, B/rho
+// induction: magnetic energy -11% and |v| x400 by t = 40; with AB2 the energy stays to
+// 1e-6 and |v| bounded; tests/test_integrators.cpp, tests/test_run.cpp).
 // One RHS evaluation per step (plus one at the start). The position derivative returned
 // by the RHS is not used: the drift uses the velocity block, as a symplectic KDK must.
 //
@@ -37,6 +43,7 @@ class LeapfrogIntegrator final : public Integrator {
     name_ = options.fixed_dt > 0.0 ? "leapfrog:kdk/fixed" : "leapfrog:kdk";
     f_.assign(y0.size(), 0.0);
     f_new_.assign(y0.size(), 0.0);
+    f_prev_.assign(y0.size(), 0.0);
     y_pred_.assign(y0.size(), 0.0);
   }
 
@@ -47,6 +54,7 @@ class LeapfrogIntegrator final : public Integrator {
     if (!cache_valid_ || t != last_t_ || y != last_y_) {
       evaluate_or_throw(t, y.data(), f_.data(), t, t_out);
       cache_valid_ = true;
+      have_prev_ = false;  // a new (t, y): no previous derivative for the predictor
       dt_cfl_ = rhs_.courant_dt();
     }
     long steps_here = 0;
@@ -98,7 +106,8 @@ class LeapfrogIntegrator final : public Integrator {
 
   IntegratorRestart restart_data() const override {
     if (!cache_valid_) return {};
-    return {f_, dt_cfl_};
+    if (!have_prev_) return {f_, dt_cfl_, {}, 0.0};
+    return {f_, dt_cfl_, f_prev_, dt_prev_};
   }
   void resume(const IntegratorRestart& data) override {
     if (data.derivative.empty()) return;
@@ -109,6 +118,11 @@ class LeapfrogIntegrator final : public Integrator {
     f_ = data.derivative;
     dt_cfl_ = data.courant_dt;
     cache_valid_ = true;
+    have_prev_ = data.previous_derivative.size() == f_.size() && data.previous_dt > 0.0;
+    if (have_prev_) {
+      f_prev_ = data.previous_derivative;
+      dt_prev_ = data.previous_dt;
+    }
   }
 
   const IntegratorStats& stats() const override { return stats_; }
@@ -131,9 +145,13 @@ class LeapfrogIntegrator final : public Integrator {
         y_pred_[iv] = v_half + half * f_[iv];  // predicted v^{n+1}
       }
     }
+    // Second-order (Adams-Bashforth) prediction of the first-order fields when the
+    // previous step's derivative is known: B_pred - B^{n+1} = O(dt^3) instead of O(dt^2).
+    const double ab = have_prev_ ? 0.5 * dt / dt_prev_ : 0.0;
     for (Block b : {Block::magnetic, Block::energy}) {
       const std::size_t o = layout_.offset(b), len = layout_.block_size(b);
-      for (std::size_t j = o; j < o + len; ++j) y_pred_[j] = y[j] + dt * f_[j];
+      for (std::size_t j = o; j < o + len; ++j)
+        y_pred_[j] = y[j] + dt * (f_[j] + ab * (have_prev_ ? f_[j] - f_prev_[j] : 0.0));
     }
     const int rc = call_(t + dt, y_pred_.data(), f_new_.data());
     if (call_.exception) {
@@ -153,7 +171,10 @@ class LeapfrogIntegrator final : public Integrator {
       const std::size_t o = layout_.offset(b), len = layout_.block_size(b);
       for (std::size_t j = o; j < o + len; ++j) y[j] = y[j] + half * (f_[j] + f_new_[j]);
     }
+    f_prev_.swap(f_);
     f_.swap(f_new_);
+    dt_prev_ = dt;
+    have_prev_ = true;
     dt_cfl_ = rhs_.courant_dt();
     return 0;
   }
@@ -185,7 +206,9 @@ class LeapfrogIntegrator final : public Integrator {
   detail::RhsCall call_;
   IntegratorStats stats_;
   std::string name_;
-  std::vector<double> last_y_, f_, f_new_, y_pred_;
+  std::vector<double> last_y_, f_, f_new_, y_pred_, f_prev_;
+  double dt_prev_ = 0.0;
+  bool have_prev_ = false;
   double last_t_;
   double dt_cfl_ = 0.0;
   bool cache_valid_ = false;

@@ -112,6 +112,8 @@ Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSi
   IntegratorRestart restart = integrator.restart_data();
   s.restart_derivative = std::move(restart.derivative);
   s.restart_courant_dt = restart.courant_dt;
+  s.restart_previous_derivative = std::move(restart.previous_derivative);
+  s.restart_previous_dt = restart.previous_dt;
   return s;
 }
 
@@ -148,7 +150,8 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     Snapshot snap = read_snapshot(options.restart_from);
     if (!snap.stats.count("output_index") || snap.solver_state.empty())
       throw std::runtime_error(options.restart_from + ": not a spmode snapshot with restart data");
-    resume = {std::move(snap.restart_derivative), snap.restart_courant_dt};
+    resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
+              std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
     if (snap.solver_state.size() != L.size())
       throw std::runtime_error(options.restart_from + ": its state has " +
                                std::to_string(snap.solver_state.size()) +
@@ -216,6 +219,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
         Snapshot good = make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1);
         good.restart_derivative.clear();  // the integrator's cache belongs to a later state
+        good.restart_previous_derivative.clear();
         write_snapshot(path, good);
       }
       throw RunError(why + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);

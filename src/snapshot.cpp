@@ -251,6 +251,18 @@ void write_file(const std::string& file_name, const Snapshot& s) {
       attribute(set.get(), "CourantDt", s.restart_courant_dt);
       set.close("cannot close dataset /Restart/Derivative");
     }
+    if (!s.restart_previous_derivative.empty()) {
+      std::vector<hsize_t> dims{s.restart_previous_derivative.size()};
+      Handle sp = space(dims);
+      Handle set(H5Dcreate2(restart.get(), "PreviousDerivative", H5T_IEEE_F64LE, sp.get(), H5P_DEFAULT,
+                            H5P_DEFAULT, H5P_DEFAULT),
+                 H5Dclose, "cannot create dataset /Restart/PreviousDerivative");
+      check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                     s.restart_previous_derivative.data()),
+            "cannot write dataset /Restart/PreviousDerivative");
+      attribute(set.get(), "PreviousDt", s.restart_previous_dt);
+      set.close("cannot close dataset /Restart/PreviousDerivative");
+    }
     restart.close("cannot close group /Restart");
   }
   check(H5Fflush(file.get(), H5F_SCOPE_LOCAL), "cannot flush the file");
@@ -464,6 +476,13 @@ Snapshot read_file(const std::string& path) {
       Handle dset(H5Dopen2(restart.get(), "Derivative", H5P_DEFAULT), H5Dclose,
                   "cannot open dataset /Restart/Derivative");
       s.restart_courant_dt = read_double(dset.get(), "/Restart/Derivative", "CourantDt");
+    }
+    read_dataset(restart.get(), "/Restart", "PreviousDerivative", H5T_NATIVE_DOUBLE,
+                 s.state_layout.size(), 1, true, s.restart_previous_derivative);
+    if (!s.restart_previous_derivative.empty()) {
+      Handle dset(H5Dopen2(restart.get(), "PreviousDerivative", H5P_DEFAULT), H5Dclose,
+                  "cannot open dataset /Restart/PreviousDerivative");
+      s.restart_previous_dt = read_double(dset.get(), "/Restart/PreviousDerivative", "PreviousDt");
     }
   }
   file.close("cannot close the file");

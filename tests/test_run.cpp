@@ -229,3 +229,31 @@ TEST_CASE("the Iwasaki pulse: xi = 1/2 travels at c_s, xi = 1 too fast (METHOD.m
     else CHECK(m.peak_speed > 1.2);
   }
 }
+
+TEST_CASE("leapfrog with B/rho induction stays stable and conserves energy in a strong field") {
+  // 1D, beta = 1, xi = 1/2, velocity noise 1e-3, CFL 0.3, t = 40 (~2500 Delta/c_s). With a
+  // first-order field predictor the force lags the field and this run went unstable
+  // (magnetic energy -11 %, max |v| 0.4); the Adams-Bashforth predictor keeps the total
+  // energy to ~1e-6 relative (measured 1e-8) and |v| at the noise level.
+  const std::string text = R"(
+[scene]
+dim = 1
+box_min = [0.0]
+box_max = [1.0]
+n = 64
+t_end = 40.0
+ic = "noise"
+[scene.noise]
+amplitude = 1e-3
+[physics]
+xi = 0.5
+beta = 1.0
+[integrator]
+method = "leapfrog"
+[output]
+count = 4
+)";
+  const RunResult r = run_text(text, scratch("leapfrog_strong_field"));
+  CHECK(std::abs(r.final.total() - r.initial.total()) < 1e-6 * std::abs(r.initial.total()));
+  CHECK(r.final.vmax < 3e-3);
+}

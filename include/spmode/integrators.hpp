@@ -58,6 +58,8 @@ using StepCallback = std::function<void(double t, double dt, long steps)>;
 struct IntegratorRestart {
   std::vector<double> derivative;  // empty: nothing beyond (t, y) is needed
   double courant_dt = 0.0;
+  std::vector<double> previous_derivative;  // the step before (leapfrog's field predictor)
+  double previous_dt = 0.0;
 };
 
 class Integrator {

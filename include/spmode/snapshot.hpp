@@ -19,7 +19,8 @@
 //                        NumParticles, HasEnergy, StepSize, StepCount; only when
 //                        solver_state is not empty
 //   /Restart/Derivative  the integrator's cached derivative (attribute CourantDt), when
-//                        restart_derivative is not empty
+//                        restart_derivative is not empty; /Restart/PreviousDerivative
+//                        (attribute PreviousDt) the one of the step before, likewise
 #include <array>
 #include <cstdint>
 #include <map>
@@ -66,6 +67,8 @@ struct Snapshot {
   // derivative and Courant step); empty for integrators that need none.
   std::vector<double> restart_derivative;  // /Restart/Derivative, size of solver_state
   double restart_courant_dt = 0.0;
+  std::vector<double> restart_previous_derivative;  // /Restart/PreviousDerivative
+  double restart_previous_dt = 0.0;
 
   std::size_t num_particles() const { return masses.size(); }
 };
