@@ -38,6 +38,11 @@ struct Particle {
   double xi = 0;            // BOT correction strength
 };
 
+// Plasma beta below which the adiabatic energy equation leaves the exactly conservative
+// form (w = 1 above kBetaExact, 0 below kBetaGas; docs/gspm.md §5).
+inline constexpr double kBetaExact = 0.1;
+inline constexpr double kBetaGas = 0.05;
+
 template <KernelKind K, int D>
 class Gspm final : public GspmRhs {
   using Kern = Kernel<K, D>;
@@ -505,7 +510,7 @@ class Gspm final : public GspmRhs {
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
       const double va = 1.0 / A.q[q_rho];
       double acc[3] = {0, 0, 0}, ind[3] = {0, 0, 0};
-      double corr = 0.0, heat = 0.0, div = 0.0, krho = 0.0, vsig = A.cf;
+      double corr = 0.0, heat = 0.0, heat_gas = 0.0, div = 0.0, krho = 0.0, vsig = A.cf;
       {
         for (std::uint32_t b : neighbours(a)) {
           const Particle& B = part_[b];
@@ -565,9 +570,28 @@ class Gspm final : public GspmRhs {
             // total-energy flux (T.e_ab)*.v* G is antisymmetric in the pair, so
             // sum m (v^2/2 + u + B^2/2rho) is conserved once the magnetic energy change
             // is subtracted below.
-            double work = 0.0;
-            for (int k = 0; k < 3; ++k) work += tn[k] * (A.q[q_vx + k] - vstar[k]);
+            double work = 0.0, work_n = 0.0, ptstar = 0.0, bn = 0.0, bta2 = 0.0, btb2 = 0.0;
+            for (int k = 0; k < 3; ++k) {
+              work += tn[k] * (A.q[q_vx + k] - vstar[k]);
+              work_n += (A.q[q_vx + k] - vstar[k]) * e[k];
+              ptstar -= tn[k] * n[k];
+              bn += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * n[k];
+            }
             heat += work * G;
+            // Low-beta fallback (below): the gas share of the star pressure does the p*v*
+            // work, P*_gas = P_t* Pbar/Pbar_t with P_t* = -(T.n)*.n + B_n^2/2.
+            ptstar += 0.5 * bn * bn;
+            double ban = 0.0, bbn = 0.0, ba2 = 0.0, bb2 = 0.0;
+            for (int k = 0; k < 3; ++k) {
+              ban += A.q[q_bx + k] * n[k];
+              bbn += B.q[q_bx + k] * n[k];
+              ba2 += A.q[q_bx + k] * A.q[q_bx + k];
+              bb2 += B.q[q_bx + k] * B.q[q_bx + k];
+            }
+            bta2 = ba2 - ban * ban;
+            btb2 = bb2 - bbn * bbn;
+            const double pg = 0.5 * (A.q[q_p] + B.q[q_p]);
+            heat_gas += ptstar * pg / (pg + 0.25 * (bta2 + btb2)) * work_n * G;
           }
           // diagnostics: div B with the density kernel, signal speed
           const double dwa = B.m * Kern::dWdr(r, A.h);
@@ -597,7 +621,14 @@ class Gspm final : public GspmRhs {
           b2 += A.q[q_bx + k] * A.q[q_bx + k];
           bdb += A.q[q_bx + k] * bdot[a * 3 + k];
         }
-        udot[a] = heat - 0.5 * b2 / (rho * rho) * krho / A.omega - bdb;
+        // Low beta: the total-energy thermal rate is the small difference of the large
+        // magnetic work and magnetic energy change (two kernels, docs/gspm.md §5) and can
+        // drive u negative in a strong expansion; below beta_exact it is blended linearly
+        // into the gas-share p*v* rate (w = 0 at beta_gas). E is exactly conserved where
+        // every particle has beta >= beta_exact.
+        const double beta = 2.0 * A.q[q_p] / std::max(b2, std::numeric_limits<double>::min());
+        const double w = std::clamp((beta - kBetaGas) / (kBetaExact - kBetaGas), 0.0, 1.0);
+        udot[a] = w * (heat - 0.5 * b2 / (rho * rho) * krho / A.omega - bdb) + (1.0 - w) * heat_gas;
       }
       const double divb = -div / (A.omega * A.q[q_rho]);
       const double bmag = std::sqrt(A.q[q_bx] * A.q[q_bx] + A.q[q_by] * A.q[q_by] + A.q[q_bz] * A.q[q_bz]);

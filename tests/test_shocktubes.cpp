@@ -127,3 +127,12 @@ TEST_CASE("shock tubes: GSPM Brio-Wu conserves total energy (xi = 0) and nearly 
   const Errors half = run_tube("briowu", "gspm", 200, ref);
   CHECK(std::abs(half.energy) < 0.01);
 }
+
+// RJ1a (strong fast shocks, B_n = B_t; low-beta expansion at the mirrored interface of the
+// periodic box): GSPM runs through (the total-energy thermal rate alone drove u negative
+// there at t = 0.03; the low-beta blend of docs/gspm.md §5 keeps it positive) and converges.
+// Measured n = 100 / 200: rho 0.133 / 0.092, v_x 0.369 / 0.102, B_y 0.233 / 0.179, energy
+// -0.22 % / -0.13 % (the blend). Bounds: the n = 200 values x ~1.3 (docs/gspm.md §7).
+TEST_CASE("shock tubes: RJ1a converges to the grid reference with GSPM") {
+  check_tube("rj1a", "gspm", {0.12, 0.13, 0.23});
+}
