@@ -262,7 +262,18 @@ std::vector<DispersionPoint> linearised_dispersion(const DispersionSetup& setup,
   if (rhs->evaluate(0.0, y0.data(), f0.data()) != 0)
     throw std::runtime_error("linearised_dispersion: RHS failed on the uniform state: " + rhs->last_error());
   const double rho_rhs = rhs->fields().rho.at(0);
-  if (std::abs(rho_rhs - md.rho0) > 1e-10 * md.rho0)
+  if (!setup.physics.fixed_h) {
+    // Variable h settles at h = hfact (m/rho)^(1/d) with its own rho (1e-4 from the fixed-h
+    // lattice sum): set B/rho and u for that density so the state is B0 and P0 exactly.
+    for (std::size_t a = 0; a < lat.size(); ++a) {
+      for (int d = 0; d < 3; ++d)
+        y0[layout.offset(Block::magnetic) + a * 3 + d] = b_over_rho ? md.b0(d) / rho_rhs : md.b0(d);
+      if (layout.has_energy)
+        y0[layout.offset(Block::energy) + a] = md.p0 / ((setup.physics.gamma - 1.0) * rho_rhs);
+    }
+    if (rhs->evaluate(0.0, y0.data(), f0.data()) != 0)
+      throw std::runtime_error("linearised_dispersion: RHS failed on the uniform state: " + rhs->last_error());
+  } else if (std::abs(rho_rhs - md.rho0) > 1e-10 * md.rho0)
     throw std::runtime_error("linearised_dispersion: RHS density " + std::to_string(rho_rhs) +
                              " differs from the lattice sum " + std::to_string(md.rho0));
 

@@ -226,3 +226,23 @@ TEST_CASE("dispersion: bad input gives one clear error") {
   const char* unknown[] = {"dispersion", "--frobnicate"};
   CHECK(dispersion_command(2, const_cast<char**>(unknown)) != 0);
 }
+
+TEST_CASE("the linearised RHS works with variable h and differs from fixed h by the grad-h terms") {
+  // Variable h changes the linear operator (h responds to the density perturbation, with
+  // the Omega terms), so the branches move, but only by a few percent for M4 h = 1.2 dx;
+  // long waves approach the same continuum sound speed. The check would catch a broken
+  // variable-h linearisation (a failing RHS, or a wildly different sound speed).
+  DispersionSetup fixed = setup_for(1, 0.5, 0.1, 0.0);
+  DispersionSetup variable = fixed;
+  variable.physics.fixed_h = false;
+  LinearisationOptions o;
+  o.nk = 8;
+  const auto a = linearised_dispersion(fixed, o);
+  const auto b = linearised_dispersion(variable, o);
+  REQUIRE(a.size() == b.size());
+  const double va = a.front().phase_velocity(WaveBranch::slow);
+  const double vb = b.front().phase_velocity(WaveBranch::slow);
+  CHECK(std::isfinite(vb));
+  CHECK(std::abs(vb - va) < 0.05 * va);
+  CHECK(std::abs(vb - 1.0) < 0.1);  // the sound speed c_s = 1 at kdx = pi/8
+}
