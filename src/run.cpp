@@ -2,6 +2,7 @@
 #include "spmode/run.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -117,6 +118,58 @@ Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSi
   return s;
 }
 
+// A restart must continue the same scene and physics (the integrator, t_end and outputs
+// may change): the snapshot's resolved case and this one must agree line by line in
+// [scene] (but t_end) and [physics] and their sub-tables.
+void check_restart_case(const CaseConfig& config, const std::string& snapshot_case,
+                        const std::string& path) {
+  CaseConfig stored;
+  try {
+    stored = parse_case(snapshot_case, path + " (its Case attribute)");
+  } catch (const CaseError& e) {
+    throw std::runtime_error(path + ": its stored case does not parse: " + e.what());
+  }
+  auto physical_lines = [](const CaseConfig& c) {
+    CaseConfig copy = c;
+    copy.scene.t_end = 1.0;
+    std::istringstream in(copy.resolved_toml());
+    std::vector<std::string> lines;
+    bool keep = false;
+    for (std::string line; std::getline(in, line);) {
+      if (!line.empty() && line[0] == '[')
+        keep = line.rfind("[scene", 0) == 0 || line.rfind("[physics", 0) == 0;
+      if (keep) lines.push_back(line);
+    }
+    return lines;
+  };
+  const auto mine = physical_lines(config), theirs = physical_lines(stored);
+  for (std::size_t i = 0; i < std::max(mine.size(), theirs.size()); ++i) {
+    const std::string a = i < mine.size() ? mine[i] : "(nothing)";
+    const std::string b = i < theirs.size() ? theirs[i] : "(nothing)";
+    if (a != b)
+      throw std::runtime_error("cannot restart from " + path + ": its case has '" + b +
+                               "' where this case has '" + a +
+                               "' (a restart continues the same scene and physics)");
+  }
+}
+
+// Snapshots in `dir` with an index >= first_index (left by an earlier run into the same
+// directory) are removed, so the directory holds one consistent run. Returns the count.
+int remove_stale_snapshots(const std::string& dir, int first_index) {
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    int index = -1;
+    if (name.size() == 12 && name.rfind("snap_", 0) == 0 && name.substr(9) == ".h5" &&
+        std::all_of(name.begin() + 5, name.begin() + 9, ::isdigit))
+      index = std::stoi(name.substr(5, 4));
+    if ((index >= first_index || name == "last_good.h5") && std::filesystem::remove(entry.path(), ec))
+      ++removed;
+  }
+  return removed;
+}
+
 }  // namespace
 
 std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
@@ -150,6 +203,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     Snapshot snap = read_snapshot(options.restart_from);
     if (!snap.stats.count("output_index") || snap.solver_state.empty())
       throw std::runtime_error(options.restart_from + ": not a spmode snapshot with restart data");
+    check_restart_case(config, snap.case_toml, options.restart_from);
     resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
               std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
     if (snap.solver_state.size() != L.size())
@@ -169,6 +223,8 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
 
   // Files only once everything that validates the case (scene, scheme, integrator) passed.
   std::filesystem::create_directories(dir);
+  if (const int stale = remove_stale_snapshots(dir, index); stale > 0 && !options.quiet)
+    std::fprintf(stderr, "spmode: removed %d snapshot(s) of an earlier run from %s\n", stale, dir.c_str());
   std::unique_ptr<TimeSeriesWriter> series;
   if (config.output.timeseries)
     series = std::make_unique<TimeSeriesWriter>(

@@ -257,3 +257,20 @@ count = 4
   CHECK(std::abs(r.final.total() - r.initial.total()) < 1e-6 * std::abs(r.initial.total()));
   CHECK(r.final.vmax < 3e-3);
 }
+
+TEST_CASE("a restart refuses a snapshot of other physics, and a rerun leaves no stale snapshots") {
+  const fs::path dir = scratch("restart_mismatch");
+  run_text(wave_case("leapfrog"), dir);
+  // B/rho stored, B form asked: the state would be misread, so the restart is refused.
+  const std::string b_form = wave_case("leapfrog").replace(wave_case("leapfrog").find("xi = 0.5"),
+                                                           8, "xi = 0.5\ninduction = \"b\"");
+  CHECK_THROWS_WITH(run_text(b_form, scratch("restart_mismatch_b"), snapshot_name(dir.string(), 2)),
+                    doctest::Contains("induction"));
+  // A later run with fewer outputs into the same directory removes the old snap_0003/4.
+  std::string fewer = wave_case("leapfrog");
+  fewer.replace(fewer.find("count = 4"), 9, "count = 2");
+  run_text(fewer, dir);
+  CHECK(fs::exists(snapshot_name(dir.string(), 2)));
+  CHECK_FALSE(fs::exists(snapshot_name(dir.string(), 3)));
+  CHECK_FALSE(fs::exists(snapshot_name(dir.string(), 4)));
+}
