@@ -34,6 +34,7 @@ target_link_libraries(spmode_lib PUBLIC
 file(GLOB SPMODE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/app/*.cpp)
 add_executable(spmode ${SPMODE_APP_SOURCES})
 target_link_libraries(spmode PRIVATE spmode_lib)
+target_compile_definitions(spmode PRIVATE SPMODE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 if(SPMODE_BUILD_TESTS)
   find_package(doctest REQUIRED)

@@ -2,6 +2,7 @@
 // beta = 0.1 run with xi = 1/2 and xi = 1; for each, the right-moving peak's position and
 // speed and the L1 error against d'Alembert (pulse_analysis.hpp).
 #include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -26,7 +27,9 @@ const char* kDemoHelp =
 }  // namespace
 
 int demo_command(int argc, char** argv) {
+  // The default case: relative to the working directory, else the source tree's.
   std::string case_path = "cases/pulse1d.toml", out = "out/demo";
+  if (!std::filesystem::exists(case_path)) case_path = SPMODE_SOURCE_DIR "/cases/pulse1d.toml";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") return std::fputs(kDemoHelp, stdout), 0;

@@ -10,6 +10,8 @@
 #include "spmode/case.hpp"
 #include "spmode/kernels.hpp"
 #include "spmode/run.hpp"
+#include "spmode/scene.hpp"
+#include "spmode/scheme.hpp"
 
 namespace spmode::app {
 
@@ -121,20 +123,22 @@ int info_command(int argc, char** argv) {
     return 1;
   }
   std::fputs(c.resolved_toml().c_str(), stdout);
-  // Cost estimate: neighbours within support * h on the lattice, the fast speed, and the
-  // Courant step dt = cfl h / c_f.
-  const auto& s = c.scene;
-  const double n = double(s.num_particles());
-  const double R = kernel_support(c.physics.kernel) * c.physics.hfact;
-  const double ball = s.dim == 1 ? 2 * R : s.dim == 2 ? std::numbers::pi * R * R : 4.0 / 3.0 * std::numbers::pi * R * R * R;
-  const auto b0 = c.background_field();
-  const double vA2 = (b0[0] * b0[0] + b0[1] * b0[1] + b0[2] * b0[2]) / s.rho0;
-  const double cf = std::sqrt(c.physics.cs * c.physics.cs + vA2);
-  const double dt = c.integrator.cfl * c.physics.hfact * s.dx / cf;
-  const double steps = s.t_end / dt;
-  std::printf("\n# estimated cost\n# particles %.0f, ~%.0f neighbours each, %.3g pair interactions per RHS\n"
-              "# fast speed %.4g, Courant step ~%.3g, >= %.0f steps to t_end = %g\n",
-              n, ball, n * ball, cf, dt, std::ceil(steps), s.t_end);
+  // Cost from the scene the run would build: its particles, the Courant step of its
+  // initial state (one RHS evaluation), and the integrator's own option checks.
+  Scene scene = build_scene(c);
+  auto rhs = make_rhs(scene.setup);
+  std::vector<double> ydot(scene.y0.size());
+  if (rhs->evaluate(0.0, scene.y0.data(), ydot.data()) != 0)
+    throw std::runtime_error("the initial state does not evaluate: " + rhs->last_error());
+  make_integrator(c.integrator, *rhs, 0.0, scene.y0);
+  const double n = double(scene.layout.n);
+  const double R = kernel_support(c.physics.kernel) * c.physics.hfact;  // in spacings
+  const int d = c.scene.dim;
+  const double ball = d == 1 ? 2 * R : d == 2 ? std::numbers::pi * R * R : 4.0 / 3.0 * std::numbers::pi * R * R * R;
+  const double dt = c.integrator.cfl * rhs->courant_dt();
+  std::printf("\n# estimated cost\n# particles %.0f (h0 = %.4g), ~%.0f neighbours each, %.3g pair interactions per RHS\n"
+              "# initial Courant step %.3g (cfl %.2g): >= %.0f steps to t_end = %g\n",
+              n, scene.h0, ball, n * ball, dt, c.integrator.cfl, std::ceil(c.scene.t_end / dt), c.scene.t_end);
   return 0;
 }
 
