@@ -76,10 +76,10 @@ Errors run_tube(const std::string& name, const std::string& scheme, int n, const
   return e;
 }
 
-// vx_converges = false for GSPM Brio-Wu only: its v_x overshoots behind the slow compound
-// wave (the pair solver's compressive part has no slow waves, docs/gspm.md §7), and the
-// measured L1(v_x) is 0.0725 at n = 100, 0.0738 at n = 200 and 0.062 at n = 400: it
-// converges only from n = 200 on, which is too slow for CI; its bound is still checked.
+// vx_converges = false skips the v_x convergence check (no case needs it since the
+// total-energy equation, docs/gspm.md §5: GSPM Brio-Wu v_x used to overshoot behind the
+// slow compound wave, L1(v_x) 0.0725 at n = 100 and 0.0738 at n = 200; now 0.118 and
+// 0.089, converging).
 void check_tube(const std::string& name, const std::string& scheme, const Errors& bound,
                 bool vx_converges = true) {
   const GridProblem p = standard_shock_tube(name);
@@ -101,7 +101,7 @@ void check_tube(const std::string& name, const std::string& scheme, const Errors
 }  // namespace
 
 TEST_CASE("shock tubes: Brio-Wu converges to the grid reference with GSPM") {
-  check_tube("briowu", "gspm", {0.023, 0.1, 0.065}, false);
+  check_tube("briowu", "gspm", {0.023, 0.1, 0.065});
 }
 TEST_CASE("shock tubes: Brio-Wu converges to the grid reference with SPM + dissipation") {
   check_tube("briowu", "spm", {0.032, 0.125, 0.08});
