@@ -118,6 +118,24 @@ Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSi
   return s;
 }
 
+// Where a failing run is stuck: the particle with the shortest Courant time h / v_sig in
+// the state the integrator reached (or the RHS's own reason if it cannot evaluate it).
+std::string describe_limiting_particle(RightHandSide& rhs, const std::vector<double>& y, double t) {
+  std::vector<double> ydot(y.size());
+  if (rhs.evaluate(t, y.data(), ydot.data()) != 0) return "; at t = " + std::to_string(t) + ": " + rhs.last_error();
+  const ParticleFields& f = rhs.fields();
+  std::size_t worst = 0;
+  double shortest = INFINITY;
+  for (std::size_t a = 0; a < f.h.size() && a < f.vsig.size(); ++a)
+    if (f.vsig[a] > 0 && f.h[a] / f.vsig[a] < shortest) shortest = f.h[a] / f.vsig[a], worst = a;
+  if (!std::isfinite(shortest)) return "";
+  std::ostringstream s;
+  s << "; at t = " << t << " the shortest Courant time h/v_sig = " << shortest << " is particle "
+    << worst << " at " << position_of(rhs.layout(), y, worst) << " (h = " << f.h[worst]
+    << ", v_sig = " << f.vsig[worst] << ", rho = " << f.rho[worst] << ")";
+  return s.str();
+}
+
 // A restart must continue the same scene and physics (the integrator, t_end and outputs
 // may change): the snapshot's resolved case and this one must agree line by line in
 // [scene] (but t_end) and [physics] and their sub-tables.
@@ -269,6 +287,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     const double t_good = t;
     auto fail = [&](const std::string& why) {
       progress.finish();
+      const std::string where = describe_limiting_particle(*rhs, y, t);
       const std::string path = dir + "/last_good.h5";
       t = t_good;
       y = y_good;
@@ -278,7 +297,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
         good.restart_previous_derivative.clear();
         write_snapshot(path, good);
       }
-      throw RunError(why + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
+      throw RunError(why + where + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
     };
     try {
       integrator->advance_to(out_times[next], y, t);

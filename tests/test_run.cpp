@@ -186,6 +186,8 @@ TEST_CASE("an integrator failure stops the run with when and why and keeps the l
     const std::string what = e.what();
     CHECK(what.find("integration failed") != std::string::npos);
     CHECK(what.find("t = ") != std::string::npos);
+    CHECK(what.find("shortest Courant time") != std::string::npos);  // where it is stuck
+    CHECK(what.find("particle ") != std::string::npos);
     REQUIRE(fs::exists(e.last_good));
     Snapshot s = read_snapshot(e.last_good);
     CHECK(s.time == 0.0);  // no output interval was completed
