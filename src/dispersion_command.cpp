@@ -140,7 +140,7 @@ void write_rows(const Request& r, const std::string& method, const std::vector<D
   for (const DispersionPoint& p : points)
     for (int b = 0; b < 3; ++b) {
       const WaveBranch br = static_cast<WaveBranch>(b);
-      const WaveMode& m = p[br];
+      const DispersionMode& m = p[br];
       std::printf("%s,%d,%s,%.17g,%s,%.17g,%.17g,%.17g,%.17g,%s,%.17g,%.17g,%.17g,%.17g\n", method.c_str(),
                   r.setup.dim, std::string(kernel_name(r.setup.physics.kernel)).c_str(), r.setup.physics.hfact,
                   xi,

@@ -161,14 +161,14 @@ DispersionPoint modes_from_bloch_jacobian(const Eigen::MatrixXcd& jk, int dim, b
     // ω = iλ; order the kept ones by Re(ω²) = Re(−λ²) so that the members of a pair sit together.
     auto w2 = [&](int i) { return (-es.eigenvalues()(i) * es.eigenvalues()(i)).real(); };
     std::sort(order.begin(), order.end(), [&](int a, int b) { return w2(a) < w2(b); });
-    std::vector<WaveMode> out;
+    std::vector<DispersionMode> out;
     for (int p = 0; p < npairs; ++p) {
       // Of the pair, report the growing (largest Re λ) member; Re ω = |Im λ|.
       int i = order[2 * p], j = order[2 * p + 1];
       const std::complex<double> li = es.eigenvalues()(i), lj = es.eigenvalues()(j);
       const int r = li.real() >= lj.real() ? i : j;
       const std::complex<double> lam = es.eigenvalues()(r);
-      WaveMode m;
+      DispersionMode m;
       m.omega = {std::abs(lam.imag()), lam.real()};
       m.omega2 = m.omega.real() * m.omega.real() - m.omega.imag() * m.omega.imag();
       // Polarisation ∝ velocity components of the eigenvector.
@@ -183,9 +183,9 @@ DispersionPoint modes_from_bloch_jacobian(const Eigen::MatrixXcd& jk, int dim, b
     }
     return out;
   };
-  const std::vector<WaveMode> odd_modes = pairs(odd, 1);
-  const std::vector<WaveMode> even_modes = pairs(even, 2);
-  std::array<WaveMode, 3> three{even_modes[0], odd_modes[0], even_modes[1]};
+  const std::vector<DispersionMode> odd_modes = pairs(odd, 1);
+  const std::vector<DispersionMode> even_modes = pairs(even, 2);
+  std::array<DispersionMode, 3> three{even_modes[0], odd_modes[0], even_modes[1]};
   // By the symmetry the odd mode is polarised along ẑ exactly (its velocity part may be
   // numerically empty when its frequency vanishes, e.g. B0 = 0), the even ones have no z part.
   three[1].polarisation = Eigen::Vector3cd::UnitZ();

@@ -124,7 +124,7 @@ Eigen::Matrix3d wave_matrix(const LatticeSums& s, const Medium& md) {
   return a;  // not symmetric in general (the stress times M), hence the general eigensolver
 }
 
-std::array<WaveMode, 3> classify_modes(std::array<WaveMode, 3> modes, const Eigen::Vector3d& k,
+std::array<DispersionMode, 3> classify_modes(std::array<DispersionMode, 3> modes, const Eigen::Vector3d& k,
                                        const Medium& md) {
   const Eigen::Vector3d kh = k.normalized();
   const double bn = md.b0.norm();
@@ -137,7 +137,7 @@ std::array<WaveMode, 3> classify_modes(std::array<WaveMode, 3> modes, const Eige
     if (ea.norm() < 1e-8) ea = Eigen::Vector3d::UnitX() - kh.x() * kh;
     ea.normalize();
   }
-  auto overlap = [](const WaveMode& m, const Eigen::Vector3d& e) {
+  auto overlap = [](const DispersionMode& m, const Eigen::Vector3d& e) {
     const double n = m.polarisation.squaredNorm();
     return n > 0.0 ? std::norm(m.polarisation.dot(e.cast<std::complex<double>>())) / n : 0.0;
   };
@@ -154,7 +154,7 @@ std::array<WaveMode, 3> classify_modes(std::array<WaveMode, 3> modes, const Eige
     islow = modes[i1].omega2 <= modes[i2].omega2 ? i1 : i2;
   }
   const int ifast = islow == i1 ? i2 : i1;
-  std::array<WaveMode, 3> out{modes[islow], modes[ia], modes[ifast]};
+  std::array<DispersionMode, 3> out{modes[islow], modes[ia], modes[ifast]};
   out[0].branch = WaveBranch::slow;
   out[1].branch = WaveBranch::alfven;
   out[2].branch = WaveBranch::fast;
@@ -162,7 +162,7 @@ std::array<WaveMode, 3> classify_modes(std::array<WaveMode, 3> modes, const Eige
 }
 
 double DispersionPoint::phase_velocity(WaveBranch b) const {
-  const WaveMode& m = (*this)[b];
+  const DispersionMode& m = (*this)[b];
   if (m.omega2 < 0.0) return std::numeric_limits<double>::quiet_NaN();
   return m.omega.real() / k.norm();
 }
@@ -173,7 +173,7 @@ DispersionPoint solve_wave_matrix(const LatticeSums& sums, const Medium& md, con
   // (★) is real but not symmetric for B0 oblique to the lattice axes, so ω² may in
   // principle be complex: ω = √(ω²) with Re ω ≥ 0 and the growing root (Im ω ≥ 0).
   const Eigen::EigenSolver<Eigen::Matrix3d> es(wave_matrix(sums, md));
-  std::array<WaveMode, 3> modes;
+  std::array<DispersionMode, 3> modes;
   for (int i = 0; i < 3; ++i) {
     const std::complex<double> w2 = es.eigenvalues()(i);
     std::complex<double> w = std::sqrt(w2);  // principal root: Re ≥ 0

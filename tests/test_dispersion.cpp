@@ -55,7 +55,7 @@ TEST_CASE("dispersion: theory (★) equals the linearised SPM RHS on 1D and 2D l
         for (const DispersionPoint& p : jac) {
           const DispersionPoint t = lattice_dispersion(s, p.k);
           double scale = 0.0;
-          for (const WaveMode& m : t.modes) scale = std::max(scale, std::abs(m.omega2));
+          for (const DispersionMode& m : t.modes) scale = std::max(scale, std::abs(m.omega2));
           for (int b = 0; b < 3; ++b) {
             CAPTURE(p.k.x());
             CAPTURE(b);

@@ -80,7 +80,7 @@ LatticeSums continuum_sums(int dim, KernelKind kernel, double h, const Eigen::Ve
 Eigen::Matrix3d wave_matrix(const LatticeSums& sums, const Medium& medium);
 
 // One wave of one branch at one k.
-struct WaveMode {
+struct DispersionMode {
   WaveBranch branch = WaveBranch::slow;
   double omega2 = 0.0;            // Re(ω²): (★) eigenvalue, or (Re ω)² − (Im ω)² from the Jacobian
   std::complex<double> omega;     // Re ω ≥ 0 (oscillation), Im ω > 0 growth, < 0 damping
@@ -89,8 +89,8 @@ struct WaveMode {
 
 struct DispersionPoint {
   Eigen::Vector3d k = Eigen::Vector3d::Zero();
-  std::array<WaveMode, 3> modes;  // indexed by WaveBranch
-  const WaveMode& operator[](WaveBranch b) const { return modes[static_cast<int>(b)]; }
+  std::array<DispersionMode, 3> modes;  // indexed by WaveBranch
+  const DispersionMode& operator[](WaveBranch b) const { return modes[static_cast<int>(b)]; }
   // ω / |k| from Re ω; NaN where ω² < 0 (no propagating wave).
   double phase_velocity(WaveBranch b) const;
 };
@@ -100,7 +100,7 @@ struct DispersionPoint {
 // has the smaller ω² — except when B0 ∥ k or B0 = 0, where the longitudinal one
 // (polarised along k, the sound wave) is slow if v_A ≥ c
 // and fast otherwise. Returns the modes ordered by WaveBranch.
-std::array<WaveMode, 3> classify_modes(std::array<WaveMode, 3> modes, const Eigen::Vector3d& k,
+std::array<DispersionMode, 3> classify_modes(std::array<DispersionMode, 3> modes, const Eigen::Vector3d& k,
                                        const Medium& medium);
 
 // (★) on the lattice, and its continuum limit.

@@ -1,6 +1,6 @@
 #pragma once
-// Lattice theory (★) numbers the studies compare against. Separate from study_runs.hpp
-// because dispersion.hpp's struct WaveMode and case.hpp's enum WaveMode share one name.
+// Lattice theory (★) numbers the studies compare against (a thin layer over
+// dispersion.hpp that keeps Eigen out of the study programs).
 #include <complex>
 #include <vector>
 
