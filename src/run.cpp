@@ -11,6 +11,7 @@
 
 #include "spmode/progress.hpp"
 #include "spmode/snapshot.hpp"
+#include "spmode/stability_check.hpp"
 #include "spmode/timeseries.hpp"
 
 namespace spmode {
@@ -209,6 +210,9 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const std::string dir = options.out_dir.empty() ? config.output.dir : options.out_dir;
   Scene scene = build_scene(config);
+  if (options.restart_from.empty())
+    if (const std::string warning = stability_warning(config); !warning.empty())
+      std::fprintf(stderr, "spmode: %s\n", warning.c_str());
   auto rhs = make_rhs(scene.setup);
   const StateLayout& L = rhs->layout();
   std::vector<double> y = scene.y0, ydot(L.size());

@@ -12,6 +12,7 @@
 #include "spmode/run.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/scheme.hpp"
+#include "spmode/stability_check.hpp"
 
 namespace spmode::app {
 
@@ -131,6 +132,8 @@ int info_command(int argc, char** argv) {
   if (rhs->evaluate(0.0, scene.y0.data(), ydot.data()) != 0)
     throw std::runtime_error("the initial state does not evaluate: " + rhs->last_error());
   make_integrator(c.integrator, *rhs, 0.0, scene.y0);
+  if (const std::string warning = stability_warning(c); !warning.empty())
+    std::printf("\n# %s\n", warning.c_str());
   const double n = double(scene.layout.n);
   const double R = kernel_support(c.physics.kernel) * c.physics.hfact;  // in spacings
   const int d = c.scene.dim;

@@ -1,0 +1,56 @@
+#include "spmode/stability_check.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "spmode/dispersion.hpp"
+
+namespace spmode {
+
+std::optional<StabilityForecast> forecast_instability(const CaseConfig& config) {
+  const auto& scene = config.scene;
+  if (config.physics.scheme != Scheme::spm || scene.lattice != Lattice::cubic) return std::nullopt;
+  const auto b0 = config.background_field();
+  const double b2 = b0[0] * b0[0] + b0[1] * b0[1] + b0[2] * b0[2];
+  if (!(b2 > 0)) return std::nullopt;
+  int axis = -1;  // B0 along one lattice axis (the analysis of the tensile mode)
+  for (int d = 0; d < scene.dim; ++d)
+    if (std::abs(b0[d]) > (1 - 1e-12) * std::sqrt(b2)) axis = d;
+  if (axis < 0) return std::nullopt;
+  DispersionSetup s;
+  s.dim = scene.dim;
+  s.dx = scene.dx;
+  s.physics = config.physics;
+  s.physics.fixed_h = true;  // (★) is the fixed-h theory; variable h differs by grad-h terms
+  s.beta = 2 * config.background_pressure() / b2;
+  s.b_direction = Eigen::Vector3d::Zero();
+  s.b_direction[axis] = 1.0;
+  StabilityForecast worst;
+  const int nk = 64;
+  for (int i = 1; i <= nk; ++i) {
+    const double kdx = std::numbers::pi * i / nk;
+    Eigen::Vector3d k = Eigen::Vector3d::Zero();
+    k[axis] = kdx / scene.dx;
+    const DispersionPoint p = lattice_dispersion(s, k);
+    for (const DispersionMode& m : p.modes)
+      if (m.omega2 < 0 && std::sqrt(-m.omega2) > worst.growth_rate)
+        worst.growth_rate = std::sqrt(-m.omega2), worst.kdx = kdx;
+  }
+  if (worst.growth_rate <= 0) return std::nullopt;
+  worst.e_folds = worst.growth_rate * scene.t_end;
+  return worst;
+}
+
+std::string stability_warning(const CaseConfig& config) {
+  const auto f = forecast_instability(config);
+  if (!f) return "";
+  std::ostringstream s;
+  s << "warning: the uniform state of this scene is linearly unstable (lattice theory, "
+       "docs/dispersion.md): growth rate "
+    << f->growth_rate << " at k dx = " << f->kdx << " along B0, " << f->e_folds
+    << " e-folds by t_end; SPM's tensile instability needs xi >= (1 - beta)/2 at k dx = pi";
+  return s.str();
+}
+
+}  // namespace spmode

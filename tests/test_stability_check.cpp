@@ -1,0 +1,35 @@
+// The instability forecast a run prints before it starts (stability_check.hpp).
+#include <doctest/doctest.h>
+
+#include <string>
+
+#include "spmode/case.hpp"
+#include "spmode/stability_check.hpp"
+
+using namespace spmode;
+
+namespace {
+
+CaseConfig pulse(double xi, double beta = 0.1) {
+  return load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/pulse1d.toml",
+                   {"physics.xi=" + std::to_string(xi), "physics.beta=" + std::to_string(beta)});
+}
+
+}  // namespace
+
+TEST_CASE("the forecast flags xi below (1 - beta)/2 and passes xi above it") {
+  // METHOD.md §4: at k dx = pi the tensile mode along B needs xi >= (1 - beta)/2 = 0.45 at
+  // beta = 0.1 (M4 h = 1.2 dx); the margin 0.01 is far above the theory's round-off.
+  const auto unstable = forecast_instability(pulse(0.0));
+  REQUIRE(unstable.has_value());
+  CHECK(unstable->growth_rate > 0);
+  CHECK(unstable->e_folds > 10);  // the xi = 0 pulse blows up long before t_end = 0.6
+  CHECK(forecast_instability(pulse(0.44)).has_value());
+  CHECK_FALSE(forecast_instability(pulse(0.46)).has_value());
+  CHECK_FALSE(forecast_instability(pulse(0.5)).has_value());
+  CHECK_FALSE(forecast_instability(pulse(1.0)).has_value());
+  // beta = 2: xi = 0 is stable along B (the boundary (1 - beta)/2 < 0).
+  CHECK_FALSE(forecast_instability(pulse(0.0, 2.0)).has_value());
+  CHECK(stability_warning(pulse(0.0)).find("unstable") != std::string::npos);
+  CHECK(stability_warning(pulse(0.5)).empty());
+}
