@@ -248,6 +248,8 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   if (const int stale = remove_stale_snapshots(dir, index); stale > 0 && !options.quiet)
     std::fprintf(stderr, "spmode: removed %d snapshot(s) of an earlier run from %s\n", stale, dir.c_str());
   std::unique_ptr<TimeSeriesWriter> series;
+  if (config.output.timeseries && !options.restart_from.empty())
+    drop_timeseries_rows_from(dir + "/timeseries.csv", t);
   if (config.output.timeseries)
     series = std::make_unique<TimeSeriesWriter>(
         dir + "/timeseries.csv", std::vector<std::string>{"vmax", "steps", "rhs_evals"},

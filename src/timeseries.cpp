@@ -4,9 +4,11 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <stdexcept>
@@ -114,6 +116,36 @@ void TimeSeriesWriter::append(const TimeSeriesRow& row) {
   }
   line += '\n';
   write_all(line);
+}
+
+int drop_timeseries_rows_from(const std::string& path, double t) {
+  std::ifstream in(path);
+  if (!in) return 0;
+  std::string text, line;
+  int dropped = 0;
+  const double cut = t - 1e-12 * std::max(1.0, std::abs(t));  // round-off of the output times
+  for (bool first = true; std::getline(in, line); first = false) {
+    if (!first && !line.empty()) {
+      char* end = nullptr;
+      const double row_t = std::strtod(line.c_str(), &end);
+      if (end != line.c_str() && row_t >= cut) {
+        ++dropped;
+        continue;
+      }
+    }
+    text += line + "\n";
+  }
+  if (in.bad()) throw std::runtime_error("time series " + path + ": cannot read");
+  if (dropped == 0) return 0;
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << text;
+    if (!out.flush()) throw std::runtime_error("time series " + tmp + ": cannot write");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("time series " + path + ": cannot replace: " + std::strerror(errno));
+  return dropped;
 }
 
 }  // namespace spmode

@@ -5,10 +5,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "spmode/case.hpp"
 #include "spmode/pulse_analysis.hpp"
@@ -173,6 +175,29 @@ TEST_CASE("a restarted leapfrog or fixed-step ERK run reaches the state of an un
   const RunResult a = run_text(text, full);
   const RunResult b = run_text(text, part, snapshot_name(full.string(), 2));
   CHECK(max_abs_difference(a.y, b.y) < 1e-8);
+}
+
+TEST_CASE("a restart in the run's own directory keeps one time-series row per output") {
+  // Restart from snapshot 2 into the directory of the finished run (rows 0..N already
+  // there), then from the last snapshot (nothing left to do): the time column must read
+  // exactly as after the uninterrupted run, with no repeated or stale rows.
+  const std::string text = wave_case("leapfrog", "");
+  const fs::path dir = scratch("restart_in_place");
+  const RunResult a = run_text(text, dir);
+  auto times = [&] {
+    std::ifstream in(dir / "timeseries.csv");
+    std::vector<double> t;
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) t.push_back(std::strtod(line.c_str(), nullptr));
+    return t;
+  };
+  const std::vector<double> before = times();
+  REQUIRE(before.size() == a.snapshots.size());
+  run_text(text, dir, snapshot_name(dir.string(), 2));
+  CHECK(times() == before);
+  run_text(text, dir, a.snapshots.back());
+  CHECK(times() == before);
 }
 
 TEST_CASE("an integrator failure stops the run with when and why and keeps the last good state") {

@@ -89,3 +89,21 @@ TEST_CASE("a travelling slow wave starts with v = c_s drho/rho and displaced par
   CHECK(max_disp == doctest::Approx(1e-3 / k).epsilon(1e-3));
   CHECK(max_v == doctest::Approx(1e-3).epsilon(1e-2));
 }
+
+TEST_CASE("a wave mode of zero frequency is refused with the key named") {
+  // An Alfven wave with B0 normal to k, or a slow/Alfven wave with B0 = 0, has omega = 0:
+  // the scene would be a frozen displacement, so building it must fail, naming the key.
+  std::string text = kWave1d;
+  text.replace(text.find("mode = \"slow\""), 13, "mode = \"alfven\"");
+  text += "b_direction = [0.0, 1.0, 0.0]\n";
+  CHECK_THROWS_WITH_AS(build_scene(case_from(text)), doctest::Contains("scene.wave.mode"),
+                       CaseError);
+  std::string hydro = kWave1d;
+  hydro.replace(hydro.find("beta = 0.1"), 10, "");
+  CHECK_THROWS_WITH_AS(build_scene(case_from(hydro)), doctest::Contains("zero frequency"),
+                       CaseError);
+  // The same k with B0 along it is a proper Alfven wave.
+  std::string along = kWave1d;
+  along.replace(along.find("mode = \"slow\""), 13, "mode = \"alfven\"");
+  CHECK_NOTHROW(build_scene(case_from(along)));
+}

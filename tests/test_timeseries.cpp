@@ -119,3 +119,23 @@ TEST_CASE("timeseries: errors name the file and the problem") {
   CHECK_THROWS_WITH_AS(w.append(r), doctest::Contains("row has 0 extra values, expected 1"),
                        std::runtime_error);
 }
+
+TEST_CASE("timeseries: a restart drops the rows at and after its time, once each") {
+  // A run wrote rows at t = 0, 1, 2, 3; a restart from the snapshot at t = 2 keeps 0 and 1
+  // (exact times, the 1e-12 relative cut only absorbs round-off of output times).
+  Scratch s;
+  const std::string path = (s.dir / "series.csv").string();
+  {
+    TimeSeriesWriter w(path);
+    for (double t : {0.0, 1.0, 2.0, 3.0}) w.append({t, 1, 2, 3, 6, 0, 0, 0, 0, 0, {}});
+  }
+  CHECK(drop_timeseries_rows_from(path, 2.0 * (1 + 1e-15)) == 2);
+  auto lines = lines_of(path);
+  REQUIRE(lines.size() == 3);
+  CHECK(lines[0] == TimeSeriesWriter(path, {}, TimeSeriesWriter::Mode::append).header());
+  CHECK(numbers_of(lines[2])[0] == 1.0);
+  CHECK(drop_timeseries_rows_from(path, 5.0) == 0);  // nothing after: file untouched
+  CHECK(lines_of(path).size() == 3);
+  CHECK(drop_timeseries_rows_from((s.dir / "missing.csv").string(), 0.0) == 0);
+  CHECK_FALSE(fs::exists(s.dir / "missing.csv"));
+}

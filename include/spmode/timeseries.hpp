@@ -54,4 +54,10 @@ class TimeSeriesWriter {
   int fd_ = -1;
 };
 
+// A restart from the snapshot at time t continues the file: rows at or after t (written by
+// the earlier run after that snapshot, or its row for t itself, which the restart writes
+// again) are dropped, atomically (temporary file, then rename). No file: nothing to do.
+// Returns the number of rows dropped; throws std::runtime_error naming the path on I/O errors.
+int drop_timeseries_rows_from(const std::string& path, double t);
+
 }  // namespace spmode

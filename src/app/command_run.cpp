@@ -47,7 +47,10 @@ CaseArgs parse_case_args(int argc, char** argv, bool allow_run_flags) {
     if (arg == "--help" || arg == "-h") a.help = true;
     else if (arg == "--set") a.overrides.push_back(value("--set"));
     else if (arg.rfind("--set=", 0) == 0) a.overrides.push_back(arg.substr(6));
-    else if (allow_run_flags && arg == "--out") a.out = value("--out");
+    else if (allow_run_flags && arg == "--out") {
+      a.out = value("--out");
+      if (a.out.empty()) throw std::invalid_argument("--out needs a non-empty directory");
+    }
     else if (allow_run_flags && arg == "--restart") a.restart = value("--restart");
     else if (allow_run_flags && arg == "--quiet") a.quiet = true;
     else if (allow_run_flags && arg == "--no-progress") a.progress = false;
