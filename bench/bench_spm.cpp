@@ -4,7 +4,12 @@
 // cost of each option a scene may skip (B, correction, h iteration, energy equation,
 // dissipation), each measured against its skipped twin within the same run.
 //
-//   bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--no-skips]
+//   bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--kernel cubic|quintic|...]
+//             [--hfact H] [--no-skips]
+//
+// The lattices: M4 h = 1.2 dx (the default) and M6 h = 1.0 dx (--kernel quintic
+// --hfact 1.0). The column "first - median ms" is the first evaluation (neighbour list
+// build; with variable h also the h start-up from h = hfact dx) minus a typical one.
 //
 // Each evaluation alternates between two states whose positions differ by ~1e-3 of the
 // spacing (inside the skin), so the list is reused and variable h takes realistic Newton
@@ -23,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "spmode/kernels.hpp"
 #include "spmode/scheme.hpp"
 #include "spmode/schemes/spm.hpp"
 
@@ -41,6 +47,7 @@ struct Config {
 };
 
 struct Result {
+  double first_seconds = 0.0;  // wall time of the first evaluation (builds the list)
   double seconds = 0.0;        // median wall time per evaluation
   double cpu_seconds = 0.0;    // median process CPU time per evaluation (all threads)
   double pairs = 0.0;          // force pairs per evaluation
@@ -53,6 +60,9 @@ struct Scene {
   std::vector<double> y0, y1;
 };
 
+KernelKind g_kernel = KernelKind::cubic;
+double g_hfact = 1.2;
+
 Scene make_scene(int nside, const Config& c) {
   Scene s;
   s.setup.dim = 3;
@@ -62,8 +72,8 @@ Scene make_scene(int nside, const Config& c) {
     s.setup.periodic[d] = true;
   }
   PhysicsOptions& p = s.setup.physics;
-  p.kernel = KernelKind::cubic;
-  p.hfact = 1.2;
+  p.kernel = g_kernel;
+  p.hfact = g_hfact;
   p.fixed_h = c.fixed_h;
   p.xi = c.xi;
   p.eos = c.eos;
@@ -72,7 +82,7 @@ Scene make_scene(int nside, const Config& c) {
   const std::size_t n = static_cast<std::size_t>(nside) * nside * nside;
   const double dx = 1.0 / nside;
   s.setup.masses.assign(n, dx * dx * dx);
-  s.setup.h0.assign(n, 1.2 * dx);
+  s.setup.h0.assign(n, g_hfact * dx);
   const StateLayout L = layout_for(s.setup);
   s.y0.assign(L.size(), 0.0);
   std::mt19937_64 rng(5);
@@ -119,10 +129,12 @@ Result run(int nside, const Config& c, int threads, int reps) {
       std::exit(1);
     }
   };
+  Result r;
+  const auto f0 = std::chrono::steady_clock::now();
   eval(s.y0);  // builds the list and converges h
+  r.first_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - f0).count();
   eval(s.y1);
   std::vector<double> times, cpu;
-  Result r;
   for (int i = 0; i < reps; ++i) {
     const double c0 = cpu_now();
     const auto t0 = std::chrono::steady_clock::now();
@@ -161,13 +173,27 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) thread_counts = parse_list(argv[++i]);
     else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-skips")) skips = false;
+    else if (!std::strcmp(argv[i], "--hfact") && i + 1 < argc) g_hfact = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--kernel") && i + 1 < argc) {
+      const std::string name = argv[++i];
+      const auto k = kernel_from_name(name);
+      if (!k) {
+        std::fprintf(stderr, "bench_spm: unknown kernel '%s'\n", name.c_str());
+        return 2;
+      }
+      g_kernel = *k;
+    }
     else {
-      std::fprintf(stderr, "usage: bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--no-skips]\n");
+      std::fprintf(stderr, "usage: bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--kernel NAME] [--hfact H] [--no-skips]\n");
       return 2;
     }
   }
-  std::printf("# bench_spm: 3D periodic cubic lattice (5%% jitter), M4, hfact 1.2; omp_get_num_procs() = %d\n\n",
-              omp_get_num_procs());
+  if (!(g_hfact > 0.5 && g_hfact < 4.0)) {
+    std::fprintf(stderr, "bench_spm: --hfact %g outside (0.5, 4)\n", g_hfact);
+    return 2;
+  }
+  std::printf("# bench_spm: 3D periodic cubic lattice (5%% jitter), kernel %s, hfact %g; omp_get_num_procs() = %d\n\n",
+              std::string(kernel_name(g_kernel)).c_str(), g_hfact, omp_get_num_procs());
 
   const std::vector<Config> main_configs{
       {"hydro, fixed h", false, 0.0, true, EosKind::isothermal, false, 0.0},
@@ -175,8 +201,8 @@ int main(int argc, char** argv) {
       {"MHD + correction, fixed h", true, 0.5, true, EosKind::isothermal, false, 0.0},
       {"MHD + correction, variable h", true, 0.5, false, EosKind::isothermal, false, 0.0},
   };
-  std::printf("| N | configuration | threads | wall ms / RHS | CPU ms / RHS | RHS / s (wall) | pairs / RHS | Mpairs / s (wall) | Mpairs / CPU s | density sums / particle |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| N | configuration | threads | wall ms / RHS | CPU ms / RHS | RHS / s (wall) | pairs / RHS | Mpairs / s (wall) | Mpairs / CPU s | density sums / particle | first - median ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int nside : sizes) {
     const int r = nside >= 64 ? std::max(3, reps / 2) : reps;
     for (const Config& c : main_configs) {
@@ -184,9 +210,10 @@ int main(int argc, char** argv) {
       for (int th : thread_counts) {
         const Result res = run(nside, c, th, r);
         if (th == thread_counts.front()) t1 = res.seconds;
-        std::printf("| %d^3 | %s | %d | %.1f | %.1f | %.2f | %.3g | %.1f | %.1f | %.2f |%s\n", nside, c.name.c_str(), th,
+        std::printf("| %d^3 | %s | %d | %.1f | %.1f | %.2f | %.3g | %.1f | %.1f | %.2f | %.1f |%s\n", nside, c.name.c_str(), th,
                     1e3 * res.seconds, 1e3 * res.cpu_seconds, 1.0 / res.seconds, res.pairs,
                     1e-6 * res.pairs / res.seconds, 1e-6 * res.pairs / res.cpu_seconds, res.density_sums,
+                    1e3 * (res.first_seconds - res.seconds),
                     th != thread_counts.front() ? (" speed-up " + std::to_string(t1 / res.seconds).substr(0, 4)).c_str() : "");
         std::fflush(stdout);
       }
