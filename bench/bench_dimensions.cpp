@@ -23,18 +23,14 @@
 #include <random>
 #include <vector>
 
+#include "bench_clock.hpp"
 #include "spmode/scheme.hpp"
 #include "spmode/schemes/spm.hpp"
 
 using namespace spmode;
+using spmode::bench::cpu_now;
 
 namespace {
-
-double cpu_now() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 struct Measured {
   std::size_t n = 0;

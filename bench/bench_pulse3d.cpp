@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_clock.hpp"
 #include "spmode/case.hpp"
 #include "spmode/integrators.hpp"
 #include "spmode/neighbours.hpp"
@@ -28,14 +29,9 @@
 #include "spmode/schemes/spm.hpp"
 
 using namespace spmode;
+using spmode::bench::cpu_now;
 
 namespace {
-
-double cpu_now() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 template <class T>
 std::vector<T> parse_list(const char* s) {

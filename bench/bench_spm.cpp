@@ -28,11 +28,13 @@
 #include <string>
 #include <vector>
 
+#include "bench_clock.hpp"
 #include "spmode/kernels.hpp"
 #include "spmode/scheme.hpp"
 #include "spmode/schemes/spm.hpp"
 
 using namespace spmode;
+using spmode::bench::cpu_now;
 
 namespace {
 
@@ -108,14 +110,6 @@ Scene make_scene(int nside, const Config& c) {
   s.y1 = s.y0;
   for (std::size_t a = 0; a < n * 3; ++a) s.y1[a] += 1e-3 * dx * u(rng);
   return s;
-}
-
-// Process CPU time: on a loaded machine the 1-thread CPU time is close to the undisturbed
-// wall time, while wall time also counts the time other processes held the core.
-double cpu_now() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
 Result run(int nside, const Config& c, int threads, int reps) {
