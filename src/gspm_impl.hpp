@@ -149,6 +149,26 @@ class Gspm final : public GspmRhs {
     return os.str();
   }
 
+  // Threads only where there is work (as in spm_impl.hpp): a fork/join costs 10-20 us,
+  // and a thread waiting for a core someone else holds costs up to a scheduler tick, which
+  // made small 1D tubes spend most of their time in libgomp (cases/rj2a.toml: 6.4 s
+  // instead of 0.2 s for 104 evaluations, two engineers compiling beside it). SPM's
+  // threshold: a GSPM pass per listed pair costs more, but at 10000 the RJ1a tube (1600
+  // particles, ~11000 listed + particles) still ran 3.7x slower on 2 spinning threads
+  // than on 1 under load. load() runs before the list update and uses the last value.
+  static constexpr std::size_t kParallelWork = 40000;
+
+  void update_parallel() {
+    std::size_t listed = 0;
+    if (brute_) {
+      for (const auto& l : brute_lists_) listed += l.size();
+    } else {
+      listed = list_.total_pairs();
+    }
+    parallel_ = n_ + listed >= kParallelWork;
+    counters_.threaded = parallel_;
+  }
+
   void build_brute(std::span<const double> x) {
     brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, list_support_, skin_);
     h_built_ = fields_.h;
@@ -160,6 +180,7 @@ class Gspm final : public GspmRhs {
     if (int rc = load(y); rc != 0) return rc;
     if (brute_) build_brute(x);
     else if (list_.update(x, fields_.h)) h_built_ = fields_.h;
+    update_parallel();
     if (physics_.fixed_h) {
       density_pass_fixed();
     } else if (int rc = density_variable_h(x); rc != 0) {
@@ -176,7 +197,7 @@ class Gspm final : public GspmRhs {
     const double* x = y;
     const double* v = y + layout_.offset(Block::velocity);
     std::size_t first_bad = n_;
-#pragma omp parallel for schedule(static) reduction(min : first_bad)
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad)
     for (std::size_t a = 0; a < n_; ++a) {
       Particle& P = part_[a];
       bool ok = true;
@@ -200,7 +221,7 @@ class Gspm final : public GspmRhs {
 
   // rho_a = sum_b m_b W(r_ab, h_a) (self term included), Omega_a = 1.
   void density_pass_fixed() {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for if (parallel_) schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const double h = fields_.h[a], hinv = 1.0 / h;
       double sum = part_[a].m * Kern::f(0.0);
@@ -224,7 +245,7 @@ class Gspm final : public GspmRhs {
       if (periodic_[d]) h_limit = std::min(h_limit, (1.0 - 1e-9) * (half_period_[d] - skin_) / list_support_);
     std::size_t first_bad = n_;
     int any_short = 0;
-#pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(| : any_short)
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad) reduction(| : any_short)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double target = A.m * eta_d;  // rho h^D at the solution
@@ -310,7 +331,7 @@ class Gspm final : public GspmRhs {
     const bool adiabatic = physics_.eos == EosKind::adiabatic;
     const double cs2 = physics_.cs * physics_.cs, gamma = physics_.gamma;
     std::size_t first_bad = n_;
-#pragma omp parallel for schedule(static) reduction(min : first_bad)
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad)
     for (std::size_t a = 0; a < n_; ++a) {
       Particle& P = part_[a];
       const double rho = fields_.rho[a];
@@ -345,7 +366,7 @@ class Gspm final : public GspmRhs {
 
   // (grad q)_a = 1/(Omega_a rho_a) sum_b m_b (q_b - q_a) grad_a W_ab(h_a) for every q in Q.
   void gradients() {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for if (parallel_) schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       double g[kNumQ][D] = {};
@@ -442,7 +463,7 @@ class Gspm final : public GspmRhs {
     }
     if (pair_star_.size() < 6 * upper_offset_[n_]) pair_star_.resize(6 * upper_offset_[n_]);
     std::size_t solves = 0, first_bad = n_;
-#pragma omp parallel for schedule(dynamic, 64) reduction(min : first_bad) reduction(+ : solves)
+#pragma omp parallel for if (parallel_) schedule(dynamic, 64) reduction(min : first_bad) reduction(+ : solves)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
@@ -504,7 +525,7 @@ class Gspm final : public GspmRhs {
       return 1;
     }
     double min_dt = std::numeric_limits<double>::infinity();
-#pragma omp parallel for schedule(static) reduction(min : min_dt)
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : min_dt)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
@@ -652,6 +673,7 @@ class Gspm final : public GspmRhs {
   VolumeInterpolation interp_;
   std::vector<std::vector<std::uint32_t>> brute_lists_;
   std::size_t brute_builds_ = 0;
+  bool parallel_ = false;  // run the passes on OpenMP threads (update_parallel)
   std::vector<double> h_built_;
   double period_[D], half_period_[D];
   bool periodic_[D];

@@ -259,8 +259,9 @@ TEST_CASE("GSPM: V^2 interpolation reduces correctly") {
 }
 
 // 5. Gather form: bit-identical for 1 and 2 threads; brute-force neighbours give the same.
+// 44^2 particles: enough work (particles + listed pairs) for the passes to run threaded.
 TEST_CASE("GSPM: deterministic across thread counts and neighbour searches") {
-  Scene s = lattice(2, 14, gspm_physics(EosKind::adiabatic, 2, "cubic", false, 1.0), 0.15, 0.2, 3);
+  Scene s = lattice(2, 44, gspm_physics(EosKind::adiabatic, 2, "cubic", false, 1.0), 0.15, 0.2, 3);
   randomise(s, Block::velocity, 0.2, 8);
   randomise(s, Block::magnetic, 0.5, 9);
   set_energy(s, 1.1);
@@ -272,6 +273,7 @@ TEST_CASE("GSPM: deterministic across thread counts and neighbour searches") {
   auto r2 = make_gspm(s.setup);
   const auto f2 = evaluate(*r2, s.y);
   omp_set_num_threads(threads);
+  REQUIRE(r2->counters().threaded);
   CHECK(f1 == f2);
   GspmOptions brute;
   brute.brute_force_neighbours = true;

@@ -52,6 +52,7 @@ struct GspmOptions {
 struct GspmCounters {
   std::size_t riemann_solves = 0;    // pair solves: one per unordered pair in the force support
   std::size_t neighbour_builds = 0;  // list builds so far
+  bool threaded = false;             // the passes ran in OpenMP regions (enough work for it)
 };
 
 class GspmRhs : public RightHandSide {
