@@ -760,6 +760,9 @@ std::vector<double> OutputConfig::output_times(double t_end) const {
       break;
     case OutputSchedule::times: t = times; break;
   }
+  // A run always reaches t_end and writes its final state there, also when t_end is not a
+  // multiple of the interval or beyond the last listed time.
+  if (t.empty() || t.back() < t_end * (1.0 - 1e-12)) t.push_back(t_end);
   return t;
 }
 

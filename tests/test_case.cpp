@@ -252,6 +252,14 @@ TEST_CASE("case: the example file gives the expected values and defaults") {
   CHECK(c.integrator.atol[3] == doctest::Approx(1e-8 * eps * 2.0));
   CHECK(c.output.schedule == OutputSchedule::interval);
   CHECK(c.output.output_times(c.scene.t_end) == std::vector<double>{0.0, 0.5, 1.0, 1.5, 2.0});
+  // A t_end that is no multiple of the interval is still reached and written.
+  CHECK(c.output.output_times(1.2) == std::vector<double>{0.0, 0.5, 1.0, 1.2});
+  CHECK(c.output.output_times(0.002) == std::vector<double>{0.0, 0.002});
+  OutputConfig listed;
+  listed.schedule = OutputSchedule::times;
+  listed.times = {0.25, 0.5};
+  CHECK(listed.output_times(1.0) == std::vector<double>{0.25, 0.5, 1.0});
+  CHECK(listed.output_times(0.5) == std::vector<double>{0.25, 0.5});
   CHECK(c.output.fields.size() == 4);
   CHECK(c.output.timeseries);
   CHECK(c.source_path == SPMODE_SOURCE_DIR "/cases/example.toml");
