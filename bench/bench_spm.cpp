@@ -5,7 +5,7 @@
 // dissipation), each measured against its skipped twin within the same run.
 //
 //   bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--kernel cubic|quintic|...]
-//             [--hfact H] [--no-skips]
+//             [--hfact H] [--order rows|shuffled|morton] [--no-skips]
 //
 // The issue's lattices: M4 h = 1.2 dx (the default) and M6 h = 1.0 dx (--kernel quintic
 // --hfact 1.0). The column "first - median ms" is the first evaluation (neighbour list
@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -64,6 +65,32 @@ struct Scene {
 
 KernelKind g_kernel = KernelKind::cubic;
 double g_hfact = 1.2;
+// Order of the particles in the state: lattice rows (x fastest, as the scenes make them),
+// a random permutation (what a disordered flow drifts towards), or a Morton (Z-order)
+// curve over the lattice sites (the space-filling-curve order issue 8 asks about).
+enum class Order { rows, shuffled, morton };
+Order g_order = Order::rows;
+
+// perm[a] = the lattice site (i + nside (j + nside k)) of the particle in slot a.
+std::vector<std::size_t> site_order(int nside) {
+  const std::size_t n = static_cast<std::size_t>(nside) * nside * nside;
+  std::vector<std::size_t> perm(n);
+  for (std::size_t a = 0; a < n; ++a) perm[a] = a;
+  if (g_order == Order::shuffled) {
+    std::mt19937_64 rng(11);
+    std::shuffle(perm.begin(), perm.end(), rng);
+  } else if (g_order == Order::morton) {
+    auto key = [nside](std::size_t site) {
+      const std::uint64_t c[3] = {site % nside, (site / nside) % nside, site / (std::size_t(nside) * nside)};
+      std::uint64_t k = 0;
+      for (int bit = 0; bit < 21; ++bit)
+        for (int d = 0; d < 3; ++d) k |= ((c[d] >> bit) & 1u) << (3 * bit + d);
+      return k;
+    };
+    std::sort(perm.begin(), perm.end(), [&](std::size_t p, std::size_t q) { return key(p) < key(q); });
+  }
+  return perm;
+}
 
 Scene make_scene(int nside, const Config& c) {
   Scene s;
@@ -92,8 +119,10 @@ Scene make_scene(int nside, const Config& c) {
   double* x = s.y0.data();
   double* v = x + L.offset(Block::velocity);
   double* b = x + L.offset(Block::magnetic);
+  const std::vector<std::size_t> perm = site_order(nside);
   for (std::size_t a = 0; a < n; ++a) {
-    const std::size_t i = a % nside, j = (a / nside) % nside, k = a / (nside * nside);
+    const std::size_t site = perm[a];
+    const std::size_t i = site % nside, j = (site / nside) % nside, k = site / (nside * nside);
     x[a * 3 + 0] = (i + 0.5 + 0.05 * u(rng)) * dx;  // slightly perturbed lattice
     x[a * 3 + 1] = (j + 0.5 + 0.05 * u(rng)) * dx;
     x[a * 3 + 2] = (k + 0.5 + 0.05 * u(rng)) * dx;
@@ -168,6 +197,16 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--reps") && i + 1 < argc) reps = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--no-skips")) skips = false;
     else if (!std::strcmp(argv[i], "--hfact") && i + 1 < argc) g_hfact = std::atof(argv[++i]);
+    else if (!std::strcmp(argv[i], "--order") && i + 1 < argc) {
+      const std::string o = argv[++i];
+      if (o == "rows") g_order = Order::rows;
+      else if (o == "shuffled") g_order = Order::shuffled;
+      else if (o == "morton") g_order = Order::morton;
+      else {
+        std::fprintf(stderr, "bench_spm: --order must be rows, shuffled or morton, not '%s'\n", o.c_str());
+        return 2;
+      }
+    }
     else if (!std::strcmp(argv[i], "--kernel") && i + 1 < argc) {
       const std::string name = argv[++i];
       const auto k = kernel_from_name(name);
@@ -178,7 +217,7 @@ int main(int argc, char** argv) {
       g_kernel = *k;
     }
     else {
-      std::fprintf(stderr, "usage: bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--kernel NAME] [--hfact H] [--no-skips]\n");
+      std::fprintf(stderr, "usage: bench_spm [--sizes 32,64] [--reps N] [--threads 1,2] [--kernel NAME] [--hfact H] [--order rows|shuffled|morton] [--no-skips]\n");
       return 2;
     }
   }
@@ -186,8 +225,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_spm: --hfact %g outside (0.5, 4)\n", g_hfact);
     return 2;
   }
-  std::printf("# bench_spm: 3D periodic cubic lattice (5%% jitter), kernel %s, hfact %g; omp_get_num_procs() = %d\n\n",
-              std::string(kernel_name(g_kernel)).c_str(), g_hfact, omp_get_num_procs());
+  std::printf("# bench_spm: 3D periodic cubic lattice (5%% jitter), kernel %s, hfact %g, order %s; omp_get_num_procs() = %d\n\n",
+              std::string(kernel_name(g_kernel)).c_str(), g_hfact,
+              g_order == Order::rows ? "rows" : g_order == Order::shuffled ? "shuffled" : "morton",
+              omp_get_num_procs());
 
   const std::vector<Config> main_configs{
       {"hydro, fixed h", false, 0.0, true, EosKind::isothermal, false, 0.0},
