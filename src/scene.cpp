@@ -8,6 +8,7 @@
 #include <random>
 
 #include "spmode/diagnostics.hpp"
+#include "spmode/kernels.hpp"
 
 namespace spmode {
 
@@ -176,6 +177,20 @@ Scene build_scene(const CaseConfig& config) {
       setup.h0[a] = physics.hfact * std::pow(mass / rho, 1.0 / dim);
     }
   }
+
+  // A periodic dimension must hold the kernel support with room to spare (the schemes
+  // refuse it otherwise); say which keys to change rather than what the scheme checks.
+  const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
+  const double support = kernel_support(physics.kernel) * h_max;
+  for (int d = 0; d < dim; ++d)
+    if (scene.periodic[d] && !(scene.length(d) > 2.2 * support))
+      throw CaseError("scene.n = " + std::to_string(scene.n) + " with physics.hfact = " +
+                      std::to_string(physics.hfact) + " gives h0 up to " + std::to_string(h_max) +
+                      ", whose kernel support " + std::to_string(support) +
+                      " does not fit the periodic box length " + std::to_string(scene.length(d)) +
+                      " in dimension " + std::to_string(d) +
+                      " (it must stay below length / 2.2: the support and its neighbour skin on"
+                      " both sides); use more particles (scene.n) or a smaller physics.hfact");
 
   // Uniform periodic lattice: scale masses so the summation density is exactly rho0.
   if (!tube) {

@@ -107,3 +107,15 @@ TEST_CASE("a wave mode of zero frequency is refused with the key named") {
   along.replace(along.find("mode = \"slow\""), 13, "mode = \"alfven\"");
   CHECK_NOTHROW(build_scene(case_from(along)));
 }
+
+TEST_CASE("a periodic box too small for the kernel support names scene.n and hfact") {
+  // 1D, box length 1, M4 (support 2h), hfact 1.2: n = 5 gives 2h0 = 0.48 > 1/2.2, refused
+  // with the keys to change; n = 6 (2h0 = 0.4) fits.
+  std::string text = kWave1d;
+  text.replace(text.find("n = 32"), 6, "n = 5");
+  text.replace(text.find("dim = 1"), 7, "dim = 1\nperiodic = true");
+  CHECK_THROWS_WITH_AS(build_scene(case_from(text)), doctest::Contains("use more particles (scene.n)"),
+                       CaseError);
+  text.replace(text.find("n = 5"), 5, "n = 6");
+  CHECK_NOTHROW(build_scene(case_from(text)));
+}
