@@ -126,5 +126,17 @@ std::string format_time(double t) {
   return buf;
 }
 
+void throw_integration_failure(const std::string& name, double t, double t_out,
+                               const std::string& flag, const std::string& why,
+                               const RhsCall& call, IntegratorStats& stats) {
+  std::ostringstream msg;
+  msg << name << " failed at t = " << format_time(t) << " (advancing to " << format_time(t_out)
+      << "): " << flag;
+  if (!why.empty()) msg << ": " << why;
+  msg << call.reason();
+  stats.rhs_evals = call.evals;
+  throw IntegrationError(t, flag, msg.str());
+}
+
 }  // namespace detail
 }  // namespace spmode

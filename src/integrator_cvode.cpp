@@ -3,7 +3,6 @@
 // difference-quotient Jv ("bdf"). CVODE retries a step after a positive RHS return.
 // No Courant cap: CVODE's own error and convergence control set the step (cfl unused).
 #include <chrono>
-#include <sstream>
 #include <stdexcept>
 
 #include <cvode/cvode.h>
@@ -144,13 +143,7 @@ class CvodeIntegrator final : public Integrator {
 
   [[noreturn]] void fail(double t, double t_out, const std::string& flag,
                          const std::string& why) const {
-    std::ostringstream msg;
-    msg << name_ << " failed at t = " << detail::format_time(t)
-        << " (advancing to " << detail::format_time(t_out) << "): " << flag;
-    if (!why.empty()) msg << ": " << why;
-    msg << call_.reason();
-    stats_.rhs_evals = call_.evals;
-    throw IntegrationError(t, flag, msg.str());
+    detail::throw_integration_failure(name_, t, t_out, flag, why, call_, stats_);
   }
 
   IntegratorOptions options_;

@@ -289,13 +289,7 @@ class ErkIntegrator final : public Integrator {
 
   [[noreturn]] void fail(double t, double t_out, const std::string& flag,
                          const std::string& why) const {
-    std::ostringstream msg;
-    msg << name_ << " failed at t = " << detail::format_time(t)
-        << " (advancing to " << detail::format_time(t_out) << "): " << flag;
-    if (!why.empty()) msg << ": " << why;
-    msg << call_.reason();
-    stats_.rhs_evals = call_.evals;
-    throw IntegrationError(t, flag, msg.str());
+    detail::throw_integration_failure(name_, t, t_out, flag, why, call_, stats_);
   }
 
   IntegratorOptions options_;

@@ -57,4 +57,11 @@ inline double min_step(const IntegratorOptions& options, double t, double t_out)
 
 std::string format_time(double t);
 
+// Throws the IntegrationError every integrator raises when it cannot reach t_out:
+// "<name> failed at t = .. (advancing to ..): <flag>[: <why>]<call.reason()>", after
+// recording the RHS evaluations made so far in stats.
+[[noreturn]] void throw_integration_failure(const std::string& name, double t, double t_out,
+                                            const std::string& flag, const std::string& why,
+                                            const RhsCall& call, IntegratorStats& stats);
+
 }  // namespace spmode::detail

@@ -23,7 +23,6 @@
 // pieces is bit-identical to one call (the cache is kept while the caller leaves y untouched).
 #include <chrono>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 
 #include "integrator_internal.hpp"
@@ -191,13 +190,7 @@ class LeapfrogIntegrator final : public Integrator {
 
   [[noreturn]] void fail(double t, double t_out, const std::string& flag,
                          const std::string& why) {
-    std::ostringstream msg;
-    msg << name_ << " failed at t = " << detail::format_time(t)
-        << " (advancing to " << detail::format_time(t_out) << "): " << flag;
-    if (!why.empty()) msg << ": " << why;
-    msg << call_.reason();
-    stats_.rhs_evals = call_.evals;
-    throw IntegrationError(t, flag, msg.str());
+    detail::throw_integration_failure(name_, t, t_out, flag, why, call_, stats_);
   }
 
   IntegratorOptions options_;
