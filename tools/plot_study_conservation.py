@@ -10,26 +10,13 @@ with the leapfrog as horizontal lines; (c) |dP| / sum m|v| against time at xi = 
 Prints the summary table as Markdown.
 Usage: /usr/bin/python3 tools/plot_study_conservation.py [DIR] [--fig FIGDIR]
 """
-import argparse
-import csv
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def load(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
+from study_plot_common import load, plt, study_args
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("dir", nargs="?", default="out/study_conservation")
-    ap.add_argument("--fig", default="docs/figures")
-    a = ap.parse_args()
+    a = study_args("out/study_conservation")
     summary = load(os.path.join(a.dir, "conservation.csv"))
     series = load(os.path.join(a.dir, "conservation_series.csv"))
     long = load(os.path.join(a.dir, "conservation_long.csv"))

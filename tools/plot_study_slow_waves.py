@@ -10,26 +10,13 @@ Reads DIR/slow_waves.csv, DIR/pulse.csv, DIR/pulse_series.csv (build/study_slow_
 Prints summary numbers (largest deviation, pulse table) as Markdown.
 Usage: /usr/bin/python3 tools/plot_study_slow_waves.py [DIR] [--fig FIGDIR]
 """
-import argparse
-import csv
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def load(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
+from study_plot_common import load, plt, study_args
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("dir", nargs="?", default="out/study_slow_waves")
-    ap.add_argument("--fig", default="docs/figures")
-    a = ap.parse_args()
+    a = study_args("out/study_slow_waves")
     os.makedirs(a.fig, exist_ok=True)
     all_rows = load(os.path.join(a.dir, "slow_waves.csv"))
     # Where the lattice theory has omega^2 < 0 (M4 h = 1.5 dx at xi = 1, small k) there is no

@@ -8,26 +8,13 @@ xi = (1 - beta)/2; (c) v_rms(t)/v_rms(0) at beta = 0.1 (M4, h = 1.2 dx).
 Prints the agreement numbers as Markdown.
 Usage: /usr/bin/python3 tools/plot_study_stability.py [DIR] [--fig FIGDIR]
 """
-import argparse
-import csv
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def load(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
+from study_plot_common import load, plt, study_args
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("dir", nargs="?", default="out/study_stability")
-    ap.add_argument("--fig", default="docs/figures")
-    a = ap.parse_args()
+    a = study_args("out/study_stability")
     rows = load(os.path.join(a.dir, "stability.csv"))
     series = load(os.path.join(a.dir, "stability_series.csv"))
     kernels = []

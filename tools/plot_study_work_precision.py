@@ -7,26 +7,13 @@ evaluations, one line per integrator. Prints, for a few target errors, the cheap
 of each integrator that reaches it (RHS evaluations and wall time) as a Markdown table.
 Usage: /usr/bin/python3 tools/plot_study_work_precision.py [DIR] [--fig FIGDIR]
 """
-import argparse
-import csv
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def load(path):
-    with open(path) as f:
-        return list(csv.DictReader(f))
+from study_plot_common import load, plt, study_args
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("dir", nargs="?", default="out/study_work_precision")
-    ap.add_argument("--fig", default="docs/figures")
-    a = ap.parse_args()
+    a = study_args("out/study_work_precision")
     rows = load(os.path.join(a.dir, "work_precision.csv"))
     ref = [r for r in rows if r["family"] == "reference"][0]
     runs = {}
