@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
+#include <utility>
 
 #include "spmode/progress.hpp"
 #include "spmode/snapshot.hpp"
@@ -215,7 +216,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       std::fprintf(stderr, "spmode: %s\n", warning.c_str());
   auto rhs = make_rhs(scene.setup);
   const StateLayout& L = rhs->layout();
-  std::vector<double> y = scene.y0, ydot(L.size());
+  std::vector<double> y = std::move(scene.y0), ydot(L.size());  // the scene keeps no copy
   double t = 0;
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
