@@ -13,9 +13,19 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+// x86-64 with GCC: the force loop also has an AVX-512 version, compiled with a function
+// target attribute (the build stays portable: no -march) and chosen at run time.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
+#define SPMODE_HAVE_AVX512_PATH 1
+#include <immintrin.h>
+#define SPMODE_TARGET_V4 __attribute__((target("arch=x86-64-v4")))
+#else
+#define SPMODE_HAVE_AVX512_PATH 0
+#endif
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -73,13 +83,132 @@ inline void sqrt_and_inverse(const double* r2, double* r, double* rinv, std::siz
   }
 }
 
-// One thread's buffers for the force loop's compaction pass (index, dx, r^2 of the pairs
-// inside the support), sized to the longest neighbour list at each list build.
+// One thread's buffers for the force loop's compaction pass (index, dx, r^2, r, 1/r of the
+// pairs inside the support), sized to the longest neighbour list at each list build. The
+// columns start on 64-byte boundaries, so every thread's scratch has the same alignment
+// and a vectorised loop over it splits its work (peel, vector body, tail) the same way
+// on every thread: same bits for any thread count.
 struct PairScratch {
+  // dx[0..2], r2, r, rinv of the kept pairs, then the neighbour data the pair physics reads,
+  // gathered from the 128-byte records into columns (structure of arrays).
+  enum Column : int { dx0, dx1, dx2, r2, r, rinv, hinv, m, mg, p, cf, v0, v1, v2, B0, B1, B2, rho, alpha_b, kColumns };
   std::vector<std::uint32_t> index;
-  std::vector<double> dx[3];
-  std::vector<double> r2, r, rinv;
+  std::vector<double> buf;
+  std::size_t stride = 0;  // doubles per column: a multiple of 8, with 8 to spare
+  double* base = nullptr;  // 64-byte aligned start of column 0 inside buf
+
+  std::size_t capacity() const { return stride >= 8 ? stride - 8 : 0; }
+  // Room for n pairs, plus 8 past the end that the vector passes may write (vcompress
+  // stores a whole vector, blocks of 8 run past a count that is not a multiple of 8).
+  void resize(std::size_t n) {
+    stride = (n + 7) / 8 * 8 + 8;
+    index.assign(stride, 0);
+    buf.assign(kColumns * stride + 8, 0.0);
+    const auto addr = reinterpret_cast<std::uintptr_t>(buf.data());
+    base = buf.data() + ((64 - addr % 64) % 64) / sizeof(double);
+  }
+  double* column(int k) { return base + static_cast<std::size_t>(k) * stride; }
 };
+
+#if SPMODE_HAVE_AVX512_PATH
+// Does this CPU (and OS) run x86-64-v4 code: AVX-512 F, BW, CD, DQ, VL?
+inline bool cpu_has_avx512() {
+  static const bool yes = __builtin_cpu_supports("x86-64-v4");
+  return yes;
+}
+
+// The force loop's compaction pass, 8 listed neighbours at a time: gathers of x_b and
+// 1/h_b from the records, dx at its minimum image and r^2 (the same IEEE operations, in
+// the same order, as separation()), then the kept ones (r^2 min(1/h)^2 < keep2) packed
+// with vcompress. Writes up to 8 entries past the returned count (the scratch is padded).
+template <int D>
+SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
+                                            const double* xa, double hinv_a, const double* period,
+                                            const double* half, double keep2, std::uint32_t* kept,
+                                            double* const* kdx, double* kr2) {
+  static_assert(sizeof(ParticleData) == 16 * sizeof(double));
+  const double* const base = reinterpret_cast<const double*>(pd);
+  const __m512d zero = _mm512_setzero_pd();
+  const __m512d ha = _mm512_set1_pd(hinv_a), k2 = _mm512_set1_pd(keep2);
+  std::size_t count = 0;
+  for (std::size_t j = 0; j < n; j += 8) {
+    const std::size_t left = n - j;
+    const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+    const __m256i idx = _mm256_maskz_loadu_epi32(live, nb + j);
+    const __m256i off = _mm256_slli_epi32(idx, 4);  // 16 doubles per record
+    __m512d dx[3] = {zero, zero, zero};
+    __m512d r2 = zero;
+    for (int d = 0; d < D; ++d) {
+      const __m512d xb = _mm512_mask_i32gather_pd(zero, live, off, base + d, 8);
+      const __m512d p = _mm512_set1_pd(period[d]);
+      __m512d delta = _mm512_sub_pd(_mm512_set1_pd(xa[d]), xb);
+      delta = _mm512_mask_sub_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(half[d]), _CMP_GT_OQ), delta, p);
+      delta = _mm512_mask_add_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(-half[d]), _CMP_LT_OQ), delta, p);
+      dx[d] = delta;
+      r2 = _mm512_add_pd(r2, _mm512_mul_pd(delta, delta));
+    }
+    const __m512d hb = _mm512_mask_i32gather_pd(zero, live, off, base + offsetof(ParticleData, hinv) / 8, 8);
+    const __m512d hmin = _mm512_maskz_min_pd(0xFF, ha, hb);
+    const __mmask8 keep =
+        _mm512_mask_cmp_pd_mask(live, _mm512_mul_pd(r2, _mm512_mul_pd(hmin, hmin)), k2, _CMP_LT_OQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(kept + count), _mm256_maskz_compress_epi32(keep, idx));
+    for (int d = 0; d < D; ++d) _mm512_storeu_pd(kdx[d] + count, _mm512_maskz_compress_pd(keep, dx[d]));
+    _mm512_storeu_pd(kr2 + count, _mm512_maskz_compress_pd(keep, r2));
+    count += static_cast<std::size_t>(__builtin_popcount(keep));
+  }
+  return count;
+}
+
+// r = sqrt(r2) and 1/r (0 for r2 = 0) for the kept pairs, 8 at a time (IEEE sqrt and
+// division: the same values as sqrt_and_inverse). Columns 64-byte aligned and padded.
+SPMODE_TARGET_V4 inline void sqrt_and_inverse_avx512(const double* r2, double* r, double* rinv, std::size_t n) {
+  const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
+  for (std::size_t j = 0; j < n; j += 8) {
+    const __m512d x = _mm512_load_pd(r2 + j);
+    const __m512d root = _mm512_maskz_sqrt_pd(0xFF, x);  // (maskz: GCC 12 warns on the undefined source of the unmasked form)
+    _mm512_store_pd(r + j, root);
+    _mm512_store_pd(rinv + j, _mm512_maskz_div_pd(_mm512_cmp_pd_mask(x, zero, _CMP_GT_OQ), one, root));
+  }
+}
+
+// The neighbour data of the kept pairs into columns, 8 records at a time by gathers.
+template <bool Mag, bool Diss>
+SPMODE_TARGET_V4 void gather_avx512(const ParticleData* pd, const std::uint32_t* kept, std::size_t n,
+                                    double* const* col) {
+  const double* const base = reinterpret_cast<const double*>(pd);
+  const __m512d zero = _mm512_setzero_pd();
+  constexpr int kHinv = offsetof(ParticleData, hinv) / 8, kG = offsetof(ParticleData, g) / 8,
+                kP = offsetof(ParticleData, p) / 8, kM = offsetof(ParticleData, m) / 8,
+                kAlpha = offsetof(ParticleData, alpha_b) / 8, kV = offsetof(ParticleData, v) / 8,
+                kCf = offsetof(ParticleData, cf) / 8, kB = offsetof(ParticleData, B) / 8,
+                kRho = offsetof(ParticleData, rho) / 8;
+  for (std::size_t j = 0; j < n; j += 8) {
+    const std::size_t left = n - j;
+    const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+    const __m256i off = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(live, kept + j), 4);
+    auto g = [&](int field) { return _mm512_mask_i32gather_pd(zero, live, off, base + field, 8); };
+    using C = PairScratch::Column;
+    const __m512d m = g(kM);
+    _mm512_store_pd(col[C::hinv] + j, g(kHinv));
+    _mm512_store_pd(col[C::m] + j, m);
+    _mm512_store_pd(col[C::mg] + j, _mm512_mul_pd(m, g(kG)));
+    _mm512_store_pd(col[C::p] + j, g(kP));
+    _mm512_store_pd(col[C::cf] + j, g(kCf));
+    _mm512_store_pd(col[C::v0] + j, g(kV));
+    _mm512_store_pd(col[C::v1] + j, g(kV + 1));
+    _mm512_store_pd(col[C::v2] + j, g(kV + 2));
+    if constexpr (Mag) {
+      _mm512_store_pd(col[C::B0] + j, g(kB));
+      _mm512_store_pd(col[C::B1] + j, g(kB + 1));
+      _mm512_store_pd(col[C::B2] + j, g(kB + 2));
+    }
+    if constexpr (Diss) {
+      _mm512_store_pd(col[C::rho] + j, g(kRho));
+      _mm512_store_pd(col[C::alpha_b] + j, g(kAlpha));
+    }
+  }
+}
+#endif
 
 template <KernelKind K, int D>
 class Spm final : public SpmRhs {
@@ -94,6 +223,9 @@ class Spm final : public SpmRhs {
         skin_(setup.skin_fraction * kSupport * mean(setup.h0)),
         list_(box_, kSupport, skin_),
         brute_(options.brute_force_neighbours) {
+#if SPMODE_HAVE_AVX512_PATH
+    wide_ = !options.portable_force_loop && cpu_has_avx512();
+#endif
     layout_ = layout_for(setup);
     n_ = layout_.n;
     for (int d = 0; d < D; ++d) {
@@ -255,14 +387,8 @@ class Spm final : public SpmRhs {
     std::size_t longest = 0;
     for (std::size_t a = 0; a < n_; ++a) longest = std::max(longest, neighbours(a).size());
     if (scratch_.size() < threads) scratch_.resize(threads);
-    for (PairScratch& s : scratch_) {
-      if (s.index.size() >= longest) continue;
-      s.index.resize(longest);
-      for (auto& c : s.dx) c.resize(longest);
-      s.r2.resize(longest);
-      s.r.resize(longest);
-      s.rinv.resize(longest);
-    }
+    for (PairScratch& s : scratch_)
+      if (s.capacity() < longest || s.base == nullptr) s.resize(longest);
     scratch_builds_ = builds;
   }
 
@@ -544,179 +670,275 @@ class Spm final : public SpmRhs {
     }
   }
 
+  // Loop-invariant inputs of the force loop, set once per evaluation.
+  struct ForceSetup {
+    double* xdot;
+    double* vdot;
+    double* bdot;
+    double* udot;  // nullptr without an energy equation
+    bool b_form;
+    double alpha_v, beta_v;
+    double visc_on;    // the 1/2 of q = (1/2) rho v_sig w, or 0 (viscosity off)
+    double resist_on;  // 1 or 0
+  };
+  // What one particle adds to the loop's reductions.
+  struct ForceResult {
+    double dt;          // h_a / v_sig,a (infinity for v_sig = 0)
+    std::size_t pairs;  // pairs inside support max(h_a, h_b)
+  };
+
   // The force loop (METHOD.md §2), gather form: particle a sums over its own neighbours
   // and writes only its own derivatives. Template flags: Mag (any B != 0), Corr (any
   // xi_a != 0), Diss (viscosity, or resistivity with B).
   template <bool Mag, bool Corr, bool Diss>
   void force(double* ydot) {
-    double* xdot = ydot;
-    double* vdot = ydot + layout_.offset(Block::velocity);
-    double* bdot = ydot + layout_.offset(Block::magnetic);
-    double* udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
-    const bool energy = layout_.has_energy;
-    const bool b_form = physics_.induction == Induction::b;
-    const bool visc = physics_.viscosity, resist = physics_.resistivity;
-    const double alpha_v = physics_.alpha_visc, beta_v = physics_.beta_visc;
-    const double visc_on = visc ? 0.5 : 0.0;  // the 1/2 of q = (1/2) rho v_sig w, or off
-    const double resist_on = resist ? 1.0 : 0.0;
-    constexpr double support2 = kSupport * kSupport;
+    ForceSetup c;
+    c.xdot = ydot;
+    c.vdot = ydot + layout_.offset(Block::velocity);
+    c.bdot = ydot + layout_.offset(Block::magnetic);
+    c.udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
+    c.b_form = physics_.induction == Induction::b;
+    c.alpha_v = physics_.alpha_visc;
+    c.beta_v = physics_.beta_visc;
+    c.visc_on = physics_.viscosity ? 0.5 : 0.0;
+    c.resist_on = physics_.resistivity ? 1.0 : 0.0;
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
-
-    // Two passes per particle a. (1) Compaction: the list holds every pair within
-    // support max(h_a, h_b) + skin; those beyond support max(h_a, h_b) (1 + 1e-12) have
-    // q_a, q_b >= support, where f' is exactly 0, so they would add exact zeros: keep the
-    // others (index, dx, r^2) in this thread's scratch (~30% fewer pairs with a 10% skin).
-    // (2) The pair physics over the kept pairs, an `omp simd` loop with all sums as
-    // reductions (the compiler vectorises it: gathers of the neighbour records, sqrt and
-    // division in vector registers). Only vsig and the pair count test the exact support.
+#if SPMODE_HAVE_AVX512_PATH
+    const bool wide = wide_;
+#endif
 #pragma omp parallel if (parallel_)
     {
       PairScratch& S = scratch_[omp_get_thread_num()];
-      std::uint32_t* kept = S.index.data();
-      double* kdx[3] = {S.dx[0].data(), S.dx[1].data(), S.dx[2].data()};
-      double* kr2 = S.r2.data();
-      double* kr = S.r.data();
-      double* krinv = S.rinv.data();
 #pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
-    for (std::size_t a = 0; a < n_; ++a) {
-      const ParticleData& A = pd_[a];
-      const MinImage mi = min_image_;
-      const double h_a = fields_.h[a];
-      const double s_a = 1.0 / (fields_.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
-      const double norm_a = dw_norm(A.hinv);                       // dW/dr(h_a) = norm_a f'(q_a)
-      std::size_t count = 0;
-      {
-        constexpr double keep2 = support2 * (1.0 + 1e-12);
-        for (std::uint32_t b : neighbours(a)) {
-          const ParticleData& B = pd_[b];
-          double dx[D];
-          const double r2 = separation(mi, A.x, B.x, dx);
-          const double hinv_min = std::min(A.hinv, B.hinv);
-          kept[count] = b;
-          for (int d = 0; d < D; ++d) kdx[d][count] = dx[d];
-          kr2[count] = r2;
-          count += r2 * (hinv_min * hinv_min) < keep2;  // branch-free compaction
-        }
+      for (std::size_t a = 0; a < n_; ++a) {
+#if SPMODE_HAVE_AVX512_PATH
+        const ForceResult r = wide ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
+                                   : force_particle<Mag, Corr, Diss>(a, S, c);
+#else
+        const ForceResult r = force_particle<Mag, Corr, Diss>(a, S, c);
+#endif
+        min_dt = std::min(min_dt, r.dt);
+        pairs += r.pairs;
       }
-      sqrt_and_inverse(kr2, kr, krinv, count);
-      // Plain local pointers for the simd loop (it must read no pointer from memory).
-      const double* const kdx0 = kdx[0];
-      const double* const kdx1 = kdx[1];
-      const double* const kdx2 = kdx[2];
-      const double* const r_of = kr;
-      const double* const rinv_of = krinv;
-      const std::uint32_t* const kept_of = kept;
-      double acc[3] = {0.0, 0.0, 0.0};  // dv_a/dt without the correction
-      double ind[3] = {0.0, 0.0, 0.0};  // sum m_b v_ab (B_a . grad W_a)
-      double res[3] = {0.0, 0.0, 0.0};  // resistive sum m_b K_ab B_ab
-      double corr = 0.0;                // symmetric div B / rho operator
-      double div = 0.0;                 // sum m_b (B_a - B_b) . grad W_a
-      double vgrad = 0.0;               // sum m_b v_ab . grad W_a  (= Omega_a drho_a/dt)
-      double heat = 0.0;                // dissipative heating
-      double vsig = A.cf;
-      std::size_t inside_count = 0;
-#pragma omp simd reduction(+ : acc[:3], ind[:3], res[:3], corr, div, vgrad, heat, inside_count) \
-    reduction(max : vsig)
-      for (std::size_t j = 0; j < count; ++j) {
-        const ParticleData& B = pd_[kept_of[j]];
-        double dx[D];
-        dx[0] = kdx0[j];
-        if constexpr (D > 1) dx[1] = kdx1[j];
-        if constexpr (D > 2) dx[2] = kdx2[j];
-        const double r2 = kr2[j];
-        const double hinv_min = std::min(A.hinv, B.hinv);
-        const bool inside = r2 * (hinv_min * hinv_min) < support2;  // r < support max(h_a, h_b)
-        inside_count += inside;
-        const double r = r_of[j];
-        const double rinv = rinv_of[j];  // 1/r, 0 for coincident particles: grad W(0) = 0
-        double e[D];
-        for (int d = 0; d < D; ++d) e[d] = dx[d] * rinv;
-        const double dfa = Kern::df(r * A.hinv), dfb = Kern::df(r * B.hinv);
-        const double fa = B.m * norm_a * dfa;  // m_b dW/dr(h_a)
-        const double ga = fa * s_a;            // m_b dW/dr(h_a) / (Omega_a rho_a^2)
-        const double gb = B.m * B.g * dfb;     // m_b dW/dr(h_b) / (Omega_b rho_b^2)
-        double vab[3];
-        for (int k = 0; k < 3; ++k) vab[k] = A.v[k] - B.v[k];
-        double vdote = 0.0;
-        for (int d = 0; d < D; ++d) vdote += vab[d] * e[d];
-        vgrad += vdote * fa;
-        const double approach = std::max(0.0, -vdote);
-        const double vsig_ab = std::max(A.cf, B.cf) + approach;
-        vsig = std::max(vsig, inside ? vsig_ab : 0.0);
-
-        // isotropic stress -(P + B^2/2) I, plus the viscous pressure q of approaching pairs
-        double pe = -(A.p * ga + B.p * gb);
-        if constexpr (Diss) {
-          {  // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
-             // (visc_on = 1 or 0: a factor, not a branch, so the loop stays vectorisable)
-            const double qa = visc_on * A.rho * (alpha_v * A.cf + beta_v * approach) * approach;
-            const double qb = visc_on * B.rho * (alpha_v * B.cf + beta_v * approach) * approach;
-            pe -= qa * ga + qb * gb;
-            heat += qa * ga * vdote;
-          }
-        }
-        for (int d = 0; d < D; ++d) acc[d] += pe * e[d];
-
-        if constexpr (Mag) {
-          double bae = 0.0, bbe = 0.0;
-          for (int d = 0; d < D; ++d) {
-            bae += A.B[d] * e[d];
-            bbe += B.B[d] * e[d];
-          }
-          const double ta = bae * ga, tb = bbe * gb;  // B B^T part of the stress
-          for (int k = 0; k < 3; ++k) acc[k] += A.B[k] * ta + B.B[k] * tb;
-          if constexpr (Corr) corr += ta + tb;
-          const double bf = bae * fa;
-          for (int k = 0; k < 3; ++k) ind[k] += vab[k] * bf;
-          div += (bae - bbe) * fa;
-          if constexpr (Diss) {
-            {
-              // resist_on = 1 or 0 (a factor, not a branch).
-              // K_ab = (1/2) alpha_ab v_sig,ab m_b [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)],
-              // alpha_ab = (alpha_a + alpha_b)/2, v_sig,ab = (c_f,a + c_f,b)/2
-              const double kab = resist_on * 0.125 * (A.alpha_b + B.alpha_b) * (A.cf + B.cf) * (ga + gb);
-              double bab2 = 0.0;
-              for (int k = 0; k < 3; ++k) {
-                const double bab = A.B[k] - B.B[k];
-                res[k] += kab * bab;
-                bab2 += bab * bab;
-              }
-              heat -= 0.5 * kab * bab2;
-            }
-          }
-        }
-      }
-      pairs += inside_count;
-
-      for (int d = 0; d < D; ++d) xdot[a * D + d] = A.v[d];
-      const double xi_corr = Corr ? xi_[a] * corr : 0.0;
-      for (int k = 0; k < 3; ++k) vdot[a * 3 + k] = acc[k] - xi_corr * A.B[k];
-      if constexpr (Mag) {
-        const double inv_omega_rho = s_a * A.rho;  // 1 / (Omega rho)
-        for (int k = 0; k < 3; ++k) {
-          if (b_form)  // dB/dt = -1/(Omega rho) sum m_b [v_ab (B_a.gradW) - B_a (v_ab.gradW)]
-            bdot[a * 3 + k] = -inv_omega_rho * (ind[k] - A.B[k] * vgrad) + A.rho * res[k];
-          else         // d(B/rho)/dt = -1/(Omega rho^2) sum m_b v_ab (B_a.gradW)
-            bdot[a * 3 + k] = -s_a * ind[k] + res[k];
-        }
-        const double divb = -inv_omega_rho * div;
-        const double bmag = std::sqrt(A.B[0] * A.B[0] + A.B[1] * A.B[1] + A.B[2] * A.B[2]);
-        fields_.divb[a] = divb;
-        fields_.divb_err[a] = bmag > 0.0 ? h_a * std::abs(divb) / bmag : 0.0;
-      } else {
-        for (int k = 0; k < 3; ++k) bdot[a * 3 + k] = 0.0;
-        fields_.divb[a] = 0.0;
-        fields_.divb_err[a] = 0.0;
-      }
-      // du/dt = P_a/(Omega_a rho_a^2) sum m_b v_ab . grad W_a + heating
-      if (energy) udot[a] = fields_.pressure[a] * s_a * vgrad + heat;
-      fields_.vsig[a] = vsig;
-      if (vsig > 0.0) min_dt = std::min(min_dt, h_a / vsig);
-    }
     }  // omp parallel
     courant_dt_ = min_dt;
     counters_.force_pairs = pairs;
+  }
+
+  // The forces on one particle a, in two passes. (1) Compaction: the list holds every
+  // pair within support max(h_a, h_b) + skin; those beyond support max(h_a, h_b)
+  // (1 + 1e-12) have q_a, q_b >= support, where f' is exactly 0, so they would add exact
+  // zeros: keep the others (index, dx, r^2) in this thread's scratch (~30% fewer pairs
+  // with a 10% skin), then r and 1/r of the kept pairs. (2) The pair physics over the
+  // kept pairs, an `omp simd` loop with all sums as reductions: in the AVX2 and AVX-512
+  // clones it is vectorised (gathers of the neighbour records). Only vsig and the pair
+  // count test the exact support.
+  template <bool Mag, bool Corr, bool Diss>
+  ForceResult force_particle(std::size_t a, PairScratch& S, const ForceSetup& c) {
+    return force_body<Mag, Corr, Diss, false>(a, S, c);
+  }
+#if SPMODE_HAVE_AVX512_PATH
+  template <bool Mag, bool Corr, bool Diss>
+  SPMODE_TARGET_V4 ForceResult force_particle_avx512(std::size_t a, PairScratch& S, const ForceSetup& c) {
+    return force_body<Mag, Corr, Diss, true>(a, S, c);
+  }
+#endif
+
+  // Wide: the AVX-512 data movement (vector compaction and gathers); the pair physics is
+  // the same source either way, vectorised by the compiler for the instruction set of the
+  // function it is inlined into.
+  template <bool Mag, bool Corr, bool Diss, bool Wide>
+  [[gnu::always_inline]] inline ForceResult force_body(std::size_t a, PairScratch& S, const ForceSetup& c) {
+    constexpr double support2 = kSupport * kSupport;
+    const ParticleData* const pd = pd_.data();
+    const ParticleData& A = pd[a];
+    const MinImage mi = min_image_;
+    const double h_a = fields_.h[a];
+    const double s_a = 1.0 / (fields_.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
+    const double norm_a = dw_norm(A.hinv);                       // dW/dr(h_a) = norm_a f'(q_a)
+    std::uint32_t* const kept = S.index.data();
+    using C = PairScratch::Column;
+    double* const kdx0 = S.column(C::dx0);
+    double* const kdx1 = S.column(C::dx1);
+    double* const kdx2 = S.column(C::dx2);
+    double* const kr2 = S.column(C::r2);
+    double* const kr = S.column(C::r);
+    double* const krinv = S.column(C::rinv);
+    std::size_t count = 0;
+    constexpr double keep2 = support2 * (1.0 + 1e-12);
+    const std::span<const std::uint32_t> nb = neighbours(a);
+    double* col[PairScratch::kColumns];
+    for (int k = 0; k < PairScratch::kColumns; ++k) col[k] = S.column(k);
+#if SPMODE_HAVE_AVX512_PATH
+    if constexpr (Wide) {
+      count = compact_avx512<D>(pd, nb.data(), nb.size(), A.x, A.hinv, mi.period, mi.half, keep2, kept, col, kr2);
+      sqrt_and_inverse_avx512(kr2, kr, krinv, count);
+      gather_avx512<Mag, Diss>(pd, kept, count, col);
+    }
+#endif
+    if constexpr (!Wide) {
+      for (std::uint32_t b : nb) {
+        const ParticleData& B = pd[b];
+        double dx[D];
+        const double r2 = separation(mi, A.x, B.x, dx);
+        const double hinv_min = std::min(A.hinv, B.hinv);
+        kept[count] = b;
+        kdx0[count] = dx[0];
+        if constexpr (D > 1) kdx1[count] = dx[1];
+        if constexpr (D > 2) kdx2[count] = dx[2];
+        kr2[count] = r2;
+        count += r2 * (hinv_min * hinv_min) < keep2;  // branch-free compaction
+      }
+      sqrt_and_inverse(kr2, kr, krinv, count);
+    }
+    // The neighbour data the pair physics reads, gathered into columns (only what this
+    // instantiation uses), so the simd loop below reads contiguous, aligned arrays.
+    double* const bhinv = S.column(C::hinv);
+    double* const bm = S.column(C::m);
+    double* const bmg = S.column(C::mg);
+    double* const bp = S.column(C::p);
+    double* const bcf = S.column(C::cf);
+    double* const bv0 = S.column(C::v0);
+    double* const bv1 = S.column(C::v1);
+    double* const bv2 = S.column(C::v2);
+    double* const bB0 = S.column(C::B0);
+    double* const bB1 = S.column(C::B1);
+    double* const bB2 = S.column(C::B2);
+    double* const brho = S.column(C::rho);
+    double* const balpha = S.column(C::alpha_b);
+    if constexpr (!Wide) for (std::size_t j = 0; j < count; ++j) {
+      const ParticleData& B = pd[kept[j]];
+      bhinv[j] = B.hinv;
+      bm[j] = B.m;
+      bmg[j] = B.m * B.g;
+      bp[j] = B.p;
+      bcf[j] = B.cf;
+      bv0[j] = B.v[0];
+      bv1[j] = B.v[1];
+      bv2[j] = B.v[2];
+      if constexpr (Mag) {
+        bB0[j] = B.B[0];
+        bB1[j] = B.B[1];
+        bB2[j] = B.B[2];
+      }
+      if constexpr (Diss) {
+        brho[j] = B.rho;
+        balpha[j] = B.alpha_b;
+      }
+    }
+    // Particle a's data as plain locals (the simd loop must read nothing through `this`).
+    const double hinv_a = A.hinv, cf_a = A.cf, p_a = A.p, rho_a = A.rho, alpha_a = A.alpha_b;
+    const double va0 = A.v[0], va1 = A.v[1], va2 = A.v[2];
+    const double Ba0 = A.B[0], Ba1 = A.B[1], Ba2 = A.B[2];
+    const double alpha_v = c.alpha_v, beta_v = c.beta_v, visc_on = c.visc_on, resist_on = c.resist_on;
+    double acc0 = 0.0, acc1 = 0.0, acc2 = 0.0;  // dv_a/dt without the correction
+    double ind0 = 0.0, ind1 = 0.0, ind2 = 0.0;  // sum m_b v_ab (B_a . grad W_a)
+    double res0 = 0.0, res1 = 0.0, res2 = 0.0;  // resistive sum m_b K_ab B_ab
+    double corr = 0.0;                          // symmetric div B / rho operator
+    double div = 0.0;                           // sum m_b (B_a - B_b) . grad W_a
+    double vgrad = 0.0;                         // sum m_b v_ab . grad W_a  (= Omega_a drho_a/dt)
+    double heat = 0.0;                          // dissipative heating
+    double vsig = cf_a;
+    std::size_t inside_count = 0;
+#pragma omp simd reduction(+ : acc0, acc1, acc2, ind0, ind1, ind2, res0, res1, res2, corr, div, vgrad, \
+                               heat, inside_count) reduction(max : vsig)
+    for (std::size_t j = 0; j < count; ++j) {
+      const double r2 = kr2[j];
+      const double hinv_min = std::min(hinv_a, bhinv[j]);
+      const bool inside = r2 * (hinv_min * hinv_min) < support2;  // r < support max(h_a, h_b)
+      inside_count += inside;
+      const double r = kr[j];
+      const double rinv = krinv[j];  // 1/r, 0 for coincident particles: grad W(0) = 0
+      const double e0 = kdx0[j] * rinv;
+      const double e1 = D > 1 ? kdx1[j] * rinv : 0.0;
+      const double e2 = D > 2 ? kdx2[j] * rinv : 0.0;
+      const double dfa = Kern::df(r * hinv_a), dfb = Kern::df(r * bhinv[j]);
+      const double fa = bm[j] * norm_a * dfa;  // m_b dW/dr(h_a)
+      const double ga = fa * s_a;            // m_b dW/dr(h_a) / (Omega_a rho_a^2)
+      const double gb = bmg[j] * dfb;     // m_b dW/dr(h_b) / (Omega_b rho_b^2)
+      const double vab0 = va0 - bv0[j], vab1 = va1 - bv1[j], vab2 = va2 - bv2[j];
+      double vdote = vab0 * e0;
+      if constexpr (D > 1) vdote += vab1 * e1;
+      if constexpr (D > 2) vdote += vab2 * e2;
+      vgrad += vdote * fa;
+      const double approach = std::max(0.0, -vdote);
+      const double vsig_ab = std::max(cf_a, bcf[j]) + approach;
+      vsig = std::max(vsig, inside ? vsig_ab : 0.0);
+
+      // isotropic stress -(P + B^2/2) I, plus the viscous pressure q of approaching pairs
+      double pe = -(p_a * ga + bp[j] * gb);
+      if constexpr (Diss) {
+        // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
+        // (visc_on = 1/2 or 0: a factor, not a branch, so the loop stays vectorisable)
+        const double qa = visc_on * rho_a * (alpha_v * cf_a + beta_v * approach) * approach;
+        const double qb = visc_on * brho[j] * (alpha_v * bcf[j] + beta_v * approach) * approach;
+        pe -= qa * ga + qb * gb;
+        heat += qa * ga * vdote;
+      }
+      acc0 += pe * e0;
+      if constexpr (D > 1) acc1 += pe * e1;
+      if constexpr (D > 2) acc2 += pe * e2;
+
+      if constexpr (Mag) {
+        double bae = Ba0 * e0, bbe = bB0[j] * e0;
+        if constexpr (D > 1) {
+          bae += Ba1 * e1;
+          bbe += bB1[j] * e1;
+        }
+        if constexpr (D > 2) {
+          bae += Ba2 * e2;
+          bbe += bB2[j] * e2;
+        }
+        const double ta = bae * ga, tb = bbe * gb;  // B B^T part of the stress
+        acc0 += Ba0 * ta + bB0[j] * tb;
+        acc1 += Ba1 * ta + bB1[j] * tb;
+        acc2 += Ba2 * ta + bB2[j] * tb;
+        if constexpr (Corr) corr += ta + tb;
+        const double bf = bae * fa;
+        ind0 += vab0 * bf;
+        ind1 += vab1 * bf;
+        ind2 += vab2 * bf;
+        div += (bae - bbe) * fa;
+        if constexpr (Diss) {
+          // resist_on = 1 or 0 (a factor, not a branch).
+          // K_ab = (1/2) alpha_ab v_sig,ab m_b [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)],
+          // alpha_ab = (alpha_a + alpha_b)/2, v_sig,ab = (c_f,a + c_f,b)/2
+          const double kab = resist_on * 0.125 * (alpha_a + balpha[j]) * (cf_a + bcf[j]) * (ga + gb);
+          const double bab0 = Ba0 - bB0[j], bab1 = Ba1 - bB1[j], bab2 = Ba2 - bB2[j];
+          res0 += kab * bab0;
+          res1 += kab * bab1;
+          res2 += kab * bab2;
+          heat -= 0.5 * kab * (bab0 * bab0 + bab1 * bab1 + bab2 * bab2);
+        }
+      }
+    }
+
+    const double acc[3] = {acc0, acc1, acc2}, ind[3] = {ind0, ind1, ind2}, res[3] = {res0, res1, res2};
+    for (int d = 0; d < D; ++d) c.xdot[a * D + d] = A.v[d];
+    const double xi_corr = Corr ? xi_[a] * corr : 0.0;
+    for (int k = 0; k < 3; ++k) c.vdot[a * 3 + k] = acc[k] - xi_corr * A.B[k];
+    if constexpr (Mag) {
+      const double inv_omega_rho = s_a * A.rho;  // 1 / (Omega rho)
+      for (int k = 0; k < 3; ++k) {
+        if (c.b_form)  // dB/dt = -1/(Omega rho) sum m_b [v_ab (B_a.gradW) - B_a (v_ab.gradW)]
+          c.bdot[a * 3 + k] = -inv_omega_rho * (ind[k] - A.B[k] * vgrad) + A.rho * res[k];
+        else           // d(B/rho)/dt = -1/(Omega rho^2) sum m_b v_ab (B_a.gradW)
+          c.bdot[a * 3 + k] = -s_a * ind[k] + res[k];
+      }
+      const double divb = -inv_omega_rho * div;
+      const double bmag = std::sqrt(A.B[0] * A.B[0] + A.B[1] * A.B[1] + A.B[2] * A.B[2]);
+      fields_.divb[a] = divb;
+      fields_.divb_err[a] = bmag > 0.0 ? h_a * std::abs(divb) / bmag : 0.0;
+    } else {
+      for (int k = 0; k < 3; ++k) c.bdot[a * 3 + k] = 0.0;
+      fields_.divb[a] = 0.0;
+      fields_.divb_err[a] = 0.0;
+    }
+    // du/dt = P_a/(Omega_a rho_a^2) sum m_b v_ab . grad W_a + heating
+    if (c.udot) c.udot[a] = fields_.pressure[a] * s_a * vgrad + heat;
+    fields_.vsig[a] = vsig;
+    return {vsig > 0.0 ? h_a / vsig : std::numeric_limits<double>::infinity(), inside_count};
   }
 
   // ---- data ----------------------------------------------------------------------
@@ -744,6 +966,9 @@ class Spm final : public SpmRhs {
   ParticleFields fields_;
   bool any_field_ = false, any_xi_ = false;
   bool parallel_ = false;             // run the passes on OpenMP threads (update_parallel)
+#if SPMODE_HAVE_AVX512_PATH
+  bool wide_ = false;                 // the AVX-512 force loop (CPU has it, not opted out)
+#endif
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;
   SpmCounters counters_;
