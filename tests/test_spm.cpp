@@ -515,6 +515,34 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are thread
   omp_set_num_threads(saved);
 }
 
+// 6c. Where the CPU has AVX-512 the force loop runs its vectorised version (vector
+// compaction, gathers into columns, 8-wide pair physics with FMA); SpmOptions::
+// portable_force_loop forces the SSE2 one. They differ only by round-off (contraction,
+// order of the sums): 1e-12 of each block's largest entry, the same pair counts, and each
+// version gives the same bits when evaluated again. (On a CPU without AVX-512 both
+// objects run the portable loop and the test compares it with itself.)
+TEST_CASE("SPM: the AVX-512 and the portable force loops agree to round-off") {
+  for (int dim : {1, 2, 3})
+    for (bool fixed_h : {true, false}) {
+      CAPTURE(dim); CAPTURE(fixed_h);
+      Scene s = full_physics_scene(dim, fixed_h);
+      SpmOptions portable;
+      portable.portable_force_loop = true;
+      auto wide = make_spm(s.setup), wide_again = make_spm(s.setup), narrow = make_spm(s.setup, portable);
+      const auto fw = evaluate(*wide, s.y), fw2 = evaluate(*wide_again, s.y), fn = evaluate(*narrow, s.y);
+      CHECK(std::memcmp(fw.data(), fw2.data(), fw.size() * sizeof(double)) == 0);
+      for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+        const std::size_t off = s.layout.offset(b), len = s.layout.block_size(b);
+        const double scale = max_abs(fn.data() + off, len);
+        for (std::size_t i = 0; i < len; ++i) REQUIRE(std::abs(fw[off + i] - fn[off + i]) <= 1e-12 * scale);
+      }
+      CHECK(wide->counters().force_pairs == narrow->counters().force_pairs);
+      CHECK(wide->courant_dt() == doctest::Approx(narrow->courant_dt()).epsilon(1e-12));
+      for (std::size_t a = 0; a < s.n(); ++a)
+        REQUIRE(wide->fields().divb[a] == doctest::Approx(narrow->fields().divb[a]).epsilon(1e-9).scale(1e-9));
+    }
+}
+
 TEST_CASE("SPM: skipping B, correction and dissipation does not change f when they are zero") {
   // B = 0 takes the hydro loop; xi = 0 drops the correction; these must agree with the
   // general loops (forced here by a field B = 1e-150 that cannot change f at double precision).
