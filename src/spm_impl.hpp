@@ -13,8 +13,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
-// x86-64 with GCC: the force loop also has an AVX-512 version, compiled with a function
-// target attribute (the build stays portable: no -march) and chosen at run time.
+// x86-64 with GCC: the density passes and the force loop also have AVX-512 versions,
+// compiled with a function target attribute (the build stays portable: no -march) and
+// chosen at run time (cpu_has_avx512, SpmOptions::portable_force_loop).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
 #define SPMODE_HAVE_AVX512_PATH 1
 #include <immintrin.h>
@@ -157,6 +158,32 @@ SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::u
     count += static_cast<std::size_t>(__builtin_popcount(keep));
   }
   return count;
+}
+
+// The density passes' inputs, 8 listed neighbours at a time: r = |x_a - x_b| at the
+// minimum image (the same IEEE operations as sqrt(separation())) and m_b, into columns.
+template <int D>
+SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
+                                       const double* xa, const double* period, const double* half,
+                                       double* r, double* m) {
+  const double* const base = reinterpret_cast<const double*>(pd);
+  const __m512d zero = _mm512_setzero_pd();
+  for (std::size_t j = 0; j < n; j += 8) {
+    const std::size_t left = n - j;
+    const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+    const __m256i off = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(live, nb + j), 4);
+    __m512d r2 = zero;
+    for (int d = 0; d < D; ++d) {
+      const __m512d xb = _mm512_mask_i32gather_pd(zero, live, off, base + d, 8);
+      const __m512d p = _mm512_set1_pd(period[d]);
+      __m512d delta = _mm512_sub_pd(_mm512_set1_pd(xa[d]), xb);
+      delta = _mm512_mask_sub_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(half[d]), _CMP_GT_OQ), delta, p);
+      delta = _mm512_mask_add_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(-half[d]), _CMP_LT_OQ), delta, p);
+      r2 = _mm512_add_pd(r2, _mm512_mul_pd(delta, delta));
+    }
+    _mm512_store_pd(r + j, _mm512_maskz_sqrt_pd(0xFF, r2));
+    _mm512_store_pd(m + j, _mm512_mask_i32gather_pd(zero, live, off, base + offsetof(ParticleData, m) / 8, 8));
+  }
 }
 
 // r = sqrt(r2) and 1/r (0 for r2 = 0) for the kept pairs, 8 at a time (IEEE sqrt and
@@ -447,28 +474,55 @@ class Spm final : public SpmRhs {
   // rho_a = sum_b m_b W(r_ab, h_a), self term included; h fixed, Omega = 1.
   // Branch-free over the listed neighbours: f(q) = 0 beyond the support.
   void density_fixed_h() {
+    size_scratch();
 #pragma omp parallel for schedule(static) if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
-      const ParticleData& A = pd_[a];
-      const MinImage mi = min_image_;
       const double hinv = 1.0 / fields_.h[a];
-      double sum = A.m * Kern::f(0.0);
-      const std::span<const std::uint32_t> nb = neighbours(a);
-      const std::size_t count = nb.size();
-      const std::uint32_t* idx = nb.data();
-#pragma omp simd reduction(+ : sum)
-      for (std::size_t j = 0; j < count; ++j) {
-        const ParticleData& B = pd_[idx[j]];
-        double dx[D];
-        const double r2 = separation(mi, A.x, B.x, dx);
-        sum += B.m * Kern::f(std::sqrt(r2) * hinv);
-      }
+#if SPMODE_HAVE_AVX512_PATH
+      const double sum = wide_ ? density_sum_avx512(a, hinv) : density_sum(a, hinv);
+#else
+      const double sum = density_sum(a, hinv);
+#endif
       const double rho = Kern::sigma * detail::ipow<D>(hinv) * sum;  // W = sigma h^-D f(q)
       fields_.rho[a] = rho;
       fields_.omega[a] = 1.0;
     }
     counters_.density_passes = n_;
   }
+
+  // sum_b m_b f(r_ab / h_a), self term included (portable: an SSE2 simd loop).
+  double density_sum(std::size_t a, double hinv) const {
+    const ParticleData* const pd = pd_.data();
+    const ParticleData& A = pd[a];
+    const MinImage mi = min_image_;
+    double sum = A.m * Kern::f(0.0);
+    const std::span<const std::uint32_t> nb = neighbours(a);
+    const std::size_t count = nb.size();
+    const std::uint32_t* idx = nb.data();
+#pragma omp simd reduction(+ : sum)
+    for (std::size_t j = 0; j < count; ++j) {
+      const ParticleData& B = pd[idx[j]];
+      double dx[D];
+      const double r2 = separation(mi, A.x, B.x, dx);
+      sum += B.m * Kern::f(std::sqrt(r2) * hinv);
+    }
+    return sum;
+  }
+#if SPMODE_HAVE_AVX512_PATH
+  // The same sum on the AVX-512 path: r and m_b of all listed neighbours into this
+  // thread's scratch by gathers, then an 8-wide simd sum of the kernel.
+  SPMODE_TARGET_V4 double density_sum_avx512(std::size_t a, double hinv) {
+    PairScratch& S = scratch_[omp_get_thread_num()];
+    const std::size_t count = neighbours(a).size();
+    double* const r = S.column(PairScratch::r);
+    double* const m = S.column(PairScratch::m);
+    distances_wide(a, r, m);
+    double sum = pd_[a].m * Kern::f(0.0);
+#pragma omp simd reduction(+ : sum)
+    for (std::size_t j = 0; j < count; ++j) sum += m[j] * Kern::f(r[j] * hinv);
+    return sum;
+  }
+#endif
 
   // Variable h: solve rho_a = sum_b m_b W(r_ab, h_a) and h_a = hfact (m_a/rho_a)^(1/D)
   // jointly, per particle, by Newton on f(h) = rho_sum(h) - m hfact^D / h^D with a
@@ -484,11 +538,22 @@ class Spm final : public SpmRhs {
         h_limit = std::min(h_limit, (1.0 - 1e-9) * (half_length_[d] - skin_) / kSupport);
     std::size_t first_bad = n_, passes = 0;
     int any_short = 0;
+    size_scratch();  // after a list rebuild: room for the longest list
 #pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(+ : passes) \
     reduction(| : any_short) if (parallel_)
     for (std::size_t a = 0; a < n_; ++a) {
       const ParticleData& A = pd_[a];
-      const MinImage mi = min_image_;
+      // r_ab and m_b of the listed neighbours, once: only h changes between iterations.
+      PairScratch& S = scratch_[omp_get_thread_num()];
+      double* const r_of = S.column(PairScratch::r);
+      double* const m_of = S.column(PairScratch::m);
+      const std::size_t count = neighbours(a).size();
+#if SPMODE_HAVE_AVX512_PATH
+      if (wide_) distances_wide(a, r_of, m_of);
+      else distances(a, r_of, m_of);
+#else
+      distances(a, r_of, m_of);
+#endif
       const double m_eta = A.m * hfact_pow_d_;
       double h = fields_.h[a], lo = 0.0, hi = std::numeric_limits<double>::infinity();
       // The list covers this particle's neighbours up to about h_built + skin/support; past
@@ -502,14 +567,12 @@ class Spm final : public SpmRhs {
         // rho = sigma h^-D sum m f(q),  sum m dW/dh = -sigma h^-(D+1) sum m [D f + q f']
         const double hinv = 1.0 / h;
         double sum_f = A.m * Kern::f(0.0), sum_g = A.m * D * Kern::f(0.0);
-        for (std::uint32_t b : neighbours(a)) {
-          const ParticleData& B = pd_[b];
-          double dx[D];
-          const double q = std::sqrt(separation(mi, A.x, B.x, dx)) * hinv;
-          const double fq = Kern::f(q);
-          sum_f += B.m * fq;
-          sum_g += B.m * (D * fq + q * Kern::df(q));
-        }
+#if SPMODE_HAVE_AVX512_PATH
+        if (wide_) h_sums_avx512(r_of, m_of, count, hinv, sum_f, sum_g);
+        else h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
+#else
+        h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
+#endif
         const double norm = Kern::sigma * detail::ipow<D>(hinv);
         rho = norm * sum_f;
         dsum = -norm * hinv * sum_g;
@@ -560,6 +623,50 @@ class Spm final : public SpmRhs {
     }
     return any_short ? 2 : 0;
   }
+
+  // r_ab = |x_a - x_b| (minimum image) and m_b of a's listed neighbours into r, m.
+  void distances(std::size_t a, double* r, double* m) const {
+    const ParticleData& A = pd_[a];
+    const MinImage mi = min_image_;
+    std::size_t j = 0;
+    for (std::uint32_t b : neighbours(a)) {
+      const ParticleData& B = pd_[b];
+      double dx[D];
+      r[j] = std::sqrt(separation(mi, A.x, B.x, dx));
+      m[j] = B.m;
+      ++j;
+    }
+  }
+  // The h iteration's sums (portable: in list order, one at a time):
+  // sum_f += m f(q), sum_g += m [D f(q) + q f'(q)], q = r / h.
+  static void h_sums(const double* r, const double* m, std::size_t n, double hinv, double& sum_f,
+                     double& sum_g) {
+    for (std::size_t j = 0; j < n; ++j) {
+      const double q = r[j] * hinv;
+      const double fq = Kern::f(q);
+      sum_f += m[j] * fq;
+      sum_g += m[j] * (D * fq + q * Kern::df(q));
+    }
+  }
+#if SPMODE_HAVE_AVX512_PATH
+  SPMODE_TARGET_V4 void distances_wide(std::size_t a, double* r, double* m) const {
+    const std::span<const std::uint32_t> nb = neighbours(a);
+    distances_avx512<D>(pd_.data(), nb.data(), nb.size(), pd_[a].x, min_image_.period, min_image_.half, r, m);
+  }
+  SPMODE_TARGET_V4 static void h_sums_avx512(const double* r, const double* m, std::size_t n, double hinv,
+                                             double& sum_f, double& sum_g) {
+    double sf = sum_f, sg = sum_g;
+#pragma omp simd reduction(+ : sf, sg)
+    for (std::size_t j = 0; j < n; ++j) {
+      const double q = r[j] * hinv;
+      const double fq = Kern::f(q);
+      sf += m[j] * fq;
+      sg += m[j] * (D * fq + q * Kern::df(q));
+    }
+    sum_f = sf;
+    sum_g = sg;
+  }
+#endif
 
   bool list_is_stale(std::span<const double> x) const {
     if (!brute_) return list_.needs_rebuild(x, fields_.h);
@@ -768,10 +875,10 @@ class Spm final : public SpmRhs {
     std::size_t count = 0;
     constexpr double keep2 = support2 * (1.0 + 1e-12);
     const std::span<const std::uint32_t> nb = neighbours(a);
-    double* col[PairScratch::kColumns];
-    for (int k = 0; k < PairScratch::kColumns; ++k) col[k] = S.column(k);
 #if SPMODE_HAVE_AVX512_PATH
     if constexpr (Wide) {
+      double* col[PairScratch::kColumns];
+      for (int k = 0; k < PairScratch::kColumns; ++k) col[k] = S.column(k);
       count = compact_avx512<D>(pd, nb.data(), nb.size(), A.x, A.hinv, mi.period, mi.half, keep2, kept, col, kr2);
       sqrt_and_inverse_avx512(kr2, kr, krinv, count);
       gather_avx512<Mag, Diss>(pd, kept, count, col);
@@ -792,8 +899,8 @@ class Spm final : public SpmRhs {
       }
       sqrt_and_inverse(kr2, kr, krinv, count);
     }
-    // The neighbour data the pair physics reads, gathered into columns (only what this
-    // instantiation uses), so the simd loop below reads contiguous, aligned arrays.
+    // The neighbour data the pair physics reads: columns filled by the gathers (AVX-512),
+    // or the records themselves (portable: a copy would cost more than it saves there).
     double* const bhinv = S.column(C::hinv);
     double* const bm = S.column(C::m);
     double* const bmg = S.column(C::mg);
@@ -807,26 +914,6 @@ class Spm final : public SpmRhs {
     double* const bB2 = S.column(C::B2);
     double* const brho = S.column(C::rho);
     double* const balpha = S.column(C::alpha_b);
-    if constexpr (!Wide) for (std::size_t j = 0; j < count; ++j) {
-      const ParticleData& B = pd[kept[j]];
-      bhinv[j] = B.hinv;
-      bm[j] = B.m;
-      bmg[j] = B.m * B.g;
-      bp[j] = B.p;
-      bcf[j] = B.cf;
-      bv0[j] = B.v[0];
-      bv1[j] = B.v[1];
-      bv2[j] = B.v[2];
-      if constexpr (Mag) {
-        bB0[j] = B.B[0];
-        bB1[j] = B.B[1];
-        bB2[j] = B.B[2];
-      }
-      if constexpr (Diss) {
-        brho[j] = B.rho;
-        balpha[j] = B.alpha_b;
-      }
-    }
     // Particle a's data as plain locals (the simd loop must read nothing through `this`).
     const double hinv_a = A.hinv, cf_a = A.cf, p_a = A.p, rho_a = A.rho, alpha_a = A.alpha_b;
     const double va0 = A.v[0], va1 = A.v[1], va2 = A.v[2];
@@ -844,8 +931,22 @@ class Spm final : public SpmRhs {
 #pragma omp simd reduction(+ : acc0, acc1, acc2, ind0, ind1, ind2, res0, res1, res2, corr, div, vgrad, \
                                heat, inside_count) reduction(max : vsig)
     for (std::size_t j = 0; j < count; ++j) {
+      const ParticleData& Bn = pd[kept[j]];  // read on the portable path only
+      const double b_hinv = Wide ? bhinv[j] : Bn.hinv;
+      const double b_m = Wide ? bm[j] : Bn.m;
+      const double b_mg = Wide ? bmg[j] : Bn.m * Bn.g;
+      const double b_p = Wide ? bp[j] : Bn.p;
+      const double b_cf = Wide ? bcf[j] : Bn.cf;
+      const double b_v0 = Wide ? bv0[j] : Bn.v[0];
+      const double b_v1 = Wide ? bv1[j] : Bn.v[1];
+      const double b_v2 = Wide ? bv2[j] : Bn.v[2];
+      const double b_B0 = Mag ? (Wide ? bB0[j] : Bn.B[0]) : 0.0;
+      const double b_B1 = Mag ? (Wide ? bB1[j] : Bn.B[1]) : 0.0;
+      const double b_B2 = Mag ? (Wide ? bB2[j] : Bn.B[2]) : 0.0;
+      const double b_rho = Diss ? (Wide ? brho[j] : Bn.rho) : 0.0;
+      const double b_alpha = Diss ? (Wide ? balpha[j] : Bn.alpha_b) : 0.0;
       const double r2 = kr2[j];
-      const double hinv_min = std::min(hinv_a, bhinv[j]);
+      const double hinv_min = std::min(hinv_a, b_hinv);
       const bool inside = r2 * (hinv_min * hinv_min) < support2;  // r < support max(h_a, h_b)
       inside_count += inside;
       const double r = kr[j];
@@ -853,26 +954,26 @@ class Spm final : public SpmRhs {
       const double e0 = kdx0[j] * rinv;
       const double e1 = D > 1 ? kdx1[j] * rinv : 0.0;
       const double e2 = D > 2 ? kdx2[j] * rinv : 0.0;
-      const double dfa = Kern::df(r * hinv_a), dfb = Kern::df(r * bhinv[j]);
-      const double fa = bm[j] * norm_a * dfa;  // m_b dW/dr(h_a)
+      const double dfa = Kern::df(r * hinv_a), dfb = Kern::df(r * b_hinv);
+      const double fa = b_m * norm_a * dfa;  // m_b dW/dr(h_a)
       const double ga = fa * s_a;            // m_b dW/dr(h_a) / (Omega_a rho_a^2)
-      const double gb = bmg[j] * dfb;     // m_b dW/dr(h_b) / (Omega_b rho_b^2)
-      const double vab0 = va0 - bv0[j], vab1 = va1 - bv1[j], vab2 = va2 - bv2[j];
+      const double gb = b_mg * dfb;     // m_b dW/dr(h_b) / (Omega_b rho_b^2)
+      const double vab0 = va0 - b_v0, vab1 = va1 - b_v1, vab2 = va2 - b_v2;
       double vdote = vab0 * e0;
       if constexpr (D > 1) vdote += vab1 * e1;
       if constexpr (D > 2) vdote += vab2 * e2;
       vgrad += vdote * fa;
       const double approach = std::max(0.0, -vdote);
-      const double vsig_ab = std::max(cf_a, bcf[j]) + approach;
+      const double vsig_ab = std::max(cf_a, b_cf) + approach;
       vsig = std::max(vsig, inside ? vsig_ab : 0.0);
 
       // isotropic stress -(P + B^2/2) I, plus the viscous pressure q of approaching pairs
-      double pe = -(p_a * ga + bp[j] * gb);
+      double pe = -(p_a * ga + b_p * gb);
       if constexpr (Diss) {
         // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
         // (visc_on = 1/2 or 0: a factor, not a branch, so the loop stays vectorisable)
         const double qa = visc_on * rho_a * (alpha_v * cf_a + beta_v * approach) * approach;
-        const double qb = visc_on * brho[j] * (alpha_v * bcf[j] + beta_v * approach) * approach;
+        const double qb = visc_on * b_rho * (alpha_v * b_cf + beta_v * approach) * approach;
         pe -= qa * ga + qb * gb;
         heat += qa * ga * vdote;
       }
@@ -881,19 +982,19 @@ class Spm final : public SpmRhs {
       if constexpr (D > 2) acc2 += pe * e2;
 
       if constexpr (Mag) {
-        double bae = Ba0 * e0, bbe = bB0[j] * e0;
+        double bae = Ba0 * e0, bbe = b_B0 * e0;
         if constexpr (D > 1) {
           bae += Ba1 * e1;
-          bbe += bB1[j] * e1;
+          bbe += b_B1 * e1;
         }
         if constexpr (D > 2) {
           bae += Ba2 * e2;
-          bbe += bB2[j] * e2;
+          bbe += b_B2 * e2;
         }
         const double ta = bae * ga, tb = bbe * gb;  // B B^T part of the stress
-        acc0 += Ba0 * ta + bB0[j] * tb;
-        acc1 += Ba1 * ta + bB1[j] * tb;
-        acc2 += Ba2 * ta + bB2[j] * tb;
+        acc0 += Ba0 * ta + b_B0 * tb;
+        acc1 += Ba1 * ta + b_B1 * tb;
+        acc2 += Ba2 * ta + b_B2 * tb;
         if constexpr (Corr) corr += ta + tb;
         const double bf = bae * fa;
         ind0 += vab0 * bf;
@@ -904,8 +1005,8 @@ class Spm final : public SpmRhs {
           // resist_on = 1 or 0 (a factor, not a branch).
           // K_ab = (1/2) alpha_ab v_sig,ab m_b [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)],
           // alpha_ab = (alpha_a + alpha_b)/2, v_sig,ab = (c_f,a + c_f,b)/2
-          const double kab = resist_on * 0.125 * (alpha_a + balpha[j]) * (cf_a + bcf[j]) * (ga + gb);
-          const double bab0 = Ba0 - bB0[j], bab1 = Ba1 - bB1[j], bab2 = Ba2 - bB2[j];
+          const double kab = resist_on * 0.125 * (alpha_a + b_alpha) * (cf_a + b_cf) * (ga + gb);
+          const double bab0 = Ba0 - b_B0, bab1 = Ba1 - b_B1, bab2 = Ba2 - b_B2;
           res0 += kab * bab0;
           res1 += kab * bab1;
           res2 += kab * bab2;
@@ -967,7 +1068,7 @@ class Spm final : public SpmRhs {
   bool any_field_ = false, any_xi_ = false;
   bool parallel_ = false;             // run the passes on OpenMP threads (update_parallel)
 #if SPMODE_HAVE_AVX512_PATH
-  bool wide_ = false;                 // the AVX-512 force loop (CPU has it, not opted out)
+  bool wide_ = false;                 // the AVX-512 loops (the CPU has them, not opted out)
 #endif
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;

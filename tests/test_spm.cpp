@@ -515,13 +515,13 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are thread
   omp_set_num_threads(saved);
 }
 
-// 6c. Where the CPU has AVX-512 the force loop runs its vectorised version (vector
-// compaction, gathers into columns, 8-wide pair physics with FMA); SpmOptions::
-// portable_force_loop forces the SSE2 one. They differ only by round-off (contraction,
+// 6c. Where the CPU has AVX-512 the density passes and the force loop run their
+// vectorised versions (vector compaction, gathers into columns, 8-wide sums with FMA);
+// SpmOptions::portable_force_loop forces the SSE2 ones. They differ only by round-off (contraction,
 // order of the sums): 1e-12 of each block's largest entry, the same pair counts, and each
 // version gives the same bits when evaluated again. (On a CPU without AVX-512 both
 // objects run the portable loop and the test compares it with itself.)
-TEST_CASE("SPM: the AVX-512 and the portable force loops agree to round-off") {
+TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
   for (int dim : {1, 2, 3})
     for (bool fixed_h : {true, false}) {
       CAPTURE(dim); CAPTURE(fixed_h);
@@ -538,8 +538,12 @@ TEST_CASE("SPM: the AVX-512 and the portable force loops agree to round-off") {
       }
       CHECK(wide->counters().force_pairs == narrow->counters().force_pairs);
       CHECK(wide->courant_dt() == doctest::Approx(narrow->courant_dt()).epsilon(1e-12));
-      for (std::size_t a = 0; a < s.n(); ++a)
+      for (std::size_t a = 0; a < s.n(); ++a) {
         REQUIRE(wide->fields().divb[a] == doctest::Approx(narrow->fields().divb[a]).epsilon(1e-9).scale(1e-9));
+        REQUIRE(wide->fields().rho[a] == doctest::Approx(narrow->fields().rho[a]).epsilon(1e-12));
+        REQUIRE(wide->fields().h[a] == doctest::Approx(narrow->fields().h[a]).epsilon(1e-12));
+        REQUIRE(wide->fields().omega[a] == doctest::Approx(narrow->fields().omega[a]).epsilon(1e-12));
+      }
     }
 }
 

@@ -22,8 +22,8 @@ struct SpmOptions {
   // Test/verification only: find neighbours by the O(N^2) brute_force_neighbours on every
   // evaluation instead of the k-d tree list with a skin.
   bool brute_force_neighbours = false;
-  // Test/benchmark only: run the portable (SSE2) force loop even where the CPU has
-  // AVX-512 (x86-64-v4), whose version of the loop is otherwise taken. The two agree to
+  // Test/benchmark only: run the portable (SSE2) density and force loops even where the
+  // CPU has AVX-512 (x86-64-v4), whose versions are otherwise taken. The two agree to
   // round-off (FMA contraction, order of the vector sums); each is deterministic.
   bool portable_force_loop = false;
 };
