@@ -13,14 +13,13 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
-// x86-64 with GCC: the density passes and the force loop also have AVX-512 and AVX2
-// versions, compiled with function target attributes (the build stays portable: no
-// -march) and chosen at run time (cpu_simd_level, SpmOptions::simd).
+// x86-64 with GCC: the density passes and the force loop also have AVX-512 versions,
+// compiled with a function target attribute (the build stays portable: no -march) and
+// chosen at run time (cpu_has_avx512, SpmOptions::portable_force_loop).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
 #define SPMODE_HAVE_AVX512_PATH 1
 #include <immintrin.h>
 #define SPMODE_TARGET_V4 __attribute__((target("arch=x86-64-v4")))
-#define SPMODE_TARGET_V3 __attribute__((target("arch=x86-64-v3")))
 #else
 #define SPMODE_HAVE_AVX512_PATH 0
 #endif
@@ -113,11 +112,10 @@ struct PairScratch {
 };
 
 #if SPMODE_HAVE_AVX512_PATH
-// 2: this CPU (and OS) runs x86-64-v4 code (AVX-512 F, BW, CD, DQ, VL); 1: x86-64-v3
-// (AVX2, FMA, BMI2); 0: neither.
-inline int cpu_simd_level() {
-  static const int level = __builtin_cpu_supports("x86-64-v4") ? 2 : __builtin_cpu_supports("x86-64-v3") ? 1 : 0;
-  return level;
+// Does this CPU (and OS) run x86-64-v4 code: AVX-512 F, BW, CD, DQ, VL?
+inline bool cpu_has_avx512() {
+  static const bool yes = __builtin_cpu_supports("x86-64-v4");
+  return yes;
 }
 
 // The force loop's compaction pass, 8 listed neighbours at a time: gathers of x_b and
@@ -237,157 +235,6 @@ SPMODE_TARGET_V4 void gather_avx512(const ParticleData* pd, const std::uint32_t*
     }
   }
 }
-
-// The AVX2 versions, 4 at a time. No vcompress: the kept lanes are packed by a permute
-// from a table indexed by the 4-bit keep mask. Unmasked gathers, so every index read
-// must be a valid particle: the tail of a list goes through a small buffer padded with
-// particle 0, and the padding of `kept` only ever holds indices of earlier lists or 0.
-struct Pack4 {
-  std::int32_t lane[16][8];  // permutevar8x32 control: the kept 64-bit lanes first
-  constexpr Pack4() : lane{} {
-    for (int m = 0; m < 16; ++m) {
-      int k = 0;
-      for (int l = 0; l < 4; ++l)
-        if (m & (1 << l)) {
-          lane[m][2 * k] = 2 * l;
-          lane[m][2 * k + 1] = 2 * l + 1;
-          ++k;
-        }
-    }
-  }
-};
-inline constexpr Pack4 kPack4{};
-struct Pack4i {
-  std::int32_t lane[16][8];  // the same for 32-bit lanes (the indices)
-  constexpr Pack4i() : lane{} {
-    for (int m = 0; m < 16; ++m) {
-      int k = 0;
-      for (int l = 0; l < 4; ++l)
-        if (m & (1 << l)) lane[m][k++] = l;
-    }
-  }
-};
-inline constexpr Pack4i kPack4i{};
-
-// 4 doubles at base[off[l]] (the masked form with a full mask: GCC 12 warns on the
-// undefined source of _mm256_i32gather_pd).
-SPMODE_TARGET_V3 inline __m256d gather4(const double* base, __m128i off) {
-  const __m256d zero = _mm256_setzero_pd();
-  return _mm256_mask_i32gather_pd(zero, base, off, _mm256_cmp_pd(zero, zero, _CMP_EQ_OQ), 8);
-}
-
-// Indices nb[j .. j+4) as a vector, the missing ones (past n) as particle 0.
-SPMODE_TARGET_V3 inline __m128i load_indices4(const std::uint32_t* nb, std::size_t j, std::size_t n) {
-  if (j + 4 <= n) return _mm_loadu_si128(reinterpret_cast<const __m128i*>(nb + j));
-  alignas(16) std::uint32_t tail[4] = {0, 0, 0, 0};
-  for (std::size_t l = 0; j + l < n; ++l) tail[l] = nb[j + l];
-  return _mm_load_si128(reinterpret_cast<const __m128i*>(tail));
-}
-
-// dx at the minimum image and r^2 of 4 neighbours (as separation()).
-template <int D>
-SPMODE_TARGET_V3 inline __m256d separation4(const double* base, __m128i off, const double* xa,
-                                            const double* period, const double* half, __m256d* dx) {
-  __m256d r2 = _mm256_setzero_pd();
-  for (int d = 0; d < D; ++d) {
-    const __m256d xb = gather4(base + d, off);
-    const __m256d p = _mm256_set1_pd(period[d]);
-    __m256d delta = _mm256_sub_pd(_mm256_set1_pd(xa[d]), xb);
-    delta = _mm256_sub_pd(delta, _mm256_and_pd(_mm256_cmp_pd(delta, _mm256_set1_pd(half[d]), _CMP_GT_OQ), p));
-    delta = _mm256_add_pd(delta, _mm256_and_pd(_mm256_cmp_pd(delta, _mm256_set1_pd(-half[d]), _CMP_LT_OQ), p));
-    dx[d] = delta;
-    r2 = _mm256_add_pd(r2, _mm256_mul_pd(delta, delta));
-  }
-  return r2;
-}
-
-template <int D>
-SPMODE_TARGET_V3 std::size_t compact_avx2(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
-                                          const double* xa, double hinv_a, const double* period,
-                                          const double* half, double keep2, std::uint32_t* kept,
-                                          double* const* kdx, double* kr2) {
-  const double* const base = reinterpret_cast<const double*>(pd);
-  const __m256d ha = _mm256_set1_pd(hinv_a), k2 = _mm256_set1_pd(keep2);
-  std::size_t count = 0;
-  for (std::size_t j = 0; j < n; j += 4) {
-    const __m128i idx = load_indices4(nb, j, n);
-    const __m128i off = _mm_slli_epi32(idx, 4);  // 16 doubles per record
-    __m256d dx[3];
-    const __m256d r2 = separation4<D>(base, off, xa, period, half, dx);
-    const __m256d hb = gather4(base + offsetof(ParticleData, hinv) / 8, off);
-    const __m256d hmin = _mm256_min_pd(ha, hb);
-    int keep = _mm256_movemask_pd(_mm256_cmp_pd(_mm256_mul_pd(r2, _mm256_mul_pd(hmin, hmin)), k2, _CMP_LT_OQ));
-    if (j + 4 > n) keep &= (1 << (n - j)) - 1;
-    const __m256i perm = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kPack4.lane[keep]));
-    const __m256i permi = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(kPack4i.lane[keep]));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(kept + count),
-                     _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(idx), permi)));
-    auto pack = [&](__m256d v) {
-      return _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(_mm256_castpd_si256(v), perm));
-    };
-    for (int d = 0; d < D; ++d) _mm256_storeu_pd(kdx[d] + count, pack(dx[d]));
-    _mm256_storeu_pd(kr2 + count, pack(r2));
-    count += static_cast<std::size_t>(__builtin_popcount(keep));
-  }
-  return count;
-}
-
-SPMODE_TARGET_V3 inline void sqrt_and_inverse_avx2(const double* r2, double* r, double* rinv, std::size_t n) {
-  const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd();
-  for (std::size_t j = 0; j < n; j += 4) {
-    const __m256d x = _mm256_load_pd(r2 + j);
-    const __m256d root = _mm256_sqrt_pd(x);
-    _mm256_store_pd(r + j, root);
-    _mm256_store_pd(rinv + j, _mm256_and_pd(_mm256_cmp_pd(x, zero, _CMP_GT_OQ), _mm256_div_pd(one, root)));
-  }
-}
-
-template <bool Mag, bool Diss>
-SPMODE_TARGET_V3 void gather_avx2(const ParticleData* pd, const std::uint32_t* kept, std::size_t n,
-                                  double* const* col) {
-  const double* const base = reinterpret_cast<const double*>(pd);
-  constexpr int kHinv = offsetof(ParticleData, hinv) / 8, kG = offsetof(ParticleData, g) / 8,
-                kP = offsetof(ParticleData, p) / 8, kM = offsetof(ParticleData, m) / 8,
-                kAlpha = offsetof(ParticleData, alpha_b) / 8, kV = offsetof(ParticleData, v) / 8,
-                kCf = offsetof(ParticleData, cf) / 8, kB = offsetof(ParticleData, B) / 8,
-                kRho = offsetof(ParticleData, rho) / 8;
-  for (std::size_t j = 0; j < n; j += 4) {  // past n: the padding of kept (valid indices)
-    const __m128i off = _mm_slli_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(kept + j)), 4);
-    auto g = [&](int field) { return gather4(base + field, off); };
-    using C = PairScratch::Column;
-    const __m256d m = g(kM);
-    _mm256_store_pd(col[C::hinv] + j, g(kHinv));
-    _mm256_store_pd(col[C::m] + j, m);
-    _mm256_store_pd(col[C::mg] + j, _mm256_mul_pd(m, g(kG)));
-    _mm256_store_pd(col[C::p] + j, g(kP));
-    _mm256_store_pd(col[C::cf] + j, g(kCf));
-    _mm256_store_pd(col[C::v0] + j, g(kV));
-    _mm256_store_pd(col[C::v1] + j, g(kV + 1));
-    _mm256_store_pd(col[C::v2] + j, g(kV + 2));
-    if constexpr (Mag) {
-      _mm256_store_pd(col[C::B0] + j, g(kB));
-      _mm256_store_pd(col[C::B1] + j, g(kB + 1));
-      _mm256_store_pd(col[C::B2] + j, g(kB + 2));
-    }
-    if constexpr (Diss) {
-      _mm256_store_pd(col[C::rho] + j, g(kRho));
-      _mm256_store_pd(col[C::alpha_b] + j, g(kAlpha));
-    }
-  }
-}
-
-template <int D>
-SPMODE_TARGET_V3 void distances_avx2(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
-                                     const double* xa, const double* period, const double* half, double* r,
-                                     double* m) {
-  const double* const base = reinterpret_cast<const double*>(pd);
-  for (std::size_t j = 0; j < n; j += 4) {
-    const __m128i off = _mm_slli_epi32(load_indices4(nb, j, n), 4);
-    __m256d dx[3];
-    _mm256_store_pd(r + j, _mm256_sqrt_pd(separation4<D>(base, off, xa, period, half, dx)));
-    _mm256_store_pd(m + j, gather4(base + offsetof(ParticleData, m) / 8, off));
-  }
-}
 #endif
 
 template <KernelKind K, int D>
@@ -404,8 +251,7 @@ class Spm final : public SpmRhs {
         list_(box_, kSupport, skin_),
         brute_(options.brute_force_neighbours) {
 #if SPMODE_HAVE_AVX512_PATH
-    const int cap = options.simd == SpmSimd::portable ? 0 : options.simd == SpmSimd::avx2 ? 1 : 2;
-    simd_ = std::min(cap, cpu_simd_level());
+    wide_ = !options.portable_force_loop && cpu_has_avx512();
 #endif
     layout_ = layout_for(setup);
     n_ = layout_.n;
@@ -633,9 +479,7 @@ class Spm final : public SpmRhs {
     for (std::size_t a = 0; a < n_; ++a) {
       const double hinv = 1.0 / fields_.h[a];
 #if SPMODE_HAVE_AVX512_PATH
-      const double sum = simd_ == 2   ? density_sum_avx512(a, hinv)
-                         : simd_ == 1 ? density_sum_avx2(a, hinv)
-                                      : density_sum(a, hinv);
+      const double sum = wide_ ? density_sum_avx512(a, hinv) : density_sum(a, hinv);
 #else
       const double sum = density_sum(a, hinv);
 #endif
@@ -665,22 +509,19 @@ class Spm final : public SpmRhs {
     return sum;
   }
 #if SPMODE_HAVE_AVX512_PATH
-  // The same sum on the AVX-512 and AVX2 paths: r and m_b of all listed neighbours into
-  // this thread's scratch by gathers, then an 8- or 4-wide simd sum of the kernel.
-  template <int Isa>
-  [[gnu::always_inline]] inline double density_sum_simd(std::size_t a, double hinv) {
+  // The same sum on the AVX-512 path: r and m_b of all listed neighbours into this
+  // thread's scratch by gathers, then an 8-wide simd sum of the kernel.
+  SPMODE_TARGET_V4 double density_sum_avx512(std::size_t a, double hinv) {
     PairScratch& S = scratch_[omp_get_thread_num()];
     const std::size_t count = neighbours(a).size();
     double* const r = S.column(PairScratch::r);
     double* const m = S.column(PairScratch::m);
-    distances_simd<Isa>(a, r, m);
+    distances_wide(a, r, m);
     double sum = pd_[a].m * Kern::f(0.0);
 #pragma omp simd reduction(+ : sum)
     for (std::size_t j = 0; j < count; ++j) sum += m[j] * Kern::f(r[j] * hinv);
     return sum;
   }
-  SPMODE_TARGET_V4 double density_sum_avx512(std::size_t a, double hinv) { return density_sum_simd<2>(a, hinv); }
-  SPMODE_TARGET_V3 double density_sum_avx2(std::size_t a, double hinv) { return density_sum_simd<1>(a, hinv); }
 #endif
 
   // Variable h: solve rho_a = sum_b m_b W(r_ab, h_a) and h_a = hfact (m_a/rho_a)^(1/D)
@@ -708,8 +549,7 @@ class Spm final : public SpmRhs {
       double* const m_of = S.column(PairScratch::m);
       const std::size_t count = neighbours(a).size();
 #if SPMODE_HAVE_AVX512_PATH
-      if (simd_ == 2) distances_avx512_(a, r_of, m_of);
-      else if (simd_ == 1) distances_avx2_(a, r_of, m_of);
+      if (wide_) distances_wide(a, r_of, m_of);
       else distances(a, r_of, m_of);
 #else
       distances(a, r_of, m_of);
@@ -728,8 +568,7 @@ class Spm final : public SpmRhs {
         const double hinv = 1.0 / h;
         double sum_f = A.m * Kern::f(0.0), sum_g = A.m * D * Kern::f(0.0);
 #if SPMODE_HAVE_AVX512_PATH
-        if (simd_ == 2) h_sums_avx512(r_of, m_of, count, hinv, sum_f, sum_g);
-        else if (simd_ == 1) h_sums_avx2(r_of, m_of, count, hinv, sum_f, sum_g);
+        if (wide_) h_sums_avx512(r_of, m_of, count, hinv, sum_f, sum_g);
         else h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
 #else
         h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
@@ -810,18 +649,12 @@ class Spm final : public SpmRhs {
     }
   }
 #if SPMODE_HAVE_AVX512_PATH
-  template <int Isa>
-  [[gnu::always_inline]] inline void distances_simd(std::size_t a, double* r, double* m) const {
+  SPMODE_TARGET_V4 void distances_wide(std::size_t a, double* r, double* m) const {
     const std::span<const std::uint32_t> nb = neighbours(a);
-    if constexpr (Isa == 2)
-      distances_avx512<D>(pd_.data(), nb.data(), nb.size(), pd_[a].x, min_image_.period, min_image_.half, r, m);
-    else
-      distances_avx2<D>(pd_.data(), nb.data(), nb.size(), pd_[a].x, min_image_.period, min_image_.half, r, m);
+    distances_avx512<D>(pd_.data(), nb.data(), nb.size(), pd_[a].x, min_image_.period, min_image_.half, r, m);
   }
-  SPMODE_TARGET_V4 void distances_avx512_(std::size_t a, double* r, double* m) const { distances_simd<2>(a, r, m); }
-  SPMODE_TARGET_V3 void distances_avx2_(std::size_t a, double* r, double* m) const { distances_simd<1>(a, r, m); }
-  [[gnu::always_inline]] static inline void h_sums_simd(const double* r, const double* m, std::size_t n,
-                                                       double hinv, double& sum_f, double& sum_g) {
+  SPMODE_TARGET_V4 static void h_sums_avx512(const double* r, const double* m, std::size_t n, double hinv,
+                                             double& sum_f, double& sum_g) {
     double sf = sum_f, sg = sum_g;
 #pragma omp simd reduction(+ : sf, sg)
     for (std::size_t j = 0; j < n; ++j) {
@@ -832,14 +665,6 @@ class Spm final : public SpmRhs {
     }
     sum_f = sf;
     sum_g = sg;
-  }
-  SPMODE_TARGET_V4 static void h_sums_avx512(const double* r, const double* m, std::size_t n, double hinv,
-                                             double& sum_f, double& sum_g) {
-    h_sums_simd(r, m, n, hinv, sum_f, sum_g);
-  }
-  SPMODE_TARGET_V3 static void h_sums_avx2(const double* r, const double* m, std::size_t n, double hinv,
-                                           double& sum_f, double& sum_g) {
-    h_sums_simd(r, m, n, hinv, sum_f, sum_g);
   }
 #endif
 
@@ -987,7 +812,7 @@ class Spm final : public SpmRhs {
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
 #if SPMODE_HAVE_AVX512_PATH
-    const int simd = simd_;
+    const bool wide = wide_;
 #endif
 #pragma omp parallel if (parallel_)
     {
@@ -995,9 +820,8 @@ class Spm final : public SpmRhs {
 #pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
       for (std::size_t a = 0; a < n_; ++a) {
 #if SPMODE_HAVE_AVX512_PATH
-        const ForceResult r = simd == 2   ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
-                              : simd == 1 ? force_particle_avx2<Mag, Corr, Diss>(a, S, c)
-                                          : force_particle<Mag, Corr, Diss>(a, S, c);
+        const ForceResult r = wide ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
+                                   : force_particle<Mag, Corr, Diss>(a, S, c);
 #else
         const ForceResult r = force_particle<Mag, Corr, Diss>(a, S, c);
 #endif
@@ -1019,25 +843,20 @@ class Spm final : public SpmRhs {
   // count test the exact support.
   template <bool Mag, bool Corr, bool Diss>
   ForceResult force_particle(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    return force_body<Mag, Corr, Diss, 0>(a, S, c);
+    return force_body<Mag, Corr, Diss, false>(a, S, c);
   }
 #if SPMODE_HAVE_AVX512_PATH
   template <bool Mag, bool Corr, bool Diss>
   SPMODE_TARGET_V4 ForceResult force_particle_avx512(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    return force_body<Mag, Corr, Diss, 2>(a, S, c);
-  }
-  template <bool Mag, bool Corr, bool Diss>
-  SPMODE_TARGET_V3 ForceResult force_particle_avx2(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    return force_body<Mag, Corr, Diss, 1>(a, S, c);
+    return force_body<Mag, Corr, Diss, true>(a, S, c);
   }
 #endif
 
-  // Isa 2 / 1: the AVX-512 / AVX2 data movement (vector compaction and gathers into
-  // columns); 0: the portable one. The pair physics is the same source in all three,
-  // vectorised by the compiler for the instruction set of the function it is inlined into.
-  template <bool Mag, bool Corr, bool Diss, int Isa>
+  // Wide: the AVX-512 data movement (vector compaction and gathers); the pair physics is
+  // the same source either way, vectorised by the compiler for the instruction set of the
+  // function it is inlined into.
+  template <bool Mag, bool Corr, bool Diss, bool Wide>
   [[gnu::always_inline]] inline ForceResult force_body(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    constexpr bool Wide = Isa != 0;
     constexpr double support2 = kSupport * kSupport;
     const ParticleData* const pd = pd_.data();
     const ParticleData& A = pd[a];
@@ -1060,15 +879,9 @@ class Spm final : public SpmRhs {
     if constexpr (Wide) {
       double* col[PairScratch::kColumns];
       for (int k = 0; k < PairScratch::kColumns; ++k) col[k] = S.column(k);
-      if constexpr (Isa == 2) {
-        count = compact_avx512<D>(pd, nb.data(), nb.size(), A.x, A.hinv, mi.period, mi.half, keep2, kept, col, kr2);
-        sqrt_and_inverse_avx512(kr2, kr, krinv, count);
-        gather_avx512<Mag, Diss>(pd, kept, count, col);
-      } else {
-        count = compact_avx2<D>(pd, nb.data(), nb.size(), A.x, A.hinv, mi.period, mi.half, keep2, kept, col, kr2);
-        sqrt_and_inverse_avx2(kr2, kr, krinv, count);
-        gather_avx2<Mag, Diss>(pd, kept, count, col);
-      }
+      count = compact_avx512<D>(pd, nb.data(), nb.size(), A.x, A.hinv, mi.period, mi.half, keep2, kept, col, kr2);
+      sqrt_and_inverse_avx512(kr2, kr, krinv, count);
+      gather_avx512<Mag, Diss>(pd, kept, count, col);
     }
 #endif
     if constexpr (!Wide) {
@@ -1255,7 +1068,7 @@ class Spm final : public SpmRhs {
   bool any_field_ = false, any_xi_ = false;
   bool parallel_ = false;             // run the passes on OpenMP threads (update_parallel)
 #if SPMODE_HAVE_AVX512_PATH
-  int simd_ = 0;                      // 2: the AVX-512 loops, 1: AVX2, 0: portable (SSE2)
+  bool wide_ = false;                 // the AVX-512 loops (the CPU has them, not opted out)
 #endif
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;

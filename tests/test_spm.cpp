@@ -515,37 +515,36 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are thread
   omp_set_num_threads(saved);
 }
 
-// 6c. Where the CPU has AVX-512 (or AVX2) the density passes and the force loop run
-// their vectorised versions (vector compaction, gathers into columns, 8- or 4-wide sums
-// with FMA); SpmOptions::simd caps them at AVX2 or at the portable SSE2 loops. All agree
-// to round-off (contraction, order of the sums): 1e-12 of each block's largest entry, the
-// same pair counts, and each version gives the same bits when evaluated again. (On a CPU
-// without them the capped objects run the same loop as the uncapped one.)
-TEST_CASE("SPM: the AVX-512, AVX2 and portable loops agree to round-off") {
+// 6c. Where the CPU has AVX-512 the density passes and the force loop run their
+// vectorised versions (vector compaction, gathers into columns, 8-wide sums with FMA);
+// SpmOptions::portable_force_loop forces the SSE2 ones. They differ only by round-off (contraction,
+// order of the sums): 1e-12 of each block's largest entry, the same pair counts, and each
+// version gives the same bits when evaluated again. (On a CPU without AVX-512 both
+// objects run the portable loop and the test compares it with itself.)
+TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
   for (int dim : {1, 2, 3})
-    for (bool fixed_h : {true, false})
-      for (SpmSimd cap : {SpmSimd::avx2, SpmSimd::portable}) {
-        CAPTURE(dim); CAPTURE(fixed_h); CAPTURE(static_cast<int>(cap));
-        Scene s = full_physics_scene(dim, fixed_h);
-        SpmOptions capped;
-        capped.simd = cap;
-        auto wide = make_spm(s.setup), narrow = make_spm(s.setup, capped), narrow_again = make_spm(s.setup, capped);
-        const auto fw = evaluate(*wide, s.y), fn = evaluate(*narrow, s.y), fn2 = evaluate(*narrow_again, s.y);
-        CHECK(std::memcmp(fn.data(), fn2.data(), fn.size() * sizeof(double)) == 0);
-        for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
-          const std::size_t off = s.layout.offset(b), len = s.layout.block_size(b);
-          const double scale = max_abs(fn.data() + off, len);
-          for (std::size_t i = 0; i < len; ++i) REQUIRE(std::abs(fw[off + i] - fn[off + i]) <= 1e-12 * scale);
-        }
-        CHECK(wide->counters().force_pairs == narrow->counters().force_pairs);
-        CHECK(wide->courant_dt() == doctest::Approx(narrow->courant_dt()).epsilon(1e-12));
-        for (std::size_t a = 0; a < s.n(); ++a) {
-          REQUIRE(wide->fields().divb[a] == doctest::Approx(narrow->fields().divb[a]).epsilon(1e-9).scale(1e-9));
-          REQUIRE(wide->fields().rho[a] == doctest::Approx(narrow->fields().rho[a]).epsilon(1e-12));
-          REQUIRE(wide->fields().h[a] == doctest::Approx(narrow->fields().h[a]).epsilon(1e-12));
-          REQUIRE(wide->fields().omega[a] == doctest::Approx(narrow->fields().omega[a]).epsilon(1e-12));
-        }
+    for (bool fixed_h : {true, false}) {
+      CAPTURE(dim); CAPTURE(fixed_h);
+      Scene s = full_physics_scene(dim, fixed_h);
+      SpmOptions portable;
+      portable.portable_force_loop = true;
+      auto wide = make_spm(s.setup), wide_again = make_spm(s.setup), narrow = make_spm(s.setup, portable);
+      const auto fw = evaluate(*wide, s.y), fw2 = evaluate(*wide_again, s.y), fn = evaluate(*narrow, s.y);
+      CHECK(std::memcmp(fw.data(), fw2.data(), fw.size() * sizeof(double)) == 0);
+      for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+        const std::size_t off = s.layout.offset(b), len = s.layout.block_size(b);
+        const double scale = max_abs(fn.data() + off, len);
+        for (std::size_t i = 0; i < len; ++i) REQUIRE(std::abs(fw[off + i] - fn[off + i]) <= 1e-12 * scale);
       }
+      CHECK(wide->counters().force_pairs == narrow->counters().force_pairs);
+      CHECK(wide->courant_dt() == doctest::Approx(narrow->courant_dt()).epsilon(1e-12));
+      for (std::size_t a = 0; a < s.n(); ++a) {
+        REQUIRE(wide->fields().divb[a] == doctest::Approx(narrow->fields().divb[a]).epsilon(1e-9).scale(1e-9));
+        REQUIRE(wide->fields().rho[a] == doctest::Approx(narrow->fields().rho[a]).epsilon(1e-12));
+        REQUIRE(wide->fields().h[a] == doctest::Approx(narrow->fields().h[a]).epsilon(1e-12));
+        REQUIRE(wide->fields().omega[a] == doctest::Approx(narrow->fields().omega[a]).epsilon(1e-12));
+      }
+    }
 }
 
 TEST_CASE("SPM: skipping B, correction and dissipation does not change f when they are zero") {

@@ -18,17 +18,14 @@
 
 namespace spmode {
 
-enum class SpmSimd { best, avx2, portable };
-
 struct SpmOptions {
   // Test/verification only: find neighbours by the O(N^2) brute_force_neighbours on every
   // evaluation instead of the k-d tree list with a skin.
   bool brute_force_neighbours = false;
-  // Test/benchmark only: the widest vector version of the density and force loops to use.
-  // best: AVX-512 (x86-64-v4) or AVX2 (x86-64-v3) where the CPU has them, else the
-  // portable SSE2 loops; avx2: at most AVX2; portable: SSE2 only. The versions agree to
+  // Test/benchmark only: run the portable (SSE2) density and force loops even where the
+  // CPU has AVX-512 (x86-64-v4), whose versions are otherwise taken. The two agree to
   // round-off (FMA contraction, order of the vector sums); each is deterministic.
-  SpmSimd simd = SpmSimd::best;
+  bool portable_force_loop = false;
 };
 
 // Counters of the last evaluate(), for benchmarks and diagnostics.
