@@ -2,7 +2,9 @@
 // The pair loops below are `omp simd` loops. GCC if-converts their comparisons (minimum
 // image, max(0, x), support tests) into vector selects and vectorises sqrt only when FP
 // operations may be assumed not to trap. That changes no computed value (no reassociation,
-// no contraction); spmode never enables FP traps. Set before any include so every inlined
+// no contraction); spmode never enables FP traps. (The AVX-512 functions below do contract
+// a*b + c into FMAs, GCC's default where the target has FMA: their results differ from the
+// portable loops' by round-off, and are deterministic.) Set before any include so every inlined
 // helper gets the same option. (sqrt stays scalar in `omp simd` loops even with
 // no-math-errno set this way, hence sqrt_and_inverse below.)
 #pragma GCC optimize("no-trapping-math")
@@ -15,7 +17,8 @@
 #endif
 // x86-64 with GCC: the density passes and the force loop also have AVX-512 versions,
 // compiled with a function target attribute (the build stays portable: no -march) and
-// chosen at run time (cpu_has_avx512, SpmOptions::portable_force_loop).
+// chosen at run time (cpu_has_avx512, SpmOptions::portable_force_loop). Measured and
+// reasoned in docs/performance.md, "Round 3".
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
 #define SPMODE_HAVE_AVX512_PATH 1
 #include <immintrin.h>
@@ -119,9 +122,10 @@ inline bool cpu_has_avx512() {
 }
 
 // The force loop's compaction pass, 8 listed neighbours at a time: gathers of x_b and
-// 1/h_b from the records, dx at its minimum image and r^2 (the same IEEE operations, in
-// the same order, as separation()), then the kept ones (r^2 min(1/h)^2 < keep2) packed
-// with vcompress. Writes up to 8 entries past the returned count (the scratch is padded).
+// 1/h_b from the records, dx at its minimum image and r^2 (the operations of
+// separation(), though GCC contracts the r^2 sum into FMAs here), then the kept ones
+// (r^2 min(1/h)^2 < keep2) packed with vcompress. Writes up to 8 entries past the
+// returned count (the scratch is padded).
 template <int D>
 SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
                                             const double* xa, double hinv_a, const double* period,
@@ -161,7 +165,7 @@ SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::u
 }
 
 // The density passes' inputs, 8 listed neighbours at a time: r = |x_a - x_b| at the
-// minimum image (the same IEEE operations as sqrt(separation())) and m_b, into columns.
+// minimum image (as sqrt(separation()), the r^2 sum FMA-contracted) and m_b, into columns.
 template <int D>
 SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
                                        const double* xa, const double* period, const double* half,
@@ -838,9 +842,11 @@ class Spm final : public SpmRhs {
   // (1 + 1e-12) have q_a, q_b >= support, where f' is exactly 0, so they would add exact
   // zeros: keep the others (index, dx, r^2) in this thread's scratch (~30% fewer pairs
   // with a 10% skin), then r and 1/r of the kept pairs. (2) The pair physics over the
-  // kept pairs, an `omp simd` loop with all sums as reductions: in the AVX2 and AVX-512
-  // clones it is vectorised (gathers of the neighbour records). Only vsig and the pair
-  // count test the exact support.
+  // kept pairs, an `omp simd` loop with all sums as reductions. On the AVX-512 path
+  // (force_particle_avx512) the compaction is a vector loop (gathers, vcompress), the
+  // kept neighbours' data are gathered into aligned columns and GCC vectorises the pair
+  // physics 8 wide with FMAs; the portable path (SSE2) reads the records in the loop.
+  // Only vsig and the pair count test the exact support.
   template <bool Mag, bool Corr, bool Diss>
   ForceResult force_particle(std::size_t a, PairScratch& S, const ForceSetup& c) {
     return force_body<Mag, Corr, Diss, false>(a, S, c);
