@@ -164,8 +164,23 @@ SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::u
   return count;
 }
 
+// 1/sqrt(x) for x > 0 (0 for x = 0) to about one ulp: the 14-bit vrsqrt14pd estimate and
+// two Newton steps y <- y (3/2 - x/2 y^2) (relative error 2^-14 -> 2^-27 -> 2^-54, plus
+// the rounding of the steps). Several times cheaper than vsqrtpd + vdivpd, which were a
+// third of the AVX-512 force function's time; it rounds differently from sqrt and 1/r
+// (round-off only).
+SPMODE_TARGET_V4 inline __m512d rsqrt_avx512(__m512d x) {
+  const __m512d half_x = _mm512_mul_pd(_mm512_set1_pd(0.5), x), three_halves = _mm512_set1_pd(1.5);
+  const __mmask8 positive = _mm512_cmp_pd_mask(x, _mm512_setzero_pd(), _CMP_GT_OQ);
+  __m512d y = _mm512_maskz_rsqrt14_pd(positive, x);
+  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(half_x, _mm512_mul_pd(y, y), three_halves));
+  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(half_x, _mm512_mul_pd(y, y), three_halves));
+  return _mm512_maskz_mov_pd(positive, y);
+}
+
 // The density passes' inputs, 8 listed neighbours at a time: r = |x_a - x_b| at the
 // minimum image (as sqrt(separation()), the r^2 sum FMA-contracted) and m_b, into columns.
+// (rsqrt_avx512 here instead of vsqrtpd measured no gain: kept exact.)
 template <int D>
 SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
                                        const double* xa, const double* period, const double* half,
@@ -190,15 +205,14 @@ SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32
   }
 }
 
-// r = sqrt(r2) and 1/r (0 for r2 = 0) for the kept pairs, 8 at a time (IEEE sqrt and
-// division: the same values as sqrt_and_inverse). Columns 64-byte aligned and padded.
+// r = |r_ab| and 1/r (0 for r2 = 0) for the kept pairs, 8 at a time: 1/r by rsqrt_avx512,
+// r = r^2 (1/r). Columns 64-byte aligned and padded.
 SPMODE_TARGET_V4 inline void sqrt_and_inverse_avx512(const double* r2, double* r, double* rinv, std::size_t n) {
-  const __m512d one = _mm512_set1_pd(1.0), zero = _mm512_setzero_pd();
   for (std::size_t j = 0; j < n; j += 8) {
     const __m512d x = _mm512_load_pd(r2 + j);
-    const __m512d root = _mm512_maskz_sqrt_pd(0xFF, x);  // (maskz: GCC 12 warns on the undefined source of the unmasked form)
-    _mm512_store_pd(r + j, root);
-    _mm512_store_pd(rinv + j, _mm512_maskz_div_pd(_mm512_cmp_pd_mask(x, zero, _CMP_GT_OQ), one, root));
+    const __m512d inv = rsqrt_avx512(x);
+    _mm512_store_pd(r + j, _mm512_mul_pd(x, inv));
+    _mm512_store_pd(rinv + j, inv);
   }
 }
 
