@@ -268,11 +268,12 @@ class Spm final : public SpmRhs {
         skin_(setup.skin_fraction * kSupport * mean(setup.h0)),
         list_(box_, kSupport, skin_),
         brute_(options.brute_force_neighbours) {
-#if SPMODE_HAVE_AVX512_PATH
-    wide_ = !options.portable_force_loop && cpu_has_avx512();
-#endif
     layout_ = layout_for(setup);
     n_ = layout_.n;
+#if SPMODE_HAVE_AVX512_PATH
+    // The gathers address records by 32-bit offsets index * 16 doubles: n < 2^27.
+    wide_ = !options.portable_force_loop && cpu_has_avx512() && n_ < (std::size_t{1} << 27);
+#endif
     for (int d = 0; d < D; ++d) {
       length_[d] = box_.length(d);
       half_length_[d] = 0.5 * box_.length(d);
