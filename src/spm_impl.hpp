@@ -498,7 +498,7 @@ class Spm final : public SpmRhs {
     for (std::size_t a = 0; a < n_; ++a) {
       const double hinv = 1.0 / fields_.h[a];
 #if SPMODE_HAVE_AVX512_PATH
-      const double sum = wide_ ? density_sum_avx512(a, hinv) : density_sum(a, hinv);
+      const double sum = use_wide(a) ? density_sum_avx512(a, hinv) : density_sum(a, hinv);
 #else
       const double sum = density_sum(a, hinv);
 #endif
@@ -568,7 +568,8 @@ class Spm final : public SpmRhs {
       double* const m_of = S.column(PairScratch::m);
       const std::size_t count = neighbours(a).size();
 #if SPMODE_HAVE_AVX512_PATH
-      if (wide_) distances_wide(a, r_of, m_of);
+      const bool wide = use_wide(a);
+      if (wide) distances_wide(a, r_of, m_of);
       else distances(a, r_of, m_of);
 #else
       distances(a, r_of, m_of);
@@ -587,7 +588,7 @@ class Spm final : public SpmRhs {
         const double hinv = 1.0 / h;
         double sum_f = A.m * Kern::f(0.0), sum_g = A.m * D * Kern::f(0.0);
 #if SPMODE_HAVE_AVX512_PATH
-        if (wide_) h_sums_avx512(r_of, m_of, count, hinv, sum_f, sum_g);
+        if (wide) h_sums_avx512(r_of, m_of, count, hinv, sum_f, sum_g);
         else h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
 #else
         h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
@@ -839,7 +840,8 @@ class Spm final : public SpmRhs {
 #pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
       for (std::size_t a = 0; a < n_; ++a) {
 #if SPMODE_HAVE_AVX512_PATH
-        const ForceResult r = wide ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
+        const ForceResult r = wide && neighbours(a).size() >= kWideMinList
+                                  ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
                                    : force_particle<Mag, Corr, Diss>(a, S, c);
 #else
         const ForceResult r = force_particle<Mag, Corr, Diss>(a, S, c);
@@ -1090,6 +1092,12 @@ class Spm final : public SpmRhs {
   bool parallel_ = false;             // run the passes on OpenMP threads (update_parallel)
 #if SPMODE_HAVE_AVX512_PATH
   bool wide_ = false;                 // the AVX-512 loops (the CPU has them, not opted out)
+  // ... for the particles with at least this many listed neighbours: the vector path costs
+  // ~200 cycles per particle more (horizontal sums of 14 accumulators, masks, calls), which
+  // short lists do not win back (1D pulse, ~6 listed: +45 % CPU with it; 2D, ~24: -18 %).
+  // The path then depends only on the list, so results stay the same for any thread count.
+  static constexpr std::size_t kWideMinList = 12;
+  bool use_wide(std::size_t a) const { return wide_ && neighbours(a).size() >= kWideMinList; }
 #endif
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;
