@@ -520,7 +520,8 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are thread
 // SpmOptions::portable_force_loop forces the SSE2 ones. They differ only by round-off (contraction,
 // order of the sums): 1e-12 of each block's largest entry, the same pair counts, and each
 // version gives the same bits when evaluated again. (On a CPU without AVX-512 both
-// objects run the portable loop and the test compares it with itself.)
+// objects run the portable loop and the test compares it with itself; so do particles
+// with fewer than 12 listed neighbours, e.g. in 1D, which always take the portable loop.)
 TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
   for (int dim : {1, 2, 3})
     for (bool fixed_h : {true, false}) {
@@ -531,6 +532,11 @@ TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
       auto wide = make_spm(s.setup), wide_again = make_spm(s.setup), narrow = make_spm(s.setup, portable);
       const auto fw = evaluate(*wide, s.y), fw2 = evaluate(*wide_again, s.y), fn = evaluate(*narrow, s.y);
       CHECK(std::memcmp(fw.data(), fw2.data(), fw.size() * sizeof(double)) == 0);
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+      // 2D/3D lists are long enough for the vector path: it ran, so f rounds differently
+      if (dim >= 2 && __builtin_cpu_supports("x86-64-v4"))
+        CHECK(std::memcmp(fw.data(), fn.data(), fw.size() * sizeof(double)) != 0);
+#endif
       for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
         const std::size_t off = s.layout.offset(b), len = s.layout.block_size(b);
         const double scale = max_abs(fn.data() + off, len);
