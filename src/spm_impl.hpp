@@ -31,12 +31,14 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <span>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "spmode/box.hpp"
@@ -115,9 +117,15 @@ struct PairScratch {
 };
 
 #if SPMODE_HAVE_AVX512_PATH
-// Does this CPU (and OS) run x86-64-v4 code: AVX-512 F, BW, CD, DQ, VL?
+// Does this CPU (and OS) run x86-64-v4 code: AVX-512 F, BW, CD, DQ, VL? The environment
+// variable SPMODE_PORTABLE_SIMD=1 says no (the portable loops everywhere: the same bits as
+// on a CPU without AVX-512, and how the test suite checks that path on an AVX-512 CPU).
 inline bool cpu_has_avx512() {
-  static const bool yes = __builtin_cpu_supports("x86-64-v4");
+  static const bool yes = [] {
+    const char* portable = std::getenv("SPMODE_PORTABLE_SIMD");
+    if (portable && *portable && std::string_view(portable) != "0") return false;
+    return bool(__builtin_cpu_supports("x86-64-v4"));
+  }();
   return yes;
 }
 

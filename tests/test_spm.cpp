@@ -5,6 +5,7 @@
 #include <omp.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <numbers>
 
@@ -534,7 +535,9 @@ TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
       CHECK(std::memcmp(fw.data(), fw2.data(), fw.size() * sizeof(double)) == 0);
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
       // 2D/3D lists are long enough for the vector path: it ran, so f rounds differently
-      if (dim >= 2 && __builtin_cpu_supports("x86-64-v4"))
+      const char* portable_env = std::getenv("SPMODE_PORTABLE_SIMD");  // forces portable
+      const bool env_portable = portable_env && *portable_env && std::string(portable_env) != "0";
+      if (dim >= 2 && __builtin_cpu_supports("x86-64-v4") && !env_portable)
         CHECK(std::memcmp(fw.data(), fn.data(), fw.size() * sizeof(double)) != 0);
 #endif
       for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
