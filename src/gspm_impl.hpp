@@ -50,11 +50,11 @@ class Gspm final : public GspmRhs {
  public:
   Gspm(const SchemeSetup& setup, const GspmOptions& options)
       : physics_(setup.physics),
-        box_(make_box(setup)),
+        box_(box_of<D>(setup)),
         masses_(setup.masses),
         width_(options.force_kernel == GspmForceKernel::sqrt2_h ? std::sqrt(2.0) : 1.0),
         list_support_(width_ * Kern::support),
-        skin_(setup.skin_fraction * list_support_ * mean(setup.h0)),
+        skin_(setup.skin_fraction * list_support_ * mean_h0(setup)),
         list_(box_, list_support_, skin_),
         brute_(options.brute_force_neighbours),
         interp_(volume_interpolation_from_name(setup.physics.gspm_interpolation)) {
@@ -106,21 +106,6 @@ class Gspm final : public GspmRhs {
   }
 
  private:
-  static Box<D> make_box(const SchemeSetup& s) {
-    Box<D> box;
-    for (int d = 0; d < D; ++d) {
-      box.lo[d] = s.box_min[d];
-      box.hi[d] = s.box_max[d];
-      box.periodic[d] = s.periodic[d];
-    }
-    box.validate();
-    return box;
-  }
-  static double mean(const std::vector<double>& v) {
-    double sum = 0.0;
-    for (double x : v) sum += x;
-    return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
-  }
 
   // dx = x_a - x_b at its minimum image; returns r^2.
   double separation(const double* xa, const double* xb, double* dx) const {

@@ -20,6 +20,12 @@ void require_finite_nonneg(double v, const char* key) {
 
 }  // namespace
 
+double mean_h0(const SchemeSetup& setup) {
+  double sum = 0.0;
+  for (double h : setup.h0) sum += h;
+  return setup.h0.empty() ? 0.0 : sum / static_cast<double>(setup.h0.size());
+}
+
 StateLayout layout_for(const SchemeSetup& setup) {
   StateLayout layout;
   layout.dim = setup.dim;

@@ -271,9 +271,9 @@ class Spm final : public SpmRhs {
  public:
   Spm(const SchemeSetup& setup, const SpmOptions& options)
       : physics_(setup.physics),
-        box_(make_box(setup)),
+        box_(box_of<D>(setup)),
         masses_(setup.masses),
-        skin_(setup.skin_fraction * kSupport * mean(setup.h0)),
+        skin_(setup.skin_fraction * kSupport * mean_h0(setup)),
         list_(box_, kSupport, skin_),
         brute_(options.brute_force_neighbours) {
     layout_ = layout_for(setup);
@@ -328,23 +328,6 @@ class Spm final : public SpmRhs {
   }
 
  private:
-  // ---- setup helpers -------------------------------------------------------------
-  static Box<D> make_box(const SchemeSetup& s) {
-    Box<D> box;
-    for (int d = 0; d < D; ++d) {
-      box.lo[d] = s.box_min[d];
-      box.hi[d] = s.box_max[d];
-      box.periodic[d] = s.periodic[d];
-    }
-    box.validate();
-    return box;
-  }
-  static double mean(const std::vector<double>& v) {
-    double sum = 0.0;
-    for (double x : v) sum += x;
-    return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
-  }
-
   // ---- per-pair geometry ---------------------------------------------------------
   // Periods of the box (0 in open dimensions) and half-periods (infinity there). The pair
   // loops copy it into a local first, so the compiler sees plain values it may select

@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "spmode/box.hpp"
 #include "spmode/physics.hpp"
 #include "spmode/rhs.hpp"
 #include "spmode/state.hpp"
@@ -27,6 +28,22 @@ struct SchemeSetup {
 
 // The state layout of a setup: n = masses.size(), has_energy iff the EOS is adiabatic.
 StateLayout layout_for(const SchemeSetup& setup);
+
+// The setup's box in D dimensions, validated (Box::validate throws for a bad one).
+template <int D>
+Box<D> box_of(const SchemeSetup& setup) {
+  Box<D> box;
+  for (int d = 0; d < D; ++d) {
+    box.lo[d] = setup.box_min[d];
+    box.hi[d] = setup.box_max[d];
+    box.periodic[d] = setup.periodic[d];
+  }
+  box.validate();
+  return box;
+}
+
+// Mean of the initial smoothing lengths h0 (0 for none): the scale of the neighbour skin.
+double mean_h0(const SchemeSetup& setup);
 
 // Throws std::invalid_argument naming the offending key/particle for a bad setup, and for
 // physics.scheme == gspm until GSPM exists.
