@@ -24,6 +24,8 @@ namespace {
 // Particle counts from which the build searches and the skin check run in parallel.
 constexpr std::size_t kParallelBuildMin = 2000;
 constexpr std::size_t kParallelSkinMin = 20000;
+// Bins per search radius in the dimensions >= 1 of the cell list (its rows).
+constexpr std::size_t kRowSplit = 2;
 
 // |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
 template <int D>
@@ -127,17 +129,28 @@ struct NeighbourList<D>::Tree {
   std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread, reused
   std::vector<std::vector<std::uint32_t>> thread_candidates;
 
-  // Cell list: particles sorted by cell (stable, so by index within a cell), their wrapped
-  // coordinates (one array per dimension), h and index in that order; cell_start[c] is the
-  // first sorted position of cell c (cells + 1 entries).
+  // Cell list by rows: particles sorted by (row, bin of x_0) (cell_of, cell_start: keys + 1
+  // entries), then by x_0 within a row (sorted_index, sorted_x0). Padded rows (row_start:
+  // rows + 1 entries, row_home: first own particle of a row): x_0 with the ghost's image
+  // shift, the other wrapped coordinates, h and particle index.
   std::vector<std::uint32_t> cell_of, cell_start, sorted_index;
-  std::vector<double> sorted_x[3], sorted_h;
+  std::vector<double> sorted_x0;
+  std::vector<std::size_t> row_start, row_home;
+  std::vector<double> px, py[2], ph;
+  std::vector<std::uint32_t> pb;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
   std::vector<std::size_t> cursor;         // CSR fill positions of the transpose
-  // Per thread: the candidates of one cell (coordinates with the periodic image applied,
-  // h, sorted position), and the survivors of the coarse test for one particle.
+  // A neighbouring row of the current one: padded range, image shift in dimensions >= 1,
+  // half-width of the x_0 window, and the window [lo, hi) of the current particle.
+  struct Slot {
+    std::size_t begin, end, lo, hi, base;
+    double shift[3];
+    double half;
+  };
+  // Per thread: the rows around the current one, and the coarse test of one window.
   struct Candidates {
-    std::vector<double> x[3], h, d2;
+    std::vector<Slot> slots;
+    std::vector<double> d2, r2;
     std::vector<std::uint32_t> pos, kept;
   };
   std::vector<Candidates> thread_cells;
@@ -250,50 +263,137 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   clock::time_point t1;
 
   if (search == NeighbourSearch::cells) {
-    // Bin: counting sort by cell, stable.
-    const std::size_t n_cells = static_cast<std::size_t>(cell_count);
-    std::array<double, D> inv_width{};
-    for (int d = 0; d < D; ++d) inv_width[d] = extent[d] > 0.0 ? double(cells[d]) / extent[d] : 0.0;
+    // Rows. Dimension 0 is continuous: the particles of a row are sorted by x_0. Every other
+    // dimension d has fine[d] = 2 * cells[d] bins (one when the extent is below a radius),
+    // at least radius / 2 wide; a row is one bin in each of them. Periodic in dimension 0:
+    // each row is padded on both sides with its particles within `pad` of the far face,
+    // shifted by -+L, so the x-window of any particle is one contiguous range.
+    std::array<std::size_t, D> fine{};
+    std::array<double, D> width{}, inv_width{};
+    for (int d = 0; d < D; ++d) {
+      const double m = std::floor(double(kRowSplit) * extent[d] / (radius * (1.0 + 1e-9)));
+      fine[d] = std::max<std::size_t>(
+          1, std::min<std::size_t>(kRowSplit * cells[d], m >= 1.0 ? static_cast<std::size_t>(std::min(m, 2e9)) : 1));
+      width[d] = extent[d] / double(fine[d]);
+      inv_width[d] = extent[d] > 0.0 ? double(fine[d]) / extent[d] : 0.0;
+    }
+    std::size_t n_rows = 1;
+    for (int d = 1; d < D; ++d) n_rows *= fine[d];
+    const std::size_t f0 = fine[0];
+    const std::size_t n_keys = n_rows * f0;
+    // Counting sort by (row, bin of x_0), stable; then insertion sort of each row by x_0
+    // (it only reorders within a bin of ~2 particles).
     tree.cell_of.resize(n);
-    tree.cell_start.assign(n_cells + 1, 0);
+    tree.cell_start.assign(n_keys + 1, 0);
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
       for (int d = D - 1; d >= 0; --d) {
         const double f = (tree.scratch[a * D + d] - origin[d]) * inv_width[d];
-        const std::size_t c = f <= 0.0 ? 0 : std::min(cells[d] - 1, static_cast<std::size_t>(f));
-        id = id * cells[d] + c;
+        const std::size_t c = f <= 0.0 ? 0 : std::min(fine[d] - 1, static_cast<std::size_t>(f));
+        id = id * fine[d] + c;
       }
       tree.cell_of[a] = static_cast<std::uint32_t>(id);
       ++tree.cell_start[id + 1];
     }
-    for (std::size_t c = 0; c < n_cells; ++c) tree.cell_start[c + 1] += tree.cell_start[c];
+    for (std::size_t c = 0; c < n_keys; ++c) tree.cell_start[c + 1] += tree.cell_start[c];
     tree.cursor.assign(tree.cell_start.begin(), tree.cell_start.end() - 1);
     tree.sorted_index.resize(n);
-    tree.sorted_h.resize(n);
-    for (int d = 0; d < D; ++d) tree.sorted_x[d].resize(n);
+    tree.sorted_x0.resize(n);
     for (std::size_t a = 0; a < n; ++a) {
       const std::size_t p = tree.cursor[tree.cell_of[a]]++;
       tree.sorted_index[p] = static_cast<std::uint32_t>(a);
-      tree.sorted_h[p] = h[a];
-      for (int d = 0; d < D; ++d) tree.sorted_x[d][p] = tree.scratch[a * D + d];
+      tree.sorted_x0[p] = tree.scratch[a * D];
+    }
+    std::uint32_t* order = tree.sorted_index.data();
+    double* ox = tree.sorted_x0.data();
+    const double slack = 1e-12 * radius + 256.0 * eps * (coord_max + length_max);
+    const double pad = radius + 4.0 * slack;
+    const bool wrap0 = box.periodic[0];
+    const double lo0 = box.lo[0], hi0 = box.hi[0], length0 = box.length(0);
+    tree.row_start.resize(n_rows + 1);
+    tree.row_home.resize(n_rows);
+    tree.row_start[0] = 0;
+    for (std::size_t r = 0; r < n_rows; ++r) {
+      const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
+      for (std::size_t p = first + 1; p < last; ++p) {
+        const double xp = ox[p];
+        const std::uint32_t ip = order[p];
+        std::size_t q = p;
+        for (; q > first && ox[q - 1] > xp; --q) {
+          ox[q] = ox[q - 1];
+          order[q] = order[q - 1];
+        }
+        ox[q] = xp;
+        order[q] = ip;
+      }
+      std::size_t left = 0, right = 0;  // ghosts: the row's end shifted by -L, its start by +L
+      if (wrap0) {
+        while (left < last - first && ox[last - 1 - left] >= hi0 - pad) ++left;
+        while (right < last - first && ox[first + right] < lo0 + pad) ++right;
+      }
+      tree.row_home[r] = tree.row_start[r] + left;
+      tree.row_start[r + 1] = tree.row_start[r] + left + (last - first) + right + 1;  // + sentinel
+    }
+    const std::size_t n_padded = tree.row_start[n_rows];
+    tree.px.resize(n_padded);
+    tree.ph.resize(n_padded);
+    tree.pb.resize(n_padded);
+    for (int d = 1; d < D; ++d) tree.py[d - 1].resize(n_padded);
+    for (std::size_t r = 0; r < n_rows; ++r) {
+      const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
+      const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
+      tree.px[end] = std::numeric_limits<double>::infinity();  // stops the window pointers
+      tree.ph[end] = 0.0;
+      tree.pb[end] = 0;
+      for (int d = 1; d < D; ++d) tree.py[d - 1][end] = 0.0;
+      for (std::size_t q = tree.row_start[r]; q < end; ++q) {
+        std::size_t p;  // sorted position of the particle at padded position q
+        double xq;
+        if (q < home) {
+          p = last - (home - q);
+          xq = ox[p] - length0;
+        } else if (q < home + (last - first)) {
+          p = first + (q - home);
+          xq = ox[p];
+        } else {
+          p = first + (q - home - (last - first));
+          xq = ox[p] + length0;
+        }
+        const std::size_t a = order[p];
+        tree.px[q] = xq;
+        tree.ph[q] = h[a];
+        tree.pb[q] = static_cast<std::uint32_t>(a);
+        for (int d = 1; d < D; ++d) tree.py[d - 1][q] = tree.scratch[a * D + d];
+      }
     }
     t1 = clock::now();
     c1 = std::clock();
 
-    // Coarse test on the wrapped coordinates (image shift of the neighbouring cell applied):
+    // Coarse test on the wrapped coordinates (image shift of the neighbouring row applied):
     // with band = 2 (radius - range) >= twice the round-off bound between that distance and
     // the exact minimum-image one, d < range_ab - band is surely a pair, d >= range_ab + band
     // surely not, and the few in between get the exact is_pair (accepted only at the image
     // nearest in every periodic dimension, so a pair is never taken twice). The result is
     // exactly is_pair, which is symmetric: the transposition below then gives sorted lists.
+    // Every b at a wrapped distance < radius is a candidate: a neighbouring row at least
+    // dmin away (bin to bin in dimensions >= 1) is searched in x_0 within
+    // sqrt(radius^2 - dmin^2) of x_a, both with `slack` to spare for the binning round-off.
     const double band = 2.0 * (radius - range);
+    const double reach2 = (radius + slack) * (radius + slack);
     const std::uint32_t* cell_start = tree.cell_start.data();
-    const std::uint32_t* sorted_index = tree.sorted_index.data();
-    const double* sorted_h = tree.sorted_h.data();
-    const double* sorted_x[3] = {tree.sorted_x[0].data(), D > 1 ? tree.sorted_x[1].data() : nullptr,
-                                 D > 2 ? tree.sorted_x[2].data() : nullptr};
-    int stencil = 1;
-    for (int d = 0; d < D; ++d) stencil *= 3;
+    const std::size_t* row_start = tree.row_start.data();
+    const std::size_t* row_home = tree.row_home.data();
+    const double* px = tree.px.data();
+    const double* ph = tree.ph.data();
+    const std::uint32_t* pb = tree.pb.data();
+    const double* py = D > 1 ? tree.py[0].data() : px;
+    const double* pz = D > 2 ? tree.py[1].data() : px;
+    // Offsets of the neighbouring rows per dimension >= 1: |o| <= reach[d].
+    long reach[3] = {0, 0, 0};
+    for (int d = 1; d < D; ++d)
+      reach[d] = fine[d] == 1 && !box.periodic[d]
+                     ? 0
+                     : 1 + static_cast<long>(std::floor((radius + slack) / width[d]));
     tree.list_thread.resize(n);
 #pragma omp parallel num_threads(max_threads)
     {
@@ -302,76 +402,104 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       typename Tree::Candidates& cand = tree.thread_cells[t];
       out.clear();
 #pragma omp for schedule(static)
-      for (std::size_t c = 0; c < n_cells; ++c) {
-        const std::size_t first = cell_start[c], last = cell_start[c + 1];
-        if (first == last) continue;
-        std::size_t coord[D];
-        for (std::size_t rest = c, d = 0; d < std::size_t(D); ++d) {
-          coord[d] = rest % cells[d];
-          rest /= cells[d];
+      for (std::size_t r = 0; r < n_rows; ++r) {
+        const std::size_t first = row_home[r];
+        const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);
+        if (first == home_end) continue;
+        std::size_t coord[3] = {0, 0, 0};
+        for (std::size_t rest = r, d = 1; d < std::size_t(D); ++d) {
+          coord[d] = rest % fine[d];
+          rest /= fine[d];
         }
-        // Gather the candidates of the 3^D cells around c, periodic images applied.
-        std::size_t n_cand = 0;
-        for (int s = 0; s < 2; ++s) {  // s = 0 counts, s = 1 fills
-          if (s == 1) {
-            if (cand.h.size() < n_cand) {
-              for (int d = 0; d < D; ++d) cand.x[d].resize(n_cand);
-              cand.h.resize(n_cand);
-              cand.d2.resize(n_cand);
-              cand.pos.resize(n_cand);
-              cand.kept.resize(n_cand);
-            }
-            n_cand = 0;
-          }
-          for (int o = 0; o < stencil; ++o) {
+        // The neighbouring rows: their padded range, image shift, x_0 half-window.
+        cand.slots.clear();
+        std::size_t total = 0;
+        const long o1 = D > 1 ? reach[1] : 0, o2 = D > 2 ? reach[2] : 0;
+        for (long k2 = -o2; k2 <= o2; ++k2)
+          for (long k1 = -o1; k1 <= o1; ++k1) {
+            const long off[3] = {0, k1, k2};
+            typename Tree::Slot slot{};
             std::size_t id = 0;
-            double shift[D];
+            double dmin2 = 0.0;
             bool skip = false;
-            for (int d = D - 1; d >= 0; --d) {
-              int r = o;
-              for (int e = 0; e < d; ++e) r /= 3;
-              long k = static_cast<long>(coord[d]) + (r % 3 - 1);  // offset -1, 0, +1
-              shift[d] = 0.0;
-              if (k < 0 || k >= static_cast<long>(cells[d])) {
+            for (int d = D - 1; d >= 1; --d) {
+              long k = static_cast<long>(coord[d]) + off[d];
+              const long m = static_cast<long>(fine[d]);
+              double shift = 0.0;
+              if (k < 0 || k >= m) {
                 if (!box.periodic[d]) { skip = true; break; }
-                shift[d] = k < 0 ? -box.length(d) : box.length(d);  // image of the far side
-                k = k < 0 ? k + static_cast<long>(cells[d]) : k - static_cast<long>(cells[d]);
+                const long q = k < 0 ? -((-k + m - 1) / m) : k / m;  // floor(k / m)
+                shift = double(q) * box.length(d);                 // image of the far side
+                k -= q * m;
               }
-              id = id * cells[d] + static_cast<std::size_t>(k);
+              const long gap = std::abs(off[d]) - 1;
+              if (gap > 0) {
+                const double g = std::max(0.0, double(gap) * width[d] - slack);
+                dmin2 += g * g;
+              }
+              slot.shift[d] = shift;
+              id = id * fine[d] + static_cast<std::size_t>(k);
             }
-            if (skip) continue;
-            const std::size_t q0 = cell_start[id], q1 = cell_start[id + 1];
-            if (s == 1)
-              for (std::size_t q = q0; q < q1; ++q) {
-                const std::size_t j = n_cand + (q - q0);
-                for (int d = 0; d < D; ++d) cand.x[d][j] = sorted_x[d][q] + shift[d];
-                cand.h[j] = sorted_h[q];
-                cand.pos[j] = static_cast<std::uint32_t>(q);
-              }
-            n_cand += q1 - q0;
+            if (skip || !(dmin2 < reach2)) continue;
+            slot.begin = row_start[id];
+            slot.end = row_start[id + 1] - 1;  // the sentinel
+            if (slot.begin == slot.end) continue;
+            slot.half = std::sqrt(reach2 - dmin2) + slack;
+            slot.lo = slot.hi = slot.begin;
+            total += slot.end - slot.begin;
+            cand.slots.push_back(slot);
           }
+        if (cand.d2.size() < total) {
+          cand.d2.resize(total);
+          cand.r2.resize(total);
+          cand.pos.resize(total);
+          cand.kept.resize(total);
         }
-        const double* cx0 = cand.x[0].data();
-        const double* cx1 = D > 1 ? cand.x[1].data() : cx0;
-        const double* cx2 = D > 2 ? cand.x[2].data() : cx0;
-        const double* ch = cand.h.data();
         double* cd2 = cand.d2.data();
+        double* cr2 = cand.r2.data();
+        std::uint32_t* cpos = cand.pos.data();
         std::uint32_t* kept = cand.kept.data();
-        for (std::size_t p = first; p < last; ++p) {
-          const std::size_t a = sorted_index[p];
-          const double ha = sorted_h[p];
-          double xa[3] = {sorted_x[0][p], 0.0, 0.0};
-          if constexpr (D > 1) xa[1] = sorted_x[1][p];
-          if constexpr (D > 2) xa[2] = sorted_x[2][p];
-          // d^2 - (range + band)^2 for every candidate (a vector loop), then the compaction.
-          const double x0 = xa[0], x1 = xa[1], x2 = xa[2];
+        typename Tree::Slot* slots = cand.slots.data();
+        const std::size_t n_slots = cand.slots.size();
+        for (std::size_t p = first; p < home_end; ++p) {
+          const std::size_t a = pb[p];
+          const double ha = ph[p];
+          const double x0 = px[p], x1 = py[p], x2 = pz[p];
+          const double xa[3] = {x0, x1, x2};
+          // d^2 - (range + band)^2 and d^2 for the candidates of every window (vector loops).
+          std::size_t n_cand = 0;
+          for (std::size_t i = 0; i < n_slots; ++i) {
+            typename Tree::Slot& s = slots[i];
+            // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
+            const double wlo = x0 - s.half, whi = x0 + s.half;
+            // The steps are short: a few branch-free ones, then a loop for the rest.
+            std::size_t lo = s.lo, hi = s.hi;
+            while (px[lo] < wlo) ++lo;
+            if (hi < lo) hi = lo;
+            while (px[hi] <= whi) ++hi;
+            s.lo = lo;
+            s.hi = hi;
+            s.base = n_cand;
+            const std::size_t len = hi - lo;
+            const double sy = s.shift[1], sz = s.shift[2];
+            const double* cx0 = px + lo;
+            const double* cx1 = py + lo;
+            const double* cx2 = pz + lo;
+            const double* ch = ph + lo;
+            double* od2 = cd2 + n_cand;
+            double* or2 = cr2 + n_cand;
+            std::uint32_t* opos = cpos + n_cand;
 #pragma omp simd
-          for (std::size_t j = 0; j < n_cand; ++j) {
-            double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
-            if constexpr (D > 1) d2 += (x1 - cx1[j]) * (x1 - cx1[j]);
-            if constexpr (D > 2) d2 += (x2 - cx2[j]) * (x2 - cx2[j]);
-            const double outer = support * std::max(ha, ch[j]) + skin + band;
-            cd2[j] = d2 - outer * outer;
+            for (std::size_t j = 0; j < len; ++j) {
+              double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
+              if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
+              if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
+              const double outer = support * std::max(ha, ch[j]) + skin + band;
+              od2[j] = d2 - outer * outer;
+              or2[j] = d2;
+              opos[j] = static_cast<std::uint32_t>(lo + j);
+            }
+            n_cand += len;
           }
           std::size_t n_kept = 0;
           for (std::size_t j = 0; j < n_cand; ++j) {  // branch-free: keep d < range + band
@@ -381,18 +509,20 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           const std::size_t before = out.size();
           for (std::size_t k = 0; k < n_kept; ++k) {
             const std::size_t j = kept[k];
-            const std::uint32_t b = sorted_index[cand.pos[j]];
+            const std::size_t q = cpos[j];
+            const std::uint32_t b = pb[q];
             if (b == a) continue;
-            const double cx[3] = {cx0[j], cx1[j], cx2[j]};
-            double d2 = 0.0;
-            for (int d = 0; d < D; ++d) d2 += (xa[d] - cx[d]) * (xa[d] - cx[d]);
-            const double inner = support * std::max(ha, ch[j]) + skin - band;
-            bool take = inner > 0.0 && d2 < inner * inner;
+            const double inner = support * std::max(ha, ph[q]) + skin - band;
+            bool take = inner > 0.0 && cr2[j] < inner * inner;
             if (!take) {  // in the band: the exact criterion, at the nearest image only
+              std::size_t i = n_slots - 1;
+              while (slots[i].base > j) --i;  // the window j came from
+              const double cx[3] = {px[q], D > 1 ? py[q] + slots[i].shift[1] : 0.0,
+                                    D > 2 ? pz[q] + slots[i].shift[2] : 0.0};
               bool nearest = true;
               for (int d = 0; d < D; ++d)
                 if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) nearest = false;
-              take = nearest && is_pair<D>(box, &x[a * D], &x[std::size_t(b) * D], ha, ch[j], support, skin);
+              take = nearest && is_pair<D>(box, &x[a * D], &x[std::size_t(b) * D], ha, ph[q], support, skin);
             }
             if (take) out.push_back(b);
           }
