@@ -139,7 +139,8 @@ struct NeighbourList<D>::Tree {
   std::vector<double> px, py[2], ph;
   std::vector<std::uint32_t> pb;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
-  std::vector<std::size_t> cursor;         // CSR fill positions of the transpose
+  std::vector<std::size_t> cursor;         // CSR fill positions of the transposition, per thread
+  std::vector<std::uint32_t> block_start;  // thread t >= 1: its first entry in each list
   // A neighbouring row of the current one: padded range, image shift in dimensions >= 1,
   // half-width of the x_0 window, and the window [lo, hi) of the current particle.
   struct Slot {
@@ -395,9 +396,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                      ? 0
                      : 1 + static_cast<long>(std::floor((radius + slack) / width[d]));
     tree.list_thread.resize(n);
+    tree.cursor.resize(std::size_t(max_threads) * n);
+    tree.block_start.resize(std::size_t(max_threads - 1) * n);
+    int n_team = 1;
 #pragma omp parallel num_threads(max_threads)
     {
       const int t = omp_get_thread_num();
+      const int nt = omp_get_num_threads();
       std::vector<std::uint32_t>& out = tree.thread_lists[t];
       typename Tree::Candidates& cand = tree.thread_cells[t];
       out.clear();
@@ -529,6 +534,16 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           tree.local_start[a] = before;
           tree.counts[a] = out.size() - before;
           tree.list_thread[a] = static_cast<std::uint32_t>(t);
+          // How many of a's neighbours lie below each thread's block of the transposition:
+          // by symmetry, where the block's entries start in a's sorted list.
+          const std::uint32_t* la = out.data() + before;
+          const std::size_t count = out.size() - before;
+          for (int u = 1; u < nt; ++u) {
+            const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
+            std::uint32_t below = 0;
+            for (std::size_t k = 0; k < count; ++k) below += la[k] < split;
+            tree.block_start[std::size_t(u - 1) * n + a] = below;
+          }
         }
       }
 #pragma omp barrier
@@ -536,28 +551,30 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       {
         for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
         indices_.resize(offsets_[n]);
-        tree.cursor.assign(offsets_.begin(), offsets_.end() - 1);
+        n_team = nt;
       }  // implicit barrier
-      // Transposition: a runs up, and appends itself to the list of each of its neighbours
-      // b, so every list comes out sorted; thread t fills only its block of lists b.
-      const int nt = omp_get_num_threads();
-      const std::uint32_t b_lo = static_cast<std::uint32_t>(n * t / nt);
-      const std::uint32_t b_hi = static_cast<std::uint32_t>(n * (t + 1) / nt);
-      std::size_t* cursor = tree.cursor.data();
+      // Transposition: thread t takes the block [n t / nt, n (t+1) / nt) of particles a,
+      // which runs up and appends itself to the list of each of its neighbours b, from the
+      // position where that block starts in b's list: every list comes out sorted.
+      std::size_t* cursor = tree.cursor.data() + std::size_t(t) * n;
+      const std::uint32_t* start = t > 0 ? tree.block_start.data() + std::size_t(t - 1) * n : nullptr;
+      for (std::size_t b = 0; b < n; ++b) cursor[b] = offsets_[b] + (t > 0 ? start[b] : 0);
       std::uint32_t* indices = indices_.data();
-      for (std::size_t a = 0; a < n; ++a) {
+      const std::size_t a_lo = n * t / nt, a_hi = n * (t + 1) / nt;
+      for (std::size_t a = a_lo; a < a_hi; ++a) {
         const std::uint32_t* list = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
         const std::size_t count = tree.counts[a];
-        for (std::size_t k = 0; k < count; ++k) {
-          const std::uint32_t b = list[k];
-          if (b >= b_lo && b < b_hi) indices[cursor[b]++] = static_cast<std::uint32_t>(a);
-        }
+        for (std::size_t k = 0; k < count; ++k) indices[cursor[list[k]]++] = static_cast<std::uint32_t>(a);
       }
     }
-    for (std::size_t b = 0; b < n; ++b)
-      if (tree.cursor[b] != offsets_[b + 1])
-        throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
-                               std::to_string(b) + " (a bug: the criterion is symmetric)");
+    for (int t = 0; t < n_team; ++t) {
+      const std::size_t* cursor = tree.cursor.data() + std::size_t(t) * n;
+      const std::uint32_t* next = t + 1 < n_team ? tree.block_start.data() + std::size_t(t) * n : nullptr;
+      for (std::size_t b = 0; b < n; ++b)
+        if (cursor[b] != (next ? offsets_[b] + next[b] : offsets_[b + 1]))
+          throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
+                                 std::to_string(b) + " (a bug: the criterion is symmetric)");
+    }
   } else {
     // The k-d tree over the wrapped positions.
     tree.cloud.points.assign(tree.scratch.begin(), tree.scratch.end());
