@@ -16,6 +16,7 @@
 #include <nanoflann.hpp>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace spmode {
 
@@ -126,7 +127,8 @@ struct NeighbourList<D>::Tree {
   std::vector<double> x_sorted, h_sorted;   // the given x and h in tree order (exact filter)
   std::vector<std::size_t> counts;                          // neighbours per particle
   std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
-  std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread, reused
+  std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread
+  std::size_t pairs_hint = 0;  // directed pairs of the last cell-list build
   std::vector<std::vector<std::uint32_t>> thread_candidates;
 
   // Cell list by rows: particles sorted by (row, bin of x_0) (cell_of, cell_start: keys + 1
@@ -406,6 +408,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       std::vector<std::uint32_t>& out = tree.thread_lists[t];
       typename Tree::Candidates& cand = tree.thread_cells[t];
       out.clear();
+      // Released after every build (they hold a copy of the lists): reserve this thread's
+      // share of the last build's pairs, and a little more, to grow rarely.
+      out.reserve(tree.pairs_hint / std::size_t(nt) + tree.pairs_hint / 16 + 1024);
 #pragma omp for schedule(static)
       for (std::size_t r = 0; r < n_rows; ++r) {
         const std::size_t first = row_home[r];
@@ -575,6 +580,34 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
                                  std::to_string(b) + " (a bug: the criterion is symmetric)");
     }
+    // Release the build's buffers (the lists' copy, the sorted and padded particles, the
+    // cursors): between builds only the CSR and the skin state stay.
+    tree.pairs_hint = indices_.size();
+    auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
+    for (auto& buffer : tree.thread_lists) release(buffer);
+    for (auto& c : tree.thread_cells) {
+      release(c.slots);
+      release(c.d2);
+      release(c.r2);
+      release(c.pos);
+      release(c.kept);
+    }
+    release(tree.scratch);
+    release(tree.cell_of);
+    release(tree.cell_start);
+    release(tree.sorted_index);
+    release(tree.sorted_x0);
+    release(tree.row_start);
+    release(tree.row_home);
+    release(tree.px);
+    for (auto& v : tree.py) release(v);
+    release(tree.ph);
+    release(tree.pb);
+    release(tree.list_thread);
+    release(tree.cursor);
+    release(tree.block_start);
+    release(tree.counts);
+    release(tree.local_start);
   } else {
     // The k-d tree over the wrapped positions.
     tree.cloud.points.assign(tree.scratch.begin(), tree.scratch.end());
