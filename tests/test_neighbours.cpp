@@ -566,6 +566,97 @@ TEST_CASE("NeighbourList: cells on a tiny periodic box (1 and 2 cells per dimens
   }
 }
 
+namespace {
+
+// Random particles in a box whose lengths are `lengths` search radii (support * h_max +
+// skin), h in [0.6, 1] of the largest, positions unwrapped by whole box lengths in
+// periodic dimensions; checks the cell list against brute force with thread counts 1, 2,
+// 3 and 5 (n >= 2000 builds threaded).
+template <int D>
+void check_rows(std::array<double, D> lengths, std::array<bool, D> periodic, std::size_t n,
+                unsigned seed) {
+  const double range = 0.1;
+  Box<D> box;
+  for (int d = 0; d < D; ++d) {
+    box.lo[d] = -0.2;
+    box.hi[d] = -0.2 + lengths[d] * range;
+    box.periodic[d] = periodic[d];
+  }
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> images(-2, 2);
+  Particles p;
+  std::vector<double> f(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int d = 0; d < D; ++d)
+      p.x.push_back(box.lo[d] + box.length(d) * unit(rng) +
+                    (periodic[d] ? images(rng) * box.length(d) : 0.0));
+    f[i] = 0.6 + 0.4 * unit(rng);
+  }
+  f[1] = 1.0;
+  for (double skin : {0.0, 0.01}) {
+    CAPTURE(skin);
+    p.h.resize(n);
+    for (std::size_t i = 0; i < n; ++i) p.h[i] = (range - skin) / kSupport * f[i];
+    const auto brute = brute_force_neighbours<D>(box, p.x, p.h, kSupport, skin);
+    const int saved = omp_get_max_threads();
+    for (int threads : {1, 2, 3, 5}) {
+      CAPTURE(threads);
+      omp_set_num_threads(threads);
+      NeighbourList<D> list(box, kSupport, skin);
+      list.set_search(NeighbourSearch::cells);
+      list.build(p.x, p.h);
+      check_csr_matches(list, brute);
+      if (threads == 2) {
+        list.build(p.x, p.h);  // a rebuild (released buffers) gives the same lists
+        check_csr_matches(list, brute);
+      }
+    }
+    omp_set_num_threads(saved);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("NeighbourList: cell-list rows in tiny and thin boxes, threaded") {
+  // Rows: bins of >= radius / 2 in dimensions 1, 2 (4 bins in a periodic length just over 2
+  // radii, where offsets -2 and +2 are the same row through two images), x_0 sorted with
+  // ghosts of the far face (a periodic x_0 length just over 2 radii makes a particle a
+  // ghost at both ends).
+  SUBCASE("3D periodic, 2.05 x 2.6 x 3.5 radii") {
+    check_rows<3>({2.05, 2.6, 3.5}, {true, true, true}, 2000, 41);
+  }
+  SUBCASE("3D periodic, 3.5 x 2.05 x 2.3 radii") {
+    check_rows<3>({3.5, 2.05, 2.3}, {true, true, true}, 2000, 42);
+  }
+  SUBCASE("3D mixed, open dimensions thinner than a bin") {
+    check_rows<3>({2.2, 0.3, 4.5}, {true, false, true}, 2000, 43);
+    check_rows<3>({0.2, 3.1, 0.4}, {false, true, false}, 2000, 44);
+  }
+  SUBCASE("2D and 1D") {
+    check_rows<2>({2.05, 7.3}, {true, true}, 2000, 45);
+    check_rows<2>({9.5, 2.1}, {false, true}, 2000, 46);
+    check_rows<1>({2.05}, {true}, 2000, 47);
+    check_rows<1>({40.0}, {false}, 2000, 48);
+  }
+}
+
+TEST_CASE("NeighbourList: forced cells, coarsened to 2 bins in the periodic dimensions") {
+  // Periodic x, y; an outlier far out in the open z makes the grid coarsen (forced cells)
+  // down to 1 cell per dimension: 2 bins per periodic dimension, each wider than a radius.
+  const Box<3> box = make_box<3>({true, true, false});
+  const double h0 = h_for_neighbours<3>(300, box.volume(), 20.0);
+  Particles p = awkward_particles<3>(box, 300, h0, 19);
+  p.x[2] += 1e9;
+  p.x[5] -= 1e9;
+  const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0);
+  NeighbourList<3> list(box, kSupport, 0.0);
+  list.set_search(NeighbourSearch::cells);
+  list.build(p.x, p.h);
+  CHECK(list.last_search() == NeighbourSearch::cells);
+  check_csr_matches(list, brute);
+}
+
 TEST_CASE("NeighbourList: periodic box too small for the search radius") {
   const Box<3> box = cube<3>(1.0, true);
   const std::vector<double> x = {0.1, 0.2, 0.3, 0.6, 0.6, 0.6};
