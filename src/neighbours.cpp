@@ -280,6 +280,17 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       width[d] = extent[d] / double(fine[d]);
       inv_width[d] = extent[d] > 0.0 ? double(fine[d]) / extent[d] : 0.0;
     }
+    auto key_count = [&] {
+      double k = 1.0;
+      for (int d = 0; d < D; ++d) k *= double(fine[d]);
+      return k;
+    };
+    // The keys are 32-bit: wider bins (still exact) where a huge sparse grid would overflow.
+    for (int d = 0; key_count() > 4e9; d = (d + 1) % D) {
+      fine[d] = std::max<std::size_t>(1, fine[d] / 2);
+      width[d] = extent[d] / double(fine[d]);
+      inv_width[d] = extent[d] > 0.0 ? double(fine[d]) / extent[d] : 0.0;
+    }
     std::size_t n_rows = 1;
     for (int d = 1; d < D; ++d) n_rows *= fine[d];
     const std::size_t f0 = fine[0];

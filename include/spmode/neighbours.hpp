@@ -1,9 +1,10 @@
 #pragma once
-// Neighbour lists for symmetric SPH: a cell list (bins at least one search radius wide,
-// 3^D neighbouring cells, periodic wrap of the cell indices) or a k-d tree (nanoflann,
-// periodic images by shifted queries) over the wrapped positions, a Verlet skin so a list
-// can be reused for several right-hand-side evaluations, and an O(N^2) brute-force twin
-// for the tests. Both searches give the same lists (the exact criterion below decides).
+// Neighbour lists for symmetric SPH: a cell list (rows of bins at least half a search
+// radius wide in dimensions 1.., each row sorted along dimension 0; per particle one window
+// along dimension 0 in each neighbouring row; periodic images by ghosts along dimension 0
+// and shifted rows across it) or a k-d tree (nanoflann, periodic images by shifted queries)
+// over the wrapped positions, a Verlet skin so a list can be reused for several
+// right-hand-side evaluations, and an O(N^2) brute-force twin for the tests. Both searches give the same lists (the exact criterion below decides).
 //
 // Pair criterion (both the list and the brute force use it, bit for bit):
 //   b != a is a neighbour of a  <=>  |r_ab| < support * max(h_a, h_b) + skin,
@@ -34,7 +35,7 @@ namespace spmode {
 
 // Which search build() uses. automatic: the cell list, unless the particles' extent in an
 // open dimension would need more cells than a few per particle (a far outlier, say), where
-// bins could no longer be one search radius wide; then the k-d tree.
+// bins could no longer be half a search radius wide; then the k-d tree.
 enum class NeighbourSearch { automatic, cells, kd_tree };
 
 // Split of the last build(): wrapping + binning (cells) or tree construction, and the
