@@ -1,11 +1,12 @@
 // Neighbour search benchmark: tree build and neighbour queries for 3D random and cubic
-// lattice particles in a periodic unit box, about 58 neighbours each (M4 support 2), on
-// 1 and 2 OpenMP threads. Prints one table row per (distribution, N, threads).
+// lattice particles in a periodic unit box, about 58 neighbours each (M4 support 2), and
+// the 3D pulse's start (13600 close-packed particles, skin 0.1 * 2h, 68 listed; 5 x the
+// repeats), on 1 and 2 OpenMP threads. Prints one table row per (distribution, N, threads).
 //
 //   bench_neighbours [max_n=1e6] [repeats=3]
 //
-// "build" is wrapping + nanoflann tree construction (serial in nanoflann 1.4), "query" the
-// radius searches, exact pair filter and CSR assembly. Each timing is the minimum over
+// The search is the automatic one (the cell list here). "build" is wrapping + binning
+// (serial), "query" the neighbour search, exact pair filter and CSR assembly. Each timing is the minimum over
 // `repeats` builds after one warm-up, thread counts interleaved so that load from other
 // processes affects both alike; "speedup" is query(1 thread) / query(2 threads) of this run.
 // "query CPU" is the process CPU time of the query phase (all threads): unlike the wall time
@@ -33,7 +34,39 @@ constexpr double kNeighbours = 58.0;  // target mean neighbour count
 
 struct Particles {
   std::vector<double> x, h;
+  Box<3> box = unit_box();
+  double skin = 0.0;
+
+  static Box<3> unit_box() {
+    Box<3> box;
+    box.lo = {0.0, 0.0, 0.0};
+    box.hi = {1.0, 1.0, 1.0};
+    box.periodic = {true, true, true};
+    return box;
+  }
 };
+
+// The start of cases/pulse3d.toml as src/scene.cpp builds it: close-packed 34 x 20 x 20 in
+// [-2, 2] x [-1, -1 + 20 dy] x [-1, -1 + 20 dz] (dx = 4/34), periodic, h = 1.2 (V/N)^(1/3),
+// and bench_pulse3d's skin 0.1 * 2 h: 68 listed neighbours per particle.
+Particles pulse_particles() {
+  const double dx = 4.0 / 34.0, dy = dx * std::sqrt(3.0) / 2.0, dz = dx * std::sqrt(6.0) / 3.0;
+  Particles p;
+  p.box.lo = {-2.0, -1.0, -1.0};
+  p.box.hi = {2.0, -1.0 + 20 * dy, -1.0 + 20 * dz};
+  for (int k = 0; k < 20; ++k)
+    for (int j = 0; j < 20; ++j)
+      for (int i = 0; i < 34; ++i) {
+        p.x.push_back(-2.0 + dx * (i + 0.25 + 0.5 * (j % 2) + 0.5 * (k % 2)));
+        p.x.push_back(-1.0 + dy * (j + 0.25 + (k % 2) / 3.0));
+        p.x.push_back(-1.0 + dz * (k + 0.5));
+      }
+  const std::size_t n = p.x.size() / 3;
+  const double h = 1.2 * std::cbrt(p.box.volume() / double(n));
+  p.h.assign(n, h);
+  p.skin = 0.1 * 2.0 * h;
+  return p;
+}
 
 // Uniform random positions; h from (4/3) pi (support h)^3 N = 58 in the unit box.
 Particles random_particles(std::size_t n, unsigned seed) {
@@ -73,14 +106,10 @@ struct Timing {
 };
 
 void run(const char* name, const Particles& p, int repeats) {
-  Box<3> box;
-  box.lo = {0.0, 0.0, 0.0};
-  box.hi = {1.0, 1.0, 1.0};
-  box.periodic = {true, true, true};
   const std::size_t n = p.h.size();
   const int thread_counts[2] = {1, 2};
   Timing timing[2];
-  NeighbourList<3> list(box, kSupport, 0.0);
+  NeighbourList<3> list(p.box, kSupport, p.skin);
   list.build(p.x, p.h);  // warm-up: allocations, page faults
   for (int r = 0; r < repeats; ++r)
     for (int t = 0; t < 2; ++t) {
@@ -107,6 +136,7 @@ int main(int argc, char** argv) {
   std::printf("| particles | N | threads | neighbours | build ns/particle | query ns/particle |"
               " query CPU ns/particle | query speedup |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+  run("pulse", pulse_particles(), 5 * repeats);
   for (double n : {1e4, 1e5, 1e6}) {
     if (n > max_n) break;
     const int reps = n >= 1e6 ? std::max(1, repeats - 1) : repeats;
