@@ -150,7 +150,9 @@ struct NeighbourList<D>::Tree {
     double shift[3];
     double half;
   };
-  // Per thread: the rows around the current one, and the coarse test of one window.
+  // Per thread: the rows around the current one; for the current particle, the coarse test
+  // of its candidates (d2: d^2 - (range + band)^2, r2: d^2, by candidate), and the kept ones
+  // (kept: candidate number, pos: padded position).
   struct Candidates {
     std::vector<Slot> slots;
     std::vector<double> d2, r2;
@@ -487,13 +489,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           const double ha = ph[p];
           const double x0 = px[p], x1 = py[p], x2 = pz[p];
           const double xa[3] = {x0, x1, x2};
-          // d^2 - (range + band)^2 and d^2 for the candidates of every window (vector loops).
-          std::size_t n_cand = 0;
+          // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
+          // then the compaction of those within range + band.
+          std::size_t n_cand = 0, n_kept = 0;
           for (std::size_t i = 0; i < n_slots; ++i) {
             typename Tree::Slot& s = slots[i];
             // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
             const double wlo = x0 - s.half, whi = x0 + s.half;
-            // The steps are short: a few branch-free ones, then a loop for the rest.
             std::size_t lo = s.lo, hi = s.hi;
             while (px[lo] < wlo) ++lo;
             if (hi < lo) hi = lo;
@@ -509,7 +511,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             const double* ch = ph + lo;
             double* od2 = cd2 + n_cand;
             double* or2 = cr2 + n_cand;
-            std::uint32_t* opos = cpos + n_cand;
 #pragma omp simd
             for (std::size_t j = 0; j < len; ++j) {
               double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
@@ -518,19 +519,19 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               const double outer = support * std::max(ha, ch[j]) + skin + band;
               od2[j] = d2 - outer * outer;
               or2[j] = d2;
-              opos[j] = static_cast<std::uint32_t>(lo + j);
+            }
+            // Branch-free compaction, window by window: keep d < range + band.
+            for (std::size_t j = 0; j < len; ++j) {
+              kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
+              cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
+              n_kept += od2[j] < 0.0;
             }
             n_cand += len;
-          }
-          std::size_t n_kept = 0;
-          for (std::size_t j = 0; j < n_cand; ++j) {  // branch-free: keep d < range + band
-            kept[n_kept] = static_cast<std::uint32_t>(j);
-            n_kept += cd2[j] < 0.0;
           }
           const std::size_t before = out.size();
           for (std::size_t k = 0; k < n_kept; ++k) {
             const std::size_t j = kept[k];
-            const std::size_t q = cpos[j];
+            const std::size_t q = cpos[k];
             const std::uint32_t b = pb[q];
             if (b == a) continue;
             const double inner = support * std::max(ha, ph[q]) + skin - band;
