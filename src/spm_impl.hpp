@@ -129,6 +129,27 @@ inline bool cpu_has_avx512() {
   return yes;
 }
 
+// x_a - x_b at the minimum image for 8 listed neighbours (their record offsets `off`,
+// lanes `live`), each component into dx[d], and returns r^2 (the operations of
+// separation(); GCC contracts the r^2 sum into FMAs here).
+template <int D>
+SPMODE_TARGET_V4 inline __m512d min_image_avx512(const double* base, __m256i off, __mmask8 live,
+                                                 const double* xa, const double* period,
+                                                 const double* half, __m512d* dx) {
+  const __m512d zero = _mm512_setzero_pd();
+  __m512d r2 = zero;
+  for (int d = 0; d < D; ++d) {
+    const __m512d xb = _mm512_mask_i32gather_pd(zero, live, off, base + d, 8);
+    const __m512d p = _mm512_set1_pd(period[d]);
+    __m512d delta = _mm512_sub_pd(_mm512_set1_pd(xa[d]), xb);
+    delta = _mm512_mask_sub_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(half[d]), _CMP_GT_OQ), delta, p);
+    delta = _mm512_mask_add_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(-half[d]), _CMP_LT_OQ), delta, p);
+    dx[d] = delta;
+    r2 = _mm512_add_pd(r2, _mm512_mul_pd(delta, delta));
+  }
+  return r2;
+}
+
 // The force loop's compaction pass, 8 listed neighbours at a time: gathers of x_b and
 // 1/h_b from the records, dx at its minimum image and r^2 (the operations of
 // separation(), though GCC contracts the r^2 sum into FMAs here), then the kept ones
@@ -150,16 +171,7 @@ SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::u
     const __m256i idx = _mm256_maskz_loadu_epi32(live, nb + j);
     const __m256i off = _mm256_slli_epi32(idx, 4);  // 16 doubles per record
     __m512d dx[3] = {zero, zero, zero};
-    __m512d r2 = zero;
-    for (int d = 0; d < D; ++d) {
-      const __m512d xb = _mm512_mask_i32gather_pd(zero, live, off, base + d, 8);
-      const __m512d p = _mm512_set1_pd(period[d]);
-      __m512d delta = _mm512_sub_pd(_mm512_set1_pd(xa[d]), xb);
-      delta = _mm512_mask_sub_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(half[d]), _CMP_GT_OQ), delta, p);
-      delta = _mm512_mask_add_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(-half[d]), _CMP_LT_OQ), delta, p);
-      dx[d] = delta;
-      r2 = _mm512_add_pd(r2, _mm512_mul_pd(delta, delta));
-    }
+    const __m512d r2 = min_image_avx512<D>(base, off, live, xa, period, half, dx);
     const __m512d hb = _mm512_mask_i32gather_pd(zero, live, off, base + offsetof(ParticleData, hinv) / 8, 8);
     const __m512d hmin = _mm512_maskz_min_pd(0xFF, ha, hb);
     const __mmask8 keep =
@@ -199,15 +211,8 @@ SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32
     const std::size_t left = n - j;
     const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
     const __m256i off = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(live, nb + j), 4);
-    __m512d r2 = zero;
-    for (int d = 0; d < D; ++d) {
-      const __m512d xb = _mm512_mask_i32gather_pd(zero, live, off, base + d, 8);
-      const __m512d p = _mm512_set1_pd(period[d]);
-      __m512d delta = _mm512_sub_pd(_mm512_set1_pd(xa[d]), xb);
-      delta = _mm512_mask_sub_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(half[d]), _CMP_GT_OQ), delta, p);
-      delta = _mm512_mask_add_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(-half[d]), _CMP_LT_OQ), delta, p);
-      r2 = _mm512_add_pd(r2, _mm512_mul_pd(delta, delta));
-    }
+    __m512d dx[3];
+    const __m512d r2 = min_image_avx512<D>(base, off, live, xa, period, half, dx);
     _mm512_store_pd(r + j, _mm512_maskz_sqrt_pd(0xFF, r2));
     _mm512_store_pd(m + j, _mm512_mask_i32gather_pd(zero, live, off, base + offsetof(ParticleData, m) / 8, 8));
   }
