@@ -46,8 +46,9 @@ struct Particles {
   }
 };
 
-// The start of cases/pulse3d.toml as src/scene.cpp builds it: close-packed 34 x 20 x 20 in
-// [-2, 2] x [-1, -1 + 20 dy] x [-1, -1 + 20 dz] (dx = 4/34), periodic, h = 1.2 (V/N)^(1/3),
+// The start of cases/pulse3d_close_packed.toml as src/scene.cpp builds it: close-packed
+// 34 x 20 x 20 in [-2, 2] x [-1, -1 + 20 dy] x [-1, -1 + 20 dz] (dx = 4/34), periodic,
+// h = 1.2 (V/N)^(1/3),
 // and bench_pulse3d's skin 0.1 * 2 h: 68 listed neighbours per particle.
 Particles pulse_particles() {
   const double dx = 4.0 / 34.0, dy = dx * std::sqrt(3.0) / 2.0, dz = dx * std::sqrt(6.0) / 3.0;

@@ -1,10 +1,10 @@
-// The 3D Iwasaki pulse (cases/pulse3d.toml: close-packed, M4 h = 1.2 dx, beta = 0.1,
-// xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
+// The 3D Iwasaki pulse of the performance anchor (cases/pulse3d_close_packed.toml:
+// close-packed, M4 h = 1.2 dx, beta = 0.1, xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
 // `spmode run` does but without outputs, for each thread count and skin fraction given:
 // particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
 // time of one tree build + neighbour search against one RHS evaluation.
 //
-//   bench_pulse3d [--case cases/pulse3d.toml] [--threads 1,2] [--skins 0.1] [--repeats 1]
+//   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1]
 //                 [--set section.key=value ...]
 //
 // Each (threads, skin) runs --repeats times; the best wall time is reported with its CPU
@@ -68,7 +68,7 @@ class TimedRhs : public RightHandSide {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string case_path = "cases/pulse3d.toml";
+  std::string case_path = "cases/pulse3d_close_packed.toml";
   std::vector<int> threads{1, 2};
   std::vector<double> skins{0.1};
   std::vector<std::string> overrides;

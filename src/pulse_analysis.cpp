@@ -22,16 +22,29 @@ PulseMeasurement measure_pulse(const std::vector<double>& x, const std::vector<d
   std::vector<std::size_t> order(x.size());
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](auto a, auto b) { return x[a] < x[b]; });
+  // The profile v_x(x): particles at the same x (a lattice plane of a planar pulse in 2D
+  // or 3D, equal to round-off) are one point with their mean v_x, so that the parabola
+  // below never divides by a zero spacing.
+  std::vector<double> px, pv;
+  const double same = 1e-9 * len;
+  for (std::size_t i = 0; i < order.size();) {
+    std::size_t j = i;
+    double sum = 0;
+    while (j < order.size() && x[order[j]] - x[order[i]] <= same) sum += vx[order[j++]];
+    px.push_back(x[order[i]]);
+    pv.push_back(sum / static_cast<double>(j - i));
+    i = j;
+  }
   // The right-moving peak: the largest v_x with x > 0 (the pulse starts at 0).
-  std::size_t best = order.size();
-  for (std::size_t i = 0; i < order.size(); ++i)
-    if (x[order[i]] > 0 && (best == order.size() || vx[order[i]] > vx[order[best]])) best = i;
-  if (best < order.size()) {
-    m.peak_position = x[order[best]];
-    m.peak_amplitude = vx[order[best]];
-    if (best > 0 && best + 1 < order.size()) {  // parabola through the max and its neighbours
-      const double x0 = x[order[best - 1]], x1 = x[order[best]], x2 = x[order[best + 1]];
-      const double y0 = vx[order[best - 1]], y1 = vx[order[best]], y2 = vx[order[best + 1]];
+  std::size_t best = px.size();
+  for (std::size_t i = 0; i < px.size(); ++i)
+    if (px[i] > 0 && (best == px.size() || pv[i] > pv[best])) best = i;
+  if (best < px.size()) {
+    m.peak_position = px[best];
+    m.peak_amplitude = pv[best];
+    if (best > 0 && best + 1 < px.size()) {  // parabola through the max and its neighbours
+      const double x0 = px[best - 1], x1 = px[best], x2 = px[best + 1];
+      const double y0 = pv[best - 1], y1 = pv[best], y2 = pv[best + 1];
       const double d1 = (y1 - y0) / (x1 - x0), d2 = (y2 - y1) / (x2 - x1);
       const double curv = (d2 - d1) / (x2 - x0);  // half the second derivative
       if (curv < 0) {

@@ -34,8 +34,10 @@ std::optional<StabilityForecast> forecast_instability(const CaseConfig& config) 
     k[axis] = kdx / scene.dx;
     const DispersionPoint p = lattice_dispersion(s, k);
     for (const DispersionMode& m : p.modes)
-      if (m.omega2 < 0 && std::sqrt(-m.omega2) > worst.growth_rate)
+      if (m.omega2 < 0 && std::sqrt(-m.omega2) > worst.growth_rate) {
         worst.growth_rate = std::sqrt(-m.omega2), worst.kdx = kdx;
+        worst.transverse = std::abs(m.polarisation[axis]) < 0.5;  // unit vector: mostly across k
+      }
   }
   if (worst.growth_rate <= 0) return std::nullopt;
   worst.e_folds = worst.growth_rate * scene.t_end;
@@ -49,7 +51,10 @@ std::string stability_warning(const CaseConfig& config) {
   s << "warning: the uniform state of this scene is linearly unstable (lattice theory, "
        "docs/dispersion.md): growth rate "
     << f->growth_rate << " at k dx = " << f->kdx << " along B0, " << f->e_folds
-    << " e-folds by t_end; SPM's tensile instability needs xi >= (1 - beta)/2 at k dx = pi";
+    << " e-folds by t_end; "
+    << (f->transverse ? "a transverse mode of the cubic lattice (displacements across B0), which xi "
+                        "does not change (docs/dispersion.md, 3D lattices)"
+                      : "SPM's tensile instability along B0, removed by xi >= (1 - beta)/2");
   return s.str();
 }
 

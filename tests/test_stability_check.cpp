@@ -33,3 +33,26 @@ TEST_CASE("the forecast flags xi below (1 - beta)/2 and passes xi above it") {
   CHECK(stability_warning(pulse(0.0)).find("unstable") != std::string::npos);
   CHECK(stability_warning(pulse(0.5)).empty());
 }
+
+TEST_CASE("a 3D cubic lattice is flagged for its transverse mode, whatever xi") {
+  // The lattice theory (★) of the 3D cubic lattice, M4 h = 1.2 dx, k along B0 (x):
+  // the transverse branches have omega^2 < 0 near k dx = pi (at beta = 0.1 about
+  // -2.1 (c_s/dx)^2; the linearised RHS gives the same, `spmode dispersion --dim 3
+  // --method jacobian`). This mode moves particles across B0 and does not depend on xi,
+  // so the warning must not send the user to xi >= (1 - beta)/2.
+  for (double xi : {0.5, 1.0}) {
+    CAPTURE(xi);
+    const CaseConfig c = load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/pulse3d.toml",
+                                   {"scene.lattice=\"cubic\"", "physics.xi=" + std::to_string(xi)});
+    const auto f = forecast_instability(c);
+    REQUIRE(f.has_value());
+    CHECK(f->transverse);
+    CHECK(f->kdx > 2.5);
+    CHECK(stability_warning(c).find("transverse") != std::string::npos);
+  }
+  // The 1D tensile mode is longitudinal.
+  const auto tensile = forecast_instability(pulse(0.0));
+  REQUIRE(tensile.has_value());
+  CHECK_FALSE(tensile->transverse);
+  CHECK(stability_warning(pulse(0.0)).find("xi >= (1 - beta)/2") != std::string::npos);
+}

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Peak memory per particle of a 3D MHD run (the 3D pulse, cases/pulse3d.toml: isothermal,
-# beta = 0.1, xi = 0.5, M4 h = 1.2 dx, close-packed lattice) for each integrator, as the
+# Peak memory per particle of a 3D MHD run (the 3D pulse of the performance anchor,
+# cases/pulse3d_close_packed.toml: isothermal, beta = 0.1, xi = 0.5, M4 h = 1.2 dx,
+# close-packed lattice) for each integrator, as the
 # slope of the whole process's peak RSS between two lattice sizes: the slope removes the
 # fixed cost (binary, HDF5, SUNDIALS, C++ runtime) that a single RSS / N would charge to
 # the particles. Each run is short (t_end = 0.01) with one output, with and without the
@@ -24,7 +25,7 @@ measure() {
   local n=$1 snapshots=$2
   shift 2
   local log="$tmp/log"
-  /usr/bin/time -f "maxrss_kB %M" "$spmode" run cases/pulse3d.toml --quiet --no-progress \
+  /usr/bin/time -f "maxrss_kB %M" "$spmode" run cases/pulse3d_close_packed.toml --quiet --no-progress \
     --out "$tmp/out" --set scene.n="$n" --set scene.t_end=0.01 --set output.count=1 \
     --set output.snapshots="$snapshots" "$@" > "$log" 2>&1 || { cat "$log" >&2; exit 1; }
   local particles rss

@@ -13,6 +13,10 @@ struct StabilityForecast {
   double growth_rate = 0;  // max Im omega over k along B0, 1 / time
   double kdx = 0;          // where it is largest
   double e_folds = 0;      // growth_rate * t_end
+  // The growing mode's displacement: along k (the tensile mode along B0, removed by
+  // xi >= (1 - beta)/2) or across it (a transverse mode of the lattice, which xi does not
+  // change: e.g. the 3D cubic lattice at kdx near pi, with or without B).
+  bool transverse = false;
 };
 
 // For an SPM scene on a cubic lattice with a background field along a lattice axis:
