@@ -301,3 +301,24 @@ TEST_CASE("a restart refuses a snapshot of other physics, and a rerun leaves no 
   CHECK_FALSE(fs::exists(snapshot_name(dir.string(), 3)));
   CHECK_FALSE(fs::exists(snapshot_name(dir.string(), 4)));
 }
+
+TEST_CASE("the pulse measurement reads a planar 3D profile: particles at equal x are one point") {
+  // The exact d'Alembert profile at t = 0.5 sampled on planes x_i, 4 particles per plane
+  // (as a 3D lattice gives): the peak must come out at c t = 0.5 (parabola through three
+  // planes: within 1 %, a tenth of the plane spacing 0.05), not NaN from the
+  // zero spacing between particles of one plane.
+  const double width = 0.3, t = 0.5;
+  std::vector<double> x, vx;
+  for (int i = 0; i < 80; ++i) {
+    const double xi = -2.0 + 0.05 * (i + 0.5);
+    const double v = 0.005 * (std::exp(-std::pow((xi - t) / width, 2)) + std::exp(-std::pow((xi + t) / width, 2)));
+    for (int copy = 0; copy < 4; ++copy) {
+      x.push_back(xi);
+      vx.push_back(v);
+    }
+  }
+  const auto m = measure_pulse(x, vx, t, 1.0, 0.01, width, -2, 2);
+  CHECK(std::isfinite(m.peak_position));
+  CHECK(m.peak_position == doctest::Approx(t).epsilon(0.01));
+  CHECK(m.l1_error < 1e-12);
+}
