@@ -375,11 +375,14 @@ void read_dataset(hid_t loc, const std::string& where, const char* name, hid_t m
   const bool shape_ok = columns > 1 ? (rank == 2 && dims[0] == rows && dims[1] == columns)
                                     : (rank == 1 && dims[0] == rows);
   if (!shape_ok) {
-    std::string shape;
-    for (auto d : dims) shape += (shape.empty() ? "" : "x") + std::to_string(d);
+    std::string shape, expected = std::to_string(rows);
+    for (auto d : dims) {
+      if (!shape.empty()) shape += 'x';
+      shape += std::to_string(d);
+    }
+    if (columns > 1) expected += 'x' + std::to_string(columns);
     throw Failure("dataset " + full + " has shape " + (shape.empty() ? "scalar" : shape) +
-                  ", expected " + std::to_string(rows) +
-                  (columns > 1 ? "x" + std::to_string(columns) : ""));
+                  ", expected " + expected);
   }
   out.resize(rows * std::max<std::size_t>(columns, 1));
   if (!out.empty())
