@@ -21,6 +21,7 @@
 #include "spmode/riemann.hpp"
 #include "spmode/schemes/gspm.hpp"
 #include "spmode/schemes/spm.hpp"  // xi_for (the shared xi policies)
+#include "parallel_threshold.hpp"
 
 namespace spmode::gspm_detail {
 
@@ -134,23 +135,12 @@ class Gspm final : public GspmRhs {
     return os.str();
   }
 
-  // Threads only where there is work (as in spm_impl.hpp): a fork/join costs 10-20 us,
-  // and a thread waiting for a core someone else holds costs up to a scheduler tick, which
-  // made small 1D tubes spend most of their time in libgomp (cases/rj2a.toml: 6.4 s
-  // instead of 0.2 s for 104 evaluations, two engineers compiling beside it). SPM's
-  // threshold: a GSPM pass per listed pair costs more, but at 10000 the RJ1a tube (1600
-  // particles, ~11000 listed + particles) still ran 3.7x slower on 2 spinning threads
-  // than on 1 under load. load() runs before the list update and uses the last value.
-  static constexpr std::size_t kParallelWork = 40000;
-
+  // Threads only where there is work (parallel_threshold.hpp). At a quarter of SPM's
+  // threshold the RJ1a tube (1600 particles, ~11000 listed + particles) still ran 3.7x
+  // slower on 2 spinning threads than on 1 under load, so GSPM uses the same one.
+  // load() runs before the list update and uses the last evaluation's value.
   void update_parallel() {
-    std::size_t listed = 0;
-    if (brute_) {
-      for (const auto& l : brute_lists_) listed += l.size();
-    } else {
-      listed = list_.total_pairs();
-    }
-    parallel_ = n_ + listed >= kParallelWork;
+    parallel_ = detail::enough_work_for_threads(n_, brute_, brute_lists_, list_);
     counters_.threaded = parallel_;
   }
 

@@ -45,6 +45,7 @@
 #include "spmode/kernels.hpp"
 #include "spmode/neighbours.hpp"
 #include "spmode/schemes/spm.hpp"
+#include "parallel_threshold.hpp"
 
 namespace spmode::spm_detail {
 
@@ -434,20 +435,9 @@ class Spm final : public SpmRhs {
     scratch_builds_ = builds;
   }
 
-  // Threads only pay when a pass has enough work: waking a sleeping (passive) thread and
-  // the barrier at the end cost tens of microseconds, and a spinning one on a busy core
-  // far more. Work of one pass ~ listed pairs + particles; the threshold is measured
-  // (docs/performance.md, "Small N"). Serial and parallel runs give the same bits (gather
-  // form: each particle's sums are formed by one thread in the same order either way).
-  static constexpr std::size_t kParallelWork = 40000;
+  // Threads only where there is work (parallel_threshold.hpp).
   void update_parallel() {
-    std::size_t listed = 0;
-    if (brute_) {
-      for (const auto& l : brute_lists_) listed += l.size();
-    } else {
-      listed = list_.total_pairs();
-    }
-    parallel_ = n_ + listed >= kParallelWork;
+    parallel_ = detail::enough_work_for_threads(n_, brute_, brute_lists_, list_);
     counters_.threaded = parallel_;
   }
 
