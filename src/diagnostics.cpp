@@ -25,7 +25,10 @@ GlobalDiagnostics compute_diagnostics(const StateLayout& layout, const PhysicsOp
     const double v2 = v[3 * a] * v[3 * a] + v[3 * a + 1] * v[3 * a + 1] + v[3 * a + 2] * v[3 * a + 2];
     d.kinetic += 0.5 * m * v2;
     d.vmax = std::max(d.vmax, std::sqrt(v2));
-    for (int k = 0; k < 3; ++k) d.momentum[k] += m * v[3 * a + k];
+    for (int k = 0; k < 3; ++k) {
+      d.momentum[k] += m * v[3 * a + k];
+      d.vrms[k] += v[3 * a + k] * v[3 * a + k];
+    }
     // Isothermal: the thermal part of E = sum m (v^2/2 + c^2 ln rho + B^2/(2 rho)), METHOD.md §2.
     d.thermal += u ? m * u[a] : m * physics.cs * physics.cs * std::log(rho);
     const auto b = magnetic_field(layout, physics, y, fields.rho, a);
@@ -35,7 +38,10 @@ GlobalDiagnostics compute_diagnostics(const StateLayout& layout, const PhysicsOp
       d.divb_err_max = std::max(d.divb_err_max, fields.divb_err[a]);
     }
   }
-  if (layout.n > 0) d.divb_err_mean = divb_sum / static_cast<double>(layout.n);
+  if (layout.n > 0) {
+    d.divb_err_mean = divb_sum / static_cast<double>(layout.n);
+    for (double& r : d.vrms) r = std::sqrt(r / static_cast<double>(layout.n));
+  }
   return d;
 }
 

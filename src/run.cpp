@@ -253,7 +253,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     drop_timeseries_rows_from(dir + "/timeseries.csv", t);
   if (config.output.timeseries)
     series = std::make_unique<TimeSeriesWriter>(
-        dir + "/timeseries.csv", std::vector<std::string>{"vmax", "steps", "rhs_evals"},
+        dir + "/timeseries.csv", std::vector<std::string>{"vmax", "steps", "rhs_evals", "vrms_x", "vrms_y", "vrms_z"},
         options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate
                                      : TimeSeriesWriter::Mode::append);
 
@@ -270,7 +270,9 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       const auto& st = integrator->stats();
       series->append({t, diag.kinetic, diag.thermal, diag.magnetic, diag.total(),
                       diag.momentum[0], diag.momentum[1], diag.momentum[2], diag.divb_err_mean,
-                      diag.divb_err_max, {diag.vmax, double(st.steps), double(st.rhs_evals)}});
+                      diag.divb_err_max,
+                      {diag.vmax, double(st.steps), double(st.rhs_evals), diag.vrms[0], diag.vrms[1],
+                       diag.vrms[2]}});
     }
     if (write_snapshot_file && config.output.snapshots) {
       const std::string path = snapshot_name(dir, index);

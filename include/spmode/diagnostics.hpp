@@ -16,6 +16,9 @@ struct GlobalDiagnostics {
   std::array<double, 3> momentum{};
   double divb_err_mean = 0, divb_err_max = 0;  // h |div B| / |B|
   double vmax = 0;
+  // rms of each velocity component: motion the initial condition did not have shows here
+  // (v_y, v_z growing under a planar pulse along x: a lattice instability, docs/dispersion.md)
+  std::array<double, 3> vrms{};
 };
 
 // Magnetic field B_a of particle a from the evolved variable (B/rho or B).
