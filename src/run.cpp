@@ -253,7 +253,8 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     drop_timeseries_rows_from(dir + "/timeseries.csv", t);
   if (config.output.timeseries)
     series = std::make_unique<TimeSeriesWriter>(
-        dir + "/timeseries.csv", std::vector<std::string>{"vmax", "steps", "rhs_evals", "vrms_x", "vrms_y", "vrms_z"},
+        dir + "/timeseries.csv",
+        std::vector<std::string>{"vmax", "steps", "rhs_evals", "vrms_x", "vrms_y", "vrms_z"},
         options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate
                                      : TimeSeriesWriter::Mode::append);
 

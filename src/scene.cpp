@@ -233,11 +233,13 @@ Scene build_scene(const CaseConfig& config) {
     const Vec3& D = mode.displacement;
     // A mode of zero frequency (an Alfven or slow wave with B0 = 0 or B0 normal to k) is
     // no wave: it would be a frozen displacement, not what the case asks for.
-    if (!(mode.phase_speed > 1e-12 * (cs + std::sqrt(dot(out.b0, out.b0) / scene.rho0))))
-      throw CaseError(std::string("scene.wave.mode = \"") +
-                      (wc.mode == WaveMode::alfven ? "alfven" : wc.mode == WaveMode::slow ? "slow" : "fast") +
+    if (!(mode.phase_speed > 1e-12 * (cs + std::sqrt(dot(out.b0, out.b0) / scene.rho0)))) {
+      const char* name =
+          wc.mode == WaveMode::alfven ? "alfven" : wc.mode == WaveMode::slow ? "slow" : "fast";
+      throw CaseError(std::string("scene.wave.mode = \"") + name +
                       "\" has zero frequency for this k and B0 (B0 is zero or normal to k); "
                       "give B0 a component along k or choose another mode");
+    }
     const double omega = mode.phase_speed * kmag;
     // Displacement xi = eps D sin(k.x - omega t), eps = amplitude / |k| (so |drho|/rho0 =
     // amplitude for a longitudinal mode); v = d xi/dt = -eps omega D cos(k.x); the field
