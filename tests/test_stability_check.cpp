@@ -56,3 +56,38 @@ TEST_CASE("a 3D cubic lattice is flagged for its transverse mode, whatever xi") 
   CHECK_FALSE(tensile->transverse);
   CHECK(stability_warning(pulse(0.0)).find("xi >= (1 - beta)/2") != std::string::npos);
 }
+
+TEST_CASE("the forecast covers hydrodynamics and k across B0") {
+  // 3D cubic lattice, M4 h = 1.2 dx, no field: the transverse branch has omega^2 < 0
+  // (Im omega = 0.438 c_s/dx at k dx = pi; the linearised RHS gives 0.43775, `spmode
+  // dispersion --dim 3 --beta 1e8 --method jacobian`), so the
+  // forecast must flag it although there is no B0; with h = 1.4 dx the same scan finds
+  // every mode stable. The 2D square lattice has no such mode.
+  const std::string hydro3d = R"(
+[scene]
+dim = 3
+box_min = [0.0, 0.0, 0.0]
+box_max = [1.0, 1.0, 1.0]
+periodic = true
+n = 16
+t_end = 1.0
+ic = "uniform"
+[physics]
+kernel = "cubic"
+hfact = 1.2
+xi = 0.5
+)";
+  const auto f = forecast_instability(parse_case(hydro3d, "hydro3d.toml"));
+  REQUIRE(f.has_value());
+  CHECK(f->field_axis == -1);
+  CHECK(f->transverse);
+  CHECK(f->growth_rate * (1.0 / 16) == doctest::Approx(0.438).epsilon(2e-3));  // c_s = 1
+  std::string stable = hydro3d;
+  stable.replace(stable.find("hfact = 1.2"), 11, "hfact = 1.4");
+  CHECK_FALSE(forecast_instability(parse_case(stable, "h14.toml")).has_value());
+  std::string square = hydro3d;
+  square.replace(square.find("dim = 3"), 7, "dim = 2");
+  square.replace(square.find("[0.0, 0.0, 0.0]"), 15, "[0.0, 0.0]");
+  square.replace(square.find("[1.0, 1.0, 1.0]"), 15, "[1.0, 1.0]");
+  CHECK_FALSE(forecast_instability(parse_case(square, "square.toml")).has_value());
+}
