@@ -130,6 +130,11 @@ inline bool cpu_has_avx512() {
   return yes;
 }
 
+// The live lanes of a block of 8 when `left` entries remain: all 8, or the first `left`.
+inline __mmask8 lanes_left(std::size_t left) {
+  return left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+}
+
 // x_a - x_b at the minimum image for 8 listed neighbours (their record offsets `off`,
 // lanes `live`), each component into dx[d], and returns r^2 (the operations of
 // separation(); GCC contracts the r^2 sum into FMAs here).
@@ -167,8 +172,7 @@ SPMODE_TARGET_V4 std::size_t compact_avx512(const ParticleData* pd, const std::u
   const __m512d ha = _mm512_set1_pd(hinv_a), k2 = _mm512_set1_pd(keep2);
   std::size_t count = 0;
   for (std::size_t j = 0; j < n; j += 8) {
-    const std::size_t left = n - j;
-    const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+    const __mmask8 live = lanes_left(n - j);
     const __m256i idx = _mm256_maskz_loadu_epi32(live, nb + j);
     const __m256i off = _mm256_slli_epi32(idx, 4);  // 16 doubles per record
     __m512d dx[3] = {zero, zero, zero};
@@ -209,8 +213,7 @@ SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32
   const double* const base = reinterpret_cast<const double*>(pd);
   const __m512d zero = _mm512_setzero_pd();
   for (std::size_t j = 0; j < n; j += 8) {
-    const std::size_t left = n - j;
-    const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+    const __mmask8 live = lanes_left(n - j);
     const __m256i off = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(live, nb + j), 4);
     __m512d dx[3];
     const __m512d r2 = min_image_avx512<D>(base, off, live, xa, period, half, dx);
@@ -242,8 +245,7 @@ SPMODE_TARGET_V4 void gather_avx512(const ParticleData* pd, const std::uint32_t*
                 kCf = offsetof(ParticleData, cf) / 8, kB = offsetof(ParticleData, B) / 8,
                 kRho = offsetof(ParticleData, rho) / 8;
   for (std::size_t j = 0; j < n; j += 8) {
-    const std::size_t left = n - j;
-    const __mmask8 live = left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
+    const __mmask8 live = lanes_left(n - j);
     const __m256i off = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(live, kept + j), 4);
     auto g = [&](int field) { return _mm512_mask_i32gather_pd(zero, live, off, base + field, 8); };
     using C = PairScratch::Column;
@@ -817,18 +819,14 @@ class Spm final : public SpmRhs {
     c.resist_on = physics_.resistivity ? 1.0 : 0.0;
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
-#if SPMODE_HAVE_AVX512_PATH
-    const bool wide = wide_;
-#endif
 #pragma omp parallel if (parallel_)
     {
       PairScratch& S = scratch_[omp_get_thread_num()];
 #pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
       for (std::size_t a = 0; a < n_; ++a) {
 #if SPMODE_HAVE_AVX512_PATH
-        const ForceResult r = wide && neighbours(a).size() >= kWideMinList
-                                  ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
-                                   : force_particle<Mag, Corr, Diss>(a, S, c);
+        const ForceResult r = use_wide(a) ? force_particle_avx512<Mag, Corr, Diss>(a, S, c)
+                                          : force_particle<Mag, Corr, Diss>(a, S, c);
 #else
         const ForceResult r = force_particle<Mag, Corr, Diss>(a, S, c);
 #endif

@@ -4,7 +4,8 @@
 // along dimension 0 in each neighbouring row; periodic images by ghosts along dimension 0
 // and shifted rows across it) or a k-d tree (nanoflann, periodic images by shifted queries)
 // over the wrapped positions, a Verlet skin so a list can be reused for several
-// right-hand-side evaluations, and an O(N^2) brute-force twin for the tests. Both searches give the same lists (the exact criterion below decides).
+// right-hand-side evaluations, and an O(N^2) brute-force twin for the tests. Both searches
+// give the same lists (the exact criterion below decides).
 //
 // Pair criterion (both the list and the brute force use it, bit for bit):
 //   b != a is a neighbour of a  <=>  |r_ab| < support * max(h_a, h_b) + skin,
