@@ -17,6 +17,9 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
+
+#include "neighbour_rows_avx512.hpp"
 
 namespace spmode {
 
@@ -86,6 +89,28 @@ struct WrappedCloud {
   bool kdtree_get_bbox(BBox&) const { return false; }
 };
 
+// An allocator whose resize() leaves new elements uninitialised (value-initialisation is
+// the memset that would otherwise clear a per-thread list's spare room for every particle).
+template <class T>
+struct UninitialisedAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitialisedAllocator<U>;
+  };
+  UninitialisedAllocator() = default;
+  template <class U>
+  UninitialisedAllocator(const UninitialisedAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint32_t>>;
+
 // nanoflann result set that keeps the indices only (the distances are recomputed exactly).
 struct IndexCollector {
   double radius_sq;
@@ -127,7 +152,7 @@ struct NeighbourList<D>::Tree {
   std::vector<double> x_sorted, h_sorted;   // the given x and h in tree order (exact filter)
   std::vector<std::size_t> counts;                          // neighbours per particle
   std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
-  std::vector<std::vector<std::uint32_t>> thread_lists;     // per-thread
+  std::vector<IndexBuffer> thread_lists;                    // per-thread
   std::size_t pairs_hint = 0;  // directed pairs of the last cell-list build
   std::vector<std::vector<std::uint32_t>> thread_candidates;
 
@@ -143,20 +168,15 @@ struct NeighbourList<D>::Tree {
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
   std::vector<std::size_t> cursor;         // CSR fill positions of the transposition, per thread
   std::vector<std::uint32_t> block_start;  // thread t >= 1: its first entry in each list
-  // A neighbouring row of the current one: padded range, image shift in dimensions >= 1,
-  // half-width of the x_0 window, and the window [lo, hi) of the current particle.
-  struct Slot {
-    std::size_t begin, end, lo, hi, base;
-    double shift[3];
-    double half;
-  };
+  using Slot = neighbour_rows::Window;
   // Per thread: the rows around the current one; for the current particle, the coarse test
   // of its candidates (d2: d^2 - (range + band)^2, r2: d^2, by candidate), and the kept ones
-  // (kept: candidate number, pos: padded position).
+  // (kept: candidate number, pos: padded position); the AVX-512 search's band candidates
+  // (band_q: padded position, band_window: window number).
   struct Candidates {
     std::vector<Slot> slots;
     std::vector<double> d2, r2;
-    std::vector<std::uint32_t> pos, kept;
+    std::vector<std::uint32_t> pos, kept, band_q, band_window;
   };
   std::vector<Candidates> thread_cells;
 };
@@ -410,6 +430,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       reach[d] = fine[d] == 1 && !box.periodic[d]
                      ? 0
                      : 1 + static_cast<long>(std::floor((radius + slack) / width[d]));
+    const neighbour_rows::Rows rows{px, py, pz, ph, pb};
+    // The AVX-512 search stores padded positions as 32-bit lanes.
+    const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
     tree.list_thread.resize(n);
     tree.cursor.resize(std::size_t(max_threads) * n);
     tree.block_start.resize(std::size_t(max_threads - 1) * n);
@@ -418,7 +441,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     {
       const int t = omp_get_thread_num();
       const int nt = omp_get_num_threads();
-      std::vector<std::uint32_t>& out = tree.thread_lists[t];
+      IndexBuffer& out = tree.thread_lists[t];
       typename Tree::Candidates& cand = tree.thread_cells[t];
       out.clear();
       // Released after every build (they hold a copy of the lists): reserve this thread's
@@ -472,7 +495,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             total += slot.end - slot.begin;
             cand.slots.push_back(slot);
           }
-        if (cand.d2.size() < total) {
+        if (wide) {
+          if (cand.band_q.size() < total + 8) {
+            cand.band_q.resize(total + 8);
+            cand.band_window.resize(total + 8);
+          }
+        } else if (cand.d2.size() < total) {
           cand.d2.resize(total);
           cand.r2.resize(total);
           cand.pos.resize(total);
@@ -484,69 +512,85 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         std::uint32_t* kept = cand.kept.data();
         typename Tree::Slot* slots = cand.slots.data();
         const std::size_t n_slots = cand.slots.size();
+        // The exact criterion for a candidate in the band, at the nearest image only.
+        auto band_pair = [&](std::size_t a, const double* xa, double ha, std::size_t q,
+                             const typename Tree::Slot& s) {
+          const double cx[3] = {px[q], D > 1 ? py[q] + s.shift[1] : 0.0, D > 2 ? pz[q] + s.shift[2] : 0.0};
+          for (int d = 0; d < D; ++d)
+            if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
+          return is_pair<D>(box, &x[a * D], &x[std::size_t(pb[q]) * D], ha, ph[q], support, skin);
+        };
         for (std::size_t p = first; p < home_end; ++p) {
           const std::size_t a = pb[p];
           const double ha = ph[p];
           const double x0 = px[p], x1 = py[p], x2 = pz[p];
           const double xa[3] = {x0, x1, x2};
-          // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
-          // then the compaction of those within range + band.
-          std::size_t n_cand = 0, n_kept = 0;
-          for (std::size_t i = 0; i < n_slots; ++i) {
-            typename Tree::Slot& s = slots[i];
-            // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
-            const double wlo = x0 - s.half, whi = x0 + s.half;
-            std::size_t lo = s.lo, hi = s.hi;
-            while (px[lo] < wlo) ++lo;
-            if (hi < lo) hi = lo;
-            while (px[hi] <= whi) ++hi;
-            s.lo = lo;
-            s.hi = hi;
-            s.base = n_cand;
-            const std::size_t len = hi - lo;
-            const double sy = s.shift[1], sz = s.shift[2];
-            const double* cx0 = px + lo;
-            const double* cx1 = py + lo;
-            const double* cx2 = pz + lo;
-            const double* ch = ph + lo;
-            double* od2 = cd2 + n_cand;
-            double* or2 = cr2 + n_cand;
-#pragma omp simd
-            for (std::size_t j = 0; j < len; ++j) {
-              double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
-              if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
-              if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
-              const double outer = support * std::max(ha, ch[j]) + skin + band;
-              od2[j] = d2 - outer * outer;
-              or2[j] = d2;
-            }
-            // Branch-free compaction, window by window: keep d < range + band.
-            for (std::size_t j = 0; j < len; ++j) {
-              kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
-              cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
-              n_kept += od2[j] < 0.0;
-            }
-            n_cand += len;
-          }
           const std::size_t before = out.size();
-          for (std::size_t k = 0; k < n_kept; ++k) {
-            const std::size_t j = kept[k];
-            const std::size_t q = cpos[k];
-            const std::uint32_t b = pb[q];
-            if (b == a) continue;
-            const double inner = support * std::max(ha, ph[q]) + skin - band;
-            bool take = inner > 0.0 && cr2[j] < inner * inner;
-            if (!take) {  // in the band: the exact criterion, at the nearest image only
-              std::size_t i = n_slots - 1;
-              while (slots[i].base > j) --i;  // the window j came from
-              const double cx[3] = {px[q], D > 1 ? py[q] + slots[i].shift[1] : 0.0,
-                                    D > 2 ? pz[q] + slots[i].shift[2] : 0.0};
-              bool nearest = true;
-              for (int d = 0; d < D; ++d)
-                if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) nearest = false;
-              take = nearest && is_pair<D>(box, &x[a * D], &x[std::size_t(b) * D], ha, ph[q], support, skin);
+#if SPMODE_HAVE_AVX512_PATH
+          if (wide) {
+            if (out.capacity() < before + total + 8) out.reserve(2 * (before + total + 8));
+            out.resize(before + total + 8);  // within capacity: no reallocation per particle
+            std::uint32_t* list = out.data() + before;
+            std::size_t n_band = 0;
+            std::size_t count = neighbour_rows::search_avx512<D>(
+                rows, slots, n_slots, xa, ha, static_cast<std::uint32_t>(a), support, skin, band, list,
+                cand.band_q.data(), cand.band_window.data(), n_band);
+            for (std::size_t k = 0; k < n_band; ++k) {
+              const std::size_t q = cand.band_q[k];
+              if (band_pair(a, xa, ha, q, slots[cand.band_window[k]])) list[count++] = pb[q];
             }
-            if (take) out.push_back(b);
+            out.resize(before + count);
+          } else
+#endif
+          {
+            // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
+            // then the compaction of those within range + band.
+            std::size_t n_cand = 0, n_kept = 0;
+            for (std::size_t i = 0; i < n_slots; ++i) {
+              typename Tree::Slot& s = slots[i];
+              // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
+              neighbour_rows::slide(s, px, x0);
+              const std::size_t lo = s.lo, hi = s.hi;
+              s.base = n_cand;
+              const std::size_t len = hi - lo;
+              const double sy = s.shift[1], sz = s.shift[2];
+              const double* cx0 = px + lo;
+              const double* cx1 = py + lo;
+              const double* cx2 = pz + lo;
+              const double* ch = ph + lo;
+              double* od2 = cd2 + n_cand;
+              double* or2 = cr2 + n_cand;
+#pragma omp simd
+              for (std::size_t j = 0; j < len; ++j) {
+                double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
+                if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
+                if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
+                const double outer = support * std::max(ha, ch[j]) + skin + band;
+                od2[j] = d2 - outer * outer;
+                or2[j] = d2;
+              }
+              // Branch-free compaction, window by window: keep d < range + band.
+              for (std::size_t j = 0; j < len; ++j) {
+                kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
+                cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
+                n_kept += od2[j] < 0.0;
+              }
+              n_cand += len;
+            }
+            for (std::size_t k = 0; k < n_kept; ++k) {
+              const std::size_t j = kept[k];
+              const std::size_t q = cpos[k];
+              const std::uint32_t b = pb[q];
+              if (b == a) continue;
+              const double inner = support * std::max(ha, ph[q]) + skin - band;
+              bool take = inner > 0.0 && cr2[j] < inner * inner;
+              if (!take) {  // in the band
+                std::size_t i = n_slots - 1;
+                while (slots[i].base > j) --i;  // the window j came from
+                take = band_pair(a, xa, ha, q, slots[i]);
+              }
+              if (take) out.push_back(b);
+            }
           }
           tree.local_start[a] = before;
           tree.counts[a] = out.size() - before;
@@ -665,7 +709,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       const int t = omp_get_thread_num();
       const int nt = omp_get_num_threads();
       const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
-      std::vector<std::uint32_t>& out = tree.thread_lists[t];
+      IndexBuffer& out = tree.thread_lists[t];
       std::vector<std::uint32_t>& candidates = tree.thread_candidates[t];
       out.clear();
 

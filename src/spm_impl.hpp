@@ -16,16 +16,8 @@
 #include <emmintrin.h>
 #endif
 // x86-64 with GCC: the density passes and the force loop also have AVX-512 versions,
-// compiled with a function target attribute (the build stays portable: no -march) and
-// chosen at run time (cpu_has_avx512, SpmOptions::portable_force_loop). Measured and
-// reasoned in docs/performance.md, "Round 3".
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
-#define SPMODE_HAVE_AVX512_PATH 1
-#include <immintrin.h>
-#define SPMODE_TARGET_V4 __attribute__((target("arch=x86-64-v4")))
-#else
-#define SPMODE_HAVE_AVX512_PATH 0
-#endif
+// chosen at run time (simd_dispatch.hpp, SpmOptions::portable_force_loop).
+#include "simd_dispatch.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -118,22 +110,8 @@ struct PairScratch {
 };
 
 #if SPMODE_HAVE_AVX512_PATH
-// Does this CPU (and OS) run x86-64-v4 code: AVX-512 F, BW, CD, DQ, VL? The environment
-// variable SPMODE_PORTABLE_SIMD=1 says no (the portable loops everywhere: the same bits as
-// on a CPU without AVX-512, and how the test suite checks that path on an AVX-512 CPU).
-inline bool cpu_has_avx512() {
-  static const bool yes = [] {
-    const char* portable = std::getenv("SPMODE_PORTABLE_SIMD");
-    if (portable && *portable && std::string_view(portable) != "0") return false;
-    return bool(__builtin_cpu_supports("x86-64-v4"));
-  }();
-  return yes;
-}
-
-// The live lanes of a block of 8 when `left` entries remain: all 8, or the first `left`.
-inline __mmask8 lanes_left(std::size_t left) {
-  return left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
-}
+using simd::cpu_has_avx512;
+using simd::lanes_left;
 
 // x_a - x_b at the minimum image for 8 listed neighbours (their record offsets `off`,
 // lanes `live`), each component into dx[d], and returns r^2 (the operations of
