@@ -2,7 +2,8 @@
 // close-packed, M4 h = 1.2 dx, beta = 0.1, xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
 // `spmode run` does but without outputs, for each thread count and skin fraction given:
 // particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
-// time of one tree build + neighbour search against one RHS evaluation.
+// time of one tree build + neighbour search (the fastest of 5, at the final positions)
+// against one RHS evaluation.
 //
 //   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1]
 //                 [--set section.key=value ...]
@@ -13,6 +14,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <limits>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -120,9 +122,12 @@ int main(int argc, char** argv) {
         for (double h : scene.setup.h0) mean_h += h / double(n);
         NeighbourList<3> list(box, 2.0, skin * 2.0 * mean_h);
         list.build(x, spm->fields().h);  // warm-up
-        const auto b0 = std::chrono::steady_clock::now();
-        list.build(x, spm->fields().h);
-        const double bms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
+        double bms = std::numeric_limits<double>::infinity();  // the fastest of 5 builds
+        for (int k = 0; k < 5; ++k) {
+          const auto b0 = std::chrono::steady_clock::now();
+          list.build(x, spm->fields().h);
+          bms = std::min(bms, 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count());
+        }
         if (wall < best_wall) {
           best_wall = wall;
           best_cpu = cpu;

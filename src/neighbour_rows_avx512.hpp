@@ -45,11 +45,34 @@ inline void slide(Window& s, const double* px, double x) {
 }
 
 #if SPMODE_HAVE_AVX512_PATH
+// slide() with the pointer steps counted 8 at a time (the leading lanes below the bound),
+// so a step costs no mispredicted loop exit. Reads up to 8 entries past a row's sentinel:
+// the next row's, or the padding of 8 (+inf) after the last row.
+SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x) {
+  const __m512d wlo = _mm512_set1_pd(x - s.half), whi = _mm512_set1_pd(x + s.half);
+  std::size_t lo = s.lo;
+  for (;;) {
+    const unsigned below = _mm512_cmp_pd_mask(_mm512_loadu_pd(px + lo), wlo, _CMP_LT_OQ);
+    const unsigned step = static_cast<unsigned>(__builtin_ctz(~below));  // leading lanes below
+    lo += step;
+    if (step < 8) break;
+  }
+  std::size_t hi = s.hi < lo ? lo : s.hi;
+  for (;;) {
+    const unsigned inside = _mm512_cmp_pd_mask(_mm512_loadu_pd(px + hi), whi, _CMP_LE_OQ);
+    const unsigned step = static_cast<unsigned>(__builtin_ctz(~inside));
+    hi += step;
+    if (step < 8) break;
+  }
+  s.lo = lo;
+  s.hi = hi;
+}
+
 // Slides every window to particle a (padded position at xa, smoothing length ha), writes
 // the indices of its sure neighbours to `out` and returns their count; the candidates in
 // the band (padded position, window number) go to band_q / band_window for the exact test,
 // n_band of them. `out`, band_q and band_window need room for the windows' total length
-// plus 8 (whole vectors are stored).
+// plus 8 (whole vectors are stored); rows.x0 needs 8 entries (+inf) after the last row.
 template <int D>
 SPMODE_TARGET_V4 std::size_t search_avx512(const Rows& rows, Window* windows, std::size_t n_windows,
                                            const double* xa, double ha, std::uint32_t a, double support,
@@ -68,7 +91,7 @@ SPMODE_TARGET_V4 std::size_t search_avx512(const Rows& rows, Window* windows, st
   n_band = 0;
   for (std::size_t i = 0; i < n_windows; ++i) {
     Window& s = windows[i];
-    slide(s, rows.x0, xa[0]);
+    slide_avx512(s, rows.x0, xa[0]);
     const __m512d sy = _mm512_set1_pd(s.shift[1]), sz = _mm512_set1_pd(s.shift[2]);
     for (std::size_t j = s.lo; j < s.hi; j += 8) {
       const __mmask8 live = simd::lanes_left(s.hi - j);
@@ -85,8 +108,8 @@ SPMODE_TARGET_V4 std::size_t search_avx512(const Rows& rows, Window* windows, st
       // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
       const __m512d hmax = _mm512_maskz_max_pd(0xFF, vha, _mm512_maskz_loadu_pd(live, rows.h + j));
       const __m512d outer = _mm512_fmadd_pd(vsupport, hmax, outer_add);
+      // (No early exit for a block without candidates: its branch would be unpredictable.)
       __mmask8 near = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(outer, outer), _CMP_LT_OQ);
-      if (!near) continue;
       const __m256i idx = _mm256_maskz_loadu_epi32(near, rows.index + j);
       near = _mm256_mask_cmpneq_epi32_mask(near, idx, va);  // not a itself
       const __m512d inner = _mm512_fmadd_pd(vsupport, hmax, inner_add);

@@ -29,7 +29,7 @@ namespace {
 constexpr std::size_t kParallelBuildMin = 2000;
 constexpr std::size_t kParallelSkinMin = 20000;
 // Bins per search radius in the dimensions >= 1 of the cell list (its rows).
-constexpr std::size_t kRowSplit = 2;
+constexpr std::size_t kRowSplit = 1;
 
 // |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
 template <int D>
@@ -371,7 +371,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       tree.row_start[r + 1] = tree.row_start[r] + left + (last - first) + right + 1;  // + sentinel
     }
     const std::size_t n_padded = tree.row_start[n_rows];
-    tree.px.resize(n_padded);
+    tree.px.assign(n_padded + 8, std::numeric_limits<double>::infinity());  // + 8: the AVX-512 slide
     tree.ph.resize(n_padded);
     tree.pb.resize(n_padded);
     for (int d = 1; d < D; ++d) tree.py[d - 1].resize(n_padded);
