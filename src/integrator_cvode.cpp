@@ -24,12 +24,14 @@ class CvodeIntegrator final : public Integrator {
  public:
   CvodeIntegrator(const IntegratorOptions& options, RightHandSide& rhs, double t0,
                   const std::vector<double>& y0)
-      : options_(options), rhs_(rhs), ctx_(ode::make_context()), last_y_(y0), last_t_(t0) {
+      : options_(options), rhs_(rhs), ctx_(ode::make_context()), last_y_(detail::state_fingerprint(y0)),
+        last_t_(t0) {
     bdf_ = options.method == Method::bdf;
     name_ = bdf_ ? "cvode:bdf-spgmr" : "cvode:adams-fixedpoint";
     call_.rhs = &rhs;
     atol_ = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
-    ode::VectorPtr y0v = ode::make_view(last_y_, ctx_.get());
+    std::vector<double> y0_copy = y0;  // SUNDIALS copies the initial state; freed on return
+    ode::VectorPtr y0v = ode::make_view(y0_copy, ctx_.get());
     mem_.reset(CVodeCreate(bdf_ ? CV_BDF : CV_ADAMS, ctx_.get()));
     if (!mem_) throw std::runtime_error("CVodeCreate failed");
     void* m = mem_.get();
@@ -54,7 +56,7 @@ class CvodeIntegrator final : public Integrator {
     const auto wall0 = std::chrono::steady_clock::now();
     ode::VectorPtr yv = ode::make_view(y, ctx_.get());
     void* m = mem_.get();
-    if (t != last_t_ || y != last_y_) {
+    if (t != last_t_ || detail::state_fingerprint(y) != last_y_) {
       absorb_counters();
       check(CVodeReInit(m, t, yv.get()), "ReInit");
       prev_ = {};
@@ -97,7 +99,7 @@ class CvodeIntegrator final : public Integrator {
     }
     stats_.rhs_evals = call_.evals;
     detail::check_finite(rhs_.layout(), y, t, name_);
-    last_y_ = y;
+    last_y_ = detail::state_fingerprint(y);
     last_t_ = t;
     stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   }
@@ -157,7 +159,7 @@ class CvodeIntegrator final : public Integrator {
   mutable IntegratorStats stats_;
   std::string name_;
   std::string sundials_message_;
-  std::vector<double> last_y_;
+  std::uint64_t last_y_;  // state_fingerprint of the state the last advance_to returned
   double last_t_;
   bool bdf_ = false;
   Counters prev_;

@@ -98,7 +98,8 @@ class ErkIntegrator final : public Integrator {
  public:
   ErkIntegrator(const IntegratorOptions& options, RightHandSide& rhs, double t0,
                 const std::vector<double>& y0)
-      : options_(options), rhs_(rhs), ctx_(ode::make_context()), last_y_(y0), last_t_(t0) {
+      : options_(options), rhs_(rhs), ctx_(ode::make_context()), last_y_(detail::state_fingerprint(y0)),
+        last_t_(t0) {
     const ARKODE_ERKTableID id = table_id(options.table);
     fixed_ = options.fixed_dt > 0.0;
     const TablePtr table = load_table(id);
@@ -109,7 +110,8 @@ class ErkIntegrator final : public Integrator {
     name_ = "erk:" + options.table + (fixed_ ? "/fixed" : "");
     atol_ = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
 
-    ode::VectorPtr y0v = ode::make_view(last_y_, ctx_.get());
+    std::vector<double> y0_copy = y0;  // SUNDIALS copies the initial state; freed on return
+    ode::VectorPtr y0v = ode::make_view(y0_copy, ctx_.get());
     mem_.reset(ERKStepCreate(&ErkIntegrator::rhs_fn, t0, y0v.get(), ctx_.get()));
     if (!mem_) throw std::runtime_error("ERKStepCreate failed");
     void* m = mem_.get();
@@ -135,7 +137,7 @@ class ErkIntegrator final : public Integrator {
     ode::VectorPtr yv = ode::make_view(y, ctx_.get());
     void* m = mem_.get();
     // Fixed step: restart at the exact output time each call, so pieces == one call.
-    if (fixed_ || t != last_t_ || y != last_y_) restart(t, yv.get());
+    if (fixed_ || t != last_t_ || detail::state_fingerprint(y) != last_y_) restart(t, yv.get());
     if (!fixed_) check(ERKStepSetStopTime(m, t_out), "SetStopTime");
 
     call_.clear_fatal();
@@ -206,7 +208,7 @@ class ErkIntegrator final : public Integrator {
     }
     stats_.rhs_evals = call_.evals;
     detail::check_finite(rhs_.layout(), y, t, name_);
-    last_y_ = y;
+    last_y_ = detail::state_fingerprint(y);
     last_t_ = t;
     stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   }
@@ -301,7 +303,7 @@ class ErkIntegrator final : public Integrator {
   mutable IntegratorStats stats_;
   std::string name_;
   std::string sundials_message_;
-  std::vector<double> last_y_;
+  std::uint64_t last_y_;  // state_fingerprint of the state the last advance_to returned
   std::vector<double> scratch_;
   double last_t_;
   bool fixed_ = false;

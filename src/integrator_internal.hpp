@@ -2,6 +2,8 @@
 // Pieces shared by the integrator implementations (not part of the public API).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <exception>
 #include <memory>
 #include <string>
@@ -56,6 +58,21 @@ inline double min_step(const IntegratorOptions& options, double t, double t_out)
 }
 
 std::string format_time(double t);
+
+// A 64-bit fingerprint of a state's bits (and its length), so that an integrator can tell
+// whether the caller changed y between two advance_to calls without keeping a copy of it
+// (72 bytes per particle in 3D MHD). Two different states share a fingerprint with
+// probability about 2^-64.
+inline std::uint64_t state_fingerprint(const std::vector<double>& y) {
+  std::uint64_t h = 0x9E3779B97F4A7C15ull ^ y.size();
+  for (double v : y) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    h = (h ^ bits) * 0xFF51AFD7ED558CCDull;  // multiply-xor mixing (MurmurHash3's constant)
+    h ^= h >> 29;
+  }
+  return h;
+}
 
 // Throws the IntegrationError every integrator raises when it cannot reach t_out:
 // "<name> failed at t = .. (advancing to ..): <flag>[: <why>]<call.reason()>", after

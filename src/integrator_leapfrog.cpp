@@ -37,12 +37,12 @@ class LeapfrogIntegrator final : public Integrator {
  public:
   LeapfrogIntegrator(const IntegratorOptions& options, RightHandSide& rhs, double t0,
                      const std::vector<double>& y0)
-      : options_(options), rhs_(rhs), layout_(rhs.layout()), last_y_(y0), last_t_(t0) {
+      : options_(options), rhs_(rhs), layout_(rhs.layout()), last_y_(detail::state_fingerprint(y0)),
+        last_t_(t0) {
     call_.rhs = &rhs;
     name_ = options.fixed_dt > 0.0 ? "leapfrog:kdk/fixed" : "leapfrog:kdk";
     f_.assign(y0.size(), 0.0);
-    f_new_.assign(y0.size(), 0.0);
-    f_prev_.assign(y0.size(), 0.0);
+    g_.assign(y0.size(), 0.0);
     y_pred_.assign(y0.size(), 0.0);
   }
 
@@ -50,7 +50,7 @@ class LeapfrogIntegrator final : public Integrator {
     if (!detail::check_advance_arguments(rhs_, t_out, y, t)) return;
     const auto wall0 = std::chrono::steady_clock::now();
     call_.clear_fatal();
-    if (!cache_valid_ || t != last_t_ || y != last_y_) {
+    if (!cache_valid_ || t != last_t_ || detail::state_fingerprint(y) != last_y_) {
       evaluate_or_throw(t, y.data(), f_.data(), t, t_out);
       cache_valid_ = true;
       have_prev_ = false;  // a new (t, y): no previous derivative for the predictor
@@ -98,7 +98,7 @@ class LeapfrogIntegrator final : public Integrator {
     }
     stats_.rhs_evals = call_.evals;
     detail::check_finite(layout_, y, t, name_);
-    last_y_ = y;
+    last_y_ = detail::state_fingerprint(y);
     last_t_ = t;
     stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   }
@@ -106,7 +106,7 @@ class LeapfrogIntegrator final : public Integrator {
   IntegratorRestart restart_data() const override {
     if (!cache_valid_) return {};
     if (!have_prev_) return {f_, dt_cfl_, {}, 0.0};
-    return {f_, dt_cfl_, f_prev_, dt_prev_};
+    return {f_, dt_cfl_, g_, dt_prev_};
   }
   void resume(const IntegratorRestart& data) override {
     if (data.derivative.empty()) return;
@@ -119,7 +119,7 @@ class LeapfrogIntegrator final : public Integrator {
     cache_valid_ = true;
     have_prev_ = data.previous_derivative.size() == f_.size() && data.previous_dt > 0.0;
     if (have_prev_) {
-      f_prev_ = data.previous_derivative;
+      g_ = data.previous_derivative;
       dt_prev_ = data.previous_dt;
     }
   }
@@ -128,9 +128,12 @@ class LeapfrogIntegrator final : public Integrator {
   std::string name() const override { return name_; }
 
  private:
-  // One KDK step of size dt from (t, y) with f_ = f(t, y); on success y and f_ hold the
-  // new state and its (predicted-state) derivative. Returns the RHS code (y untouched
-  // unless 0).
+  // One KDK step of size dt from (t, y) with f_ = f(t, y) and, when have_prev_, g_ = the
+  // previous step's derivative; on success y and f_ hold the new state and its
+  // (predicted-state) derivative, g_ the old f_. Returns the RHS code (y untouched unless
+  // 0). The new derivative is written over g_ once the prediction has used it (three
+  // state-sized vectors instead of five), so after a failed evaluation the previous
+  // derivative is gone and a retry predicts to first order, as a first step does.
   int try_step(double t, double dt, std::vector<double>& y) {
     const std::size_t n = layout_.n, dim = static_cast<std::size_t>(layout_.dim);
     const std::size_t ox = layout_.offset(Block::position), ov = layout_.offset(Block::velocity);
@@ -150,9 +153,10 @@ class LeapfrogIntegrator final : public Integrator {
     for (Block b : {Block::magnetic, Block::energy}) {
       const std::size_t o = layout_.offset(b), len = layout_.block_size(b);
       for (std::size_t j = o; j < o + len; ++j)
-        y_pred_[j] = y[j] + dt * (f_[j] + ab * (have_prev_ ? f_[j] - f_prev_[j] : 0.0));
+        y_pred_[j] = y[j] + dt * (f_[j] + ab * (have_prev_ ? f_[j] - g_[j] : 0.0));
     }
-    const int rc = call_(t + dt, y_pred_.data(), f_new_.data());
+    have_prev_ = false;  // g_ is overwritten now
+    const int rc = call_(t + dt, y_pred_.data(), g_.data());
     if (call_.exception) {
       auto e = call_.exception;
       call_.exception = nullptr;
@@ -163,15 +167,14 @@ class LeapfrogIntegrator final : public Integrator {
       for (std::size_t k = 0; k < dim; ++k) y[ox + dim * i + k] = y_pred_[ox + dim * i + k];
       for (std::size_t k = 0; k < 3; ++k) {
         const std::size_t iv = ov + 3 * i + k;
-        y[iv] = (y[iv] + half * f_[iv]) + half * f_new_[iv];
+        y[iv] = (y[iv] + half * f_[iv]) + half * g_[iv];
       }
     }
     for (Block b : {Block::magnetic, Block::energy}) {
       const std::size_t o = layout_.offset(b), len = layout_.block_size(b);
-      for (std::size_t j = o; j < o + len; ++j) y[j] = y[j] + half * (f_[j] + f_new_[j]);
+      for (std::size_t j = o; j < o + len; ++j) y[j] = y[j] + half * (f_[j] + g_[j]);
     }
-    f_prev_.swap(f_);
-    f_.swap(f_new_);
+    f_.swap(g_);
     dt_prev_ = dt;
     have_prev_ = true;
     dt_cfl_ = rhs_.courant_dt();
@@ -199,7 +202,8 @@ class LeapfrogIntegrator final : public Integrator {
   detail::RhsCall call_;
   IntegratorStats stats_;
   std::string name_;
-  std::vector<double> last_y_, f_, f_new_, y_pred_, f_prev_;
+  std::uint64_t last_y_;  // state_fingerprint of the state the last advance_to returned
+  std::vector<double> f_, g_, y_pred_;
   double dt_prev_ = 0.0;
   bool have_prev_ = false;
   double last_t_;

@@ -111,6 +111,13 @@ struct UninitialisedAllocator : std::allocator<T> {
 };
 using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint32_t>>;
 
+// Room for at least `size` entries, growing by a quarter (not std::vector's doubling: the
+// buffers hold half of all the lists while the CSR is assembled, so their spare capacity
+// counts at the build's memory peak).
+void grow(IndexBuffer& buffer, std::size_t size) {
+  buffer.reserve(std::max(size, buffer.capacity() + buffer.capacity() / 4 + 1024));
+}
+
 // nanoflann result set that keeps the indices only (the distances are recomputed exactly).
 struct IndexCollector {
   double radius_sq;
@@ -151,8 +158,9 @@ struct NeighbourList<D>::Tree {
   std::vector<double> scratch;              // wrapped points in particle order, then reused
   std::vector<double> x_sorted, h_sorted;   // the given x and h in tree order (exact filter)
   std::vector<std::size_t> counts;                          // neighbours per particle
+  std::vector<std::uint32_t> lower;                         // ... of them below it (cell list)
   std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
-  std::vector<IndexBuffer> thread_lists;                    // per-thread
+  std::vector<IndexBuffer> thread_lists;                    // per-thread (cell list: b > a only)
   std::size_t pairs_hint = 0;  // directed pairs of the last cell-list build
   std::vector<std::vector<std::uint32_t>> thread_candidates;
 
@@ -167,7 +175,7 @@ struct NeighbourList<D>::Tree {
   std::vector<std::uint32_t> pb;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
   std::vector<std::size_t> cursor;         // CSR fill positions of the transposition, per thread
-  std::vector<std::uint32_t> block_start;  // thread t >= 1: its first entry in each list
+  std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
   using Slot = neighbour_rows::Window;
   // Per thread: the rows around the current one; for the current particle, the coarse test
   // of its candidates (d2: d^2 - (range + band)^2, r2: d^2, by candidate), and the kept ones
@@ -176,7 +184,7 @@ struct NeighbourList<D>::Tree {
   struct Candidates {
     std::vector<Slot> slots;
     std::vector<double> d2, r2;
-    std::vector<std::uint32_t> pos, kept, band_q, band_window;
+    std::vector<std::uint32_t> pos, kept, band_q, band_window, full;  // full: a's whole list
   };
   std::vector<Candidates> thread_cells;
 };
@@ -434,9 +442,15 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // The AVX-512 search stores padded positions as 32-bit lanes.
     const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
     tree.list_thread.resize(n);
-    tree.cursor.resize(std::size_t(max_threads) * n);
+    tree.lower.resize(n);
     tree.block_start.resize(std::size_t(max_threads - 1) * n);
-    int n_team = 1;
+    // The previous lists are rebuilt below (their memory is reused); until the build
+    // completes the list reads as unbuilt. The skin state goes (32 B per particle in 3D).
+    indices_.clear();
+    n_ = 0;
+    std::vector<double>().swap(x0_);
+    std::vector<double>().swap(h0_);
+    int asymmetric = -1;  // a particle whose list lost entries in the transposition (a bug)
 #pragma omp parallel num_threads(max_threads)
     {
       const int t = omp_get_thread_num();
@@ -444,9 +458,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       IndexBuffer& out = tree.thread_lists[t];
       typename Tree::Candidates& cand = tree.thread_cells[t];
       out.clear();
-      // Released after every build (they hold a copy of the lists): reserve this thread's
-      // share of the last build's pairs, and a little more, to grow rarely.
-      out.reserve(tree.pairs_hint / std::size_t(nt) + tree.pairs_hint / 16 + 1024);
+      // Released after every build (they hold the upper half of the lists): reserve this
+      // thread's share of the last build's pairs, and a little more, to grow rarely.
+      out.reserve(tree.pairs_hint / (2 * std::size_t(nt)) + tree.pairs_hint / 32 + 1024);
 #pragma omp for schedule(static)
       for (std::size_t r = 0; r < n_rows; ++r) {
         const std::size_t first = row_home[r];
@@ -495,6 +509,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             total += slot.end - slot.begin;
             cand.slots.push_back(slot);
           }
+        if (cand.full.size() < total + 8) cand.full.resize(total + 8);
+        std::uint32_t* full = cand.full.data();
         if (wide) {
           if (cand.band_q.size() < total + 8) {
             cand.band_q.resize(total + 8);
@@ -525,21 +541,17 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           const double ha = ph[p];
           const double x0 = px[p], x1 = py[p], x2 = pz[p];
           const double xa[3] = {x0, x1, x2};
-          const std::size_t before = out.size();
+          std::size_t count = 0;  // a's whole list, unsorted, in `full`
 #if SPMODE_HAVE_AVX512_PATH
           if (wide) {
-            if (out.capacity() < before + total + 8) out.reserve(2 * (before + total + 8));
-            out.resize(before + total + 8);  // within capacity: no reallocation per particle
-            std::uint32_t* list = out.data() + before;
             std::size_t n_band = 0;
-            std::size_t count = neighbour_rows::search_avx512<D>(
-                rows, slots, n_slots, xa, ha, static_cast<std::uint32_t>(a), support, skin, band, list,
-                cand.band_q.data(), cand.band_window.data(), n_band);
+            count = neighbour_rows::search_avx512<D>(rows, slots, n_slots, xa, ha, static_cast<std::uint32_t>(a),
+                                                     support, skin, band, full, cand.band_q.data(),
+                                                     cand.band_window.data(), n_band);
             for (std::size_t k = 0; k < n_band; ++k) {
               const std::size_t q = cand.band_q[k];
-              if (band_pair(a, xa, ha, q, slots[cand.band_window[k]])) list[count++] = pb[q];
+              if (band_pair(a, xa, ha, q, slots[cand.band_window[k]])) full[count++] = pb[q];
             }
-            out.resize(before + count);
           } else
 #endif
           {
@@ -589,80 +601,117 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                 while (slots[i].base > j) --i;  // the window j came from
                 take = band_pair(a, xa, ha, q, slots[i]);
               }
-              if (take) out.push_back(b);
+              if (take) full[count++] = b;
             }
           }
-          tree.local_start[a] = before;
-          tree.counts[a] = out.size() - before;
-          tree.list_thread[a] = static_cast<std::uint32_t>(t);
-          // How many of a's neighbours lie below each thread's block of the transposition:
-          // by symmetry, where the block's entries start in a's sorted list.
-          const std::uint32_t* la = out.data() + before;
-          const std::size_t count = out.size() - before;
+          // Kept for the transposition: how many neighbours lie below a, and below each
+          // thread's block; the upper half (b > a) in this thread's buffer.
+          const std::uint32_t a32 = static_cast<std::uint32_t>(a);
+          std::uint32_t below_a = 0;
+          for (std::size_t k = 0; k < count; ++k) below_a += full[k] < a32;
           for (int u = 1; u < nt; ++u) {
             const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
             std::uint32_t below = 0;
-            for (std::size_t k = 0; k < count; ++k) below += la[k] < split;
+            for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
             tree.block_start[std::size_t(u - 1) * n + a] = below;
           }
+          const std::size_t before = out.size();
+          if (out.capacity() < before + count) grow(out, before + count);
+          out.resize(before + count);  // uninitialised, within capacity
+          std::uint32_t* upper = out.data() + before;
+          std::size_t n_upper = 0;
+          for (std::size_t k = 0; k < count; ++k) {
+            upper[n_upper] = full[k];
+            n_upper += full[k] > a32;
+          }
+          out.resize(before + n_upper);
+          tree.local_start[a] = before;
+          tree.counts[a] = count;
+          tree.lower[a] = below_a;
+          tree.list_thread[a] = static_cast<std::uint32_t>(t);
         }
       }
 #pragma omp barrier
 #pragma omp single
       {
         for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
+        // The search's buffers go before the CSR is allocated: the sorted and padded
+        // particles, the windows and candidates.
+        auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
+        for (auto& c : tree.thread_cells) {
+          release(c.slots);
+          release(c.d2);
+          release(c.r2);
+          release(c.pos);
+          release(c.kept);
+          release(c.band_q);
+          release(c.band_window);
+          release(c.full);
+        }
+        release(tree.scratch);
+        release(tree.cell_of);
+        release(tree.cell_start);
+        release(tree.sorted_index);
+        release(tree.sorted_x0);
+        release(tree.row_start);
+        release(tree.row_home);
+        release(tree.px);
+        for (auto& v : tree.py) release(v);
+        release(tree.ph);
+        release(tree.pb);
+        tree.cursor.resize(std::size_t(nt) * n);
         indices_.resize(offsets_[n]);
-        n_team = nt;
       }  // implicit barrier
-      // Transposition: thread t takes the block [n t / nt, n (t+1) / nt) of particles a,
-      // which runs up and appends itself to the list of each of its neighbours b, from the
-      // position where that block starts in b's list: every list comes out sorted.
+      // Transposition in two passes, each thread taking the block [s_t, s_t+1) of particles,
+      // s_t = n t / nt; every list comes out sorted, lower part (b < a) then upper (b > a).
+      // Pass 1: each a runs up and appends itself to the lower part of each b in its upper
+      // half, from where its block starts there: #neighbours of b below min(b, s_t).
+      // Pass 2: each b runs up and appends itself to the upper part of each a in its (now
+      // complete, sorted) lower part, from #neighbours of a below max(a, s_t).
+      const std::size_t* off = offsets_.data();
+      const std::uint32_t* lower = tree.lower.data();
+      auto below_split = [&](std::size_t b, int u) -> std::size_t {  // #neighbours of b below s_u
+        return u == 0 ? 0 : u == nt ? tree.counts[b] : tree.block_start[std::size_t(u - 1) * n + b];
+      };
       std::size_t* cursor = tree.cursor.data() + std::size_t(t) * n;
-      const std::uint32_t* start = t > 0 ? tree.block_start.data() + std::size_t(t - 1) * n : nullptr;
-      for (std::size_t b = 0; b < n; ++b) cursor[b] = offsets_[b] + (t > 0 ? start[b] : 0);
       std::uint32_t* indices = indices_.data();
-      const std::size_t a_lo = n * t / nt, a_hi = n * (t + 1) / nt;
-      for (std::size_t a = a_lo; a < a_hi; ++a) {
-        const std::uint32_t* list = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
-        const std::size_t count = tree.counts[a];
-        for (std::size_t k = 0; k < count; ++k) indices[cursor[list[k]]++] = static_cast<std::uint32_t>(a);
+      const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
+      for (std::size_t b = 0; b < n; ++b) cursor[b] = off[b] + (lo <= b ? below_split(b, t) : lower[b]);
+      for (std::size_t a = lo; a < hi; ++a) {
+        const std::uint32_t* upper = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
+        const std::size_t n_upper = tree.counts[a] - lower[a];
+        for (std::size_t k = 0; k < n_upper; ++k) indices[cursor[upper[k]]++] = static_cast<std::uint32_t>(a);
       }
+      for (std::size_t b = 0; b < n; ++b)  // each lower part filled exactly up to the next block's
+        if (cursor[b] != off[b] + (hi <= b ? below_split(b, t + 1) : lower[b])) {
+#pragma omp critical
+          asymmetric = static_cast<int>(std::min<std::size_t>(b, 1u << 30));
+        }
+#pragma omp barrier
+      for (std::size_t a = 0; a < n; ++a) cursor[a] = off[a] + (lo >= a ? below_split(a, t) : lower[a]);
+      for (std::size_t b = lo; b < hi; ++b) {
+        const std::size_t n_lower = lower[b];
+        for (std::size_t k = 0; k < n_lower; ++k) indices[cursor[indices[off[b] + k]]++] = static_cast<std::uint32_t>(b);
+      }
+      for (std::size_t a = 0; a < n; ++a)
+        if (cursor[a] != off[a] + (hi >= a ? below_split(a, t + 1) : lower[a])) {
+#pragma omp critical
+          asymmetric = static_cast<int>(std::min<std::size_t>(a, 1u << 30));
+        }
     }
-    for (int t = 0; t < n_team; ++t) {
-      const std::size_t* cursor = tree.cursor.data() + std::size_t(t) * n;
-      const std::uint32_t* next = t + 1 < n_team ? tree.block_start.data() + std::size_t(t) * n : nullptr;
-      for (std::size_t b = 0; b < n; ++b)
-        if (cursor[b] != (next ? offsets_[b] + next[b] : offsets_[b + 1]))
-          throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
-                                 std::to_string(b) + " (a bug: the criterion is symmetric)");
-    }
-    // Release the build's buffers (the lists' copy, the sorted and padded particles, the
-    // cursors): between builds only the CSR and the skin state stay.
+    if (asymmetric >= 0)
+      throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
+                             std::to_string(asymmetric) + " (a bug: the criterion is symmetric)");
+    // Release the transposition's buffers (the upper halves, the cursors and counts):
+    // between builds only the CSR and the skin state stay.
     tree.pairs_hint = indices_.size();
     auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
     for (auto& buffer : tree.thread_lists) release(buffer);
-    for (auto& c : tree.thread_cells) {
-      release(c.slots);
-      release(c.d2);
-      release(c.r2);
-      release(c.pos);
-      release(c.kept);
-    }
-    release(tree.scratch);
-    release(tree.cell_of);
-    release(tree.cell_start);
-    release(tree.sorted_index);
-    release(tree.sorted_x0);
-    release(tree.row_start);
-    release(tree.row_home);
-    release(tree.px);
-    for (auto& v : tree.py) release(v);
-    release(tree.ph);
-    release(tree.pb);
     release(tree.list_thread);
     release(tree.cursor);
     release(tree.block_start);
     release(tree.counts);
+    release(tree.lower);
     release(tree.local_start);
   } else {
     // The k-d tree over the wrapped positions.
