@@ -14,11 +14,11 @@
 #include <sys/resource.h>
 
 #include <algorithm>
-#include <limits>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -27,6 +27,7 @@
 #include "spmode/case.hpp"
 #include "spmode/integrators.hpp"
 #include "spmode/neighbours.hpp"
+#include "spmode/run.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/schemes/spm.hpp"
 
@@ -70,6 +71,7 @@ class TimedRhs : public RightHandSide {
 }  // namespace
 
 int main(int argc, char** argv) {
+  configure_allocator_for_runs();  // as the spmode program does
   std::string case_path = "cases/pulse3d_close_packed.toml";
   std::vector<int> threads{1, 2};
   std::vector<double> skins{0.1};

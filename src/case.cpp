@@ -400,6 +400,7 @@ void read_physics(Section s, CaseConfig& c) {
     s.fail("b_angle", "not allowed together with physics.b_direction (line " +
                           std::to_string(s.line("b_direction")) + "); give one of them");
   x.units = s.enumeration("units", x.units, kUnits);
+  x.skin_fraction = s.number("skin_fraction", x.skin_fraction, {0.0, 1.0});
 
   p.induction = s.enumeration("induction", p.induction, kInductions);
   p.viscosity = s.boolean("viscosity", p.viscosity);
@@ -874,6 +875,7 @@ std::string CaseConfig::resolved_toml() const {
   else
     o << "b_direction = " << arr(physics_extra.b_direction, 3) << "\n";
   o << "units = " << fmt_string(to_string(physics_extra.units)) << "\n";
+  o << "skin_fraction = " << fmt_double(physics_extra.skin_fraction) << "\n";
   o << "induction = " << fmt_string(to_string(physics.induction)) << "\n";
   o << "viscosity = " << fmt_bool(physics.viscosity) << "\n";
   o << "alpha_visc = " << fmt_double(physics.alpha_visc) << "\n";

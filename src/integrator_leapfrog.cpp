@@ -103,7 +103,7 @@ class LeapfrogIntegrator final : public Integrator {
     stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   }
 
-  IntegratorRestart restart_data() const override {
+  IntegratorRestartView restart_view() const override {
     if (!cache_valid_) return {};
     if (!have_prev_) return {f_, dt_cfl_, {}, 0.0};
     return {f_, dt_cfl_, g_, dt_prev_};

@@ -157,7 +157,7 @@ struct NeighbourList<D>::Tree {
   std::vector<std::uint32_t> tree_order;
   std::vector<double> scratch;              // wrapped points in particle order, then reused
   std::vector<double> x_sorted, h_sorted;   // the given x and h in tree order (exact filter)
-  std::vector<std::size_t> counts;                          // neighbours per particle
+  std::vector<std::uint32_t> counts;                        // neighbours per particle
   std::vector<std::uint32_t> lower;                         // ... of them below it (cell list)
   std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
   std::vector<IndexBuffer> thread_lists;                    // per-thread (cell list: b > a only)
@@ -410,6 +410,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         for (int d = 1; d < D; ++d) tree.py[d - 1][q] = tree.scratch[a * D + d];
       }
     }
+    {  // The search reads the padded rows only: the wrapped positions and sorts go first.
+      auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
+      release(tree.scratch);
+      release(tree.cell_of);
+      release(tree.sorted_index);
+      release(tree.sorted_x0);
+    }
     t1 = clock::now();
     c1 = std::clock();
 
@@ -441,6 +448,18 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const neighbour_rows::Rows rows{px, py, pz, ph, pb};
     // The AVX-512 search stores padded positions as 32-bit lanes.
     const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
+    // Directed pairs to expect: the last build's, or for the first one the count of a
+    // uniform distribution over the extent (a clumped one has more: the buffers grow).
+    std::size_t expected_pairs = tree.pairs_hint;
+    if (expected_pairs == 0 && n > 1) {
+      double volume = 1.0;
+      for (int d = 0; d < D; ++d) volume *= std::max(extent[d], radius);
+      const double ball = D == 1 ? 2.0 * radius
+                          : D == 2 ? M_PI * radius * radius
+                                   : 4.0 / 3.0 * M_PI * radius * radius * radius;
+      const double per_particle = std::min(double(n - 1), ball * double(n) / volume);
+      expected_pairs = static_cast<std::size_t>(std::min(per_particle * double(n), 1e15));
+    }
     tree.list_thread.resize(n);
     tree.lower.resize(n);
     tree.block_start.resize(std::size_t(max_threads - 1) * n);
@@ -459,8 +478,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       typename Tree::Candidates& cand = tree.thread_cells[t];
       out.clear();
       // Released after every build (they hold the upper half of the lists): reserve this
-      // thread's share of the last build's pairs, and a little more, to grow rarely.
-      out.reserve(tree.pairs_hint / (2 * std::size_t(nt)) + tree.pairs_hint / 32 + 1024);
+      // thread's half of the pairs expected (the last build's, or the first build's
+      // estimate) with half as much to spare, so that a buffer rarely grows: a growth
+      // copies it, and old and new copy both count at the build's memory peak. The spare
+      // room is never written, so it is address space only, not resident memory.
+      out.reserve(3 * expected_pairs / (4 * std::size_t(nt)) + 1024);
 #pragma omp for schedule(static)
       for (std::size_t r = 0; r < n_rows; ++r) {
         const std::size_t first = row_home[r];
@@ -626,7 +648,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           }
           out.resize(before + n_upper);
           tree.local_start[a] = before;
-          tree.counts[a] = count;
+          tree.counts[a] = static_cast<std::uint32_t>(count);
           tree.lower[a] = below_a;
           tree.list_thread[a] = static_cast<std::uint32_t>(t);
         }
@@ -648,11 +670,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           release(c.band_window);
           release(c.full);
         }
-        release(tree.scratch);
-        release(tree.cell_of);
         release(tree.cell_start);
-        release(tree.sorted_index);
-        release(tree.sorted_x0);
         release(tree.row_start);
         release(tree.row_home);
         release(tree.px);
@@ -660,6 +678,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         release(tree.ph);
         release(tree.pb);
         tree.cursor.resize(std::size_t(nt) * n);
+        // More pairs than the old lists' memory holds: free it first (a resize would hold
+        // the old and the new array at once).
+        if (offsets_[n] > indices_.capacity()) std::vector<std::uint32_t>().swap(indices_);
         indices_.resize(offsets_[n]);
       }  // implicit barrier
       // Transposition in two passes, each thread taking the block [s_t, s_t+1) of particles,
@@ -797,7 +818,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         std::sort(out.begin() + before, out.end());
         out.erase(std::unique(out.begin() + before, out.end()), out.end());
         tree.local_start[a] = before;
-        tree.counts[a] = out.size() - before;
+        tree.counts[a] = static_cast<std::uint32_t>(out.size() - before);
       }
 
 #pragma omp barrier

@@ -6,9 +6,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <utility>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "spmode/progress.hpp"
 #include "spmode/snapshot.hpp"
@@ -107,15 +112,14 @@ Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSi
              {"wall_s", stats.wall_s},
              {"last_dt", stats.last_dt},
              {"output_index", double(index)}};
-  s.solver_state = y;
+  // The restart arrays are not copied: write_snapshot takes them from y and the
+  // integrator (RestartArrays); here only their scalars.
   s.state_layout = L;
   s.restart_time = t;
   s.restart_dt = stats.last_dt;
   s.restart_step = stats.steps;
-  IntegratorRestart restart = integrator.restart_data();
-  s.restart_derivative = std::move(restart.derivative);
+  const IntegratorRestartView restart = integrator.restart_view();
   s.restart_courant_dt = restart.courant_dt;
-  s.restart_previous_derivative = std::move(restart.previous_derivative);
   s.restart_previous_dt = restart.previous_dt;
   return s;
 }
@@ -216,7 +220,10 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       std::fprintf(stderr, "spmode: %s\n", warning.c_str());
   auto rhs = make_rhs(scene.setup);
   const StateLayout& L = rhs->layout();
-  std::vector<double> y = std::move(scene.y0), ydot(L.size());  // the scene keeps no copy
+  std::vector<double> y = std::move(scene.y0);  // the scene keeps no copy
+  // ... nor of the masses and smoothing lengths, which the scheme holds now.
+  std::vector<double>().swap(scene.setup.masses);
+  std::vector<double>().swap(scene.setup.h0);
   double t = 0;
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
@@ -262,10 +269,14 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
 
   // One output: fields from an evaluation of this very state, diagnostics, files.
+  // (ydot lives only here: not beside the integrator's vectors while it runs.)
   auto output = [&](bool write_snapshot_file) {
-    if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
-      throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) +
-                               ": " + rhs->last_error());
+    {
+      std::vector<double> ydot(L.size());  // freed before the snapshot's copies are made
+      if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
+        throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) +
+                                 ": " + rhs->last_error());
+    }
     const auto diag = compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
     if (series) {
       const auto& st = integrator->stats();
@@ -277,7 +288,9 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     }
     if (write_snapshot_file && config.output.snapshots) {
       const std::string path = snapshot_name(dir, index);
-      write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index));
+      const IntegratorRestartView cache = integrator->restart_view();
+      write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index),
+                     {y, cache.derivative, cache.previous_derivative});
       result.snapshots.push_back(path);
     }
     return diag;
@@ -301,11 +314,11 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       const std::string path = dir + "/last_good.h5";
       t = t_good;
       y = y_good;
+      std::vector<double> ydot(L.size());
       if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
-        Snapshot good = make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1);
-        good.restart_derivative.clear();  // the integrator's cache belongs to a later state
-        good.restart_previous_derivative.clear();
-        write_snapshot(path, good);
+        ydot = {};
+        // The state only: the integrator's cache belongs to a later state.
+        write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1), {y, {}, {}});
       }
       throw RunError(why + where + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
     };
@@ -326,6 +339,12 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   result.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   if (out_times.empty() || next == 0) result.final = result.initial;
   return result;
+}
+
+void configure_allocator_for_runs() {
+#if defined(__GLIBC__)
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 1 << 20);
+#endif
 }
 
 }  // namespace spmode

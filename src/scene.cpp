@@ -145,6 +145,7 @@ Scene build_scene(const CaseConfig& config) {
   SchemeSetup& setup = out.setup;
   setup.dim = dim;
   setup.physics = physics;
+  setup.skin_fraction = config.physics_extra.skin_fraction;
 
   std::vector<double> x;
   double mass = 0;

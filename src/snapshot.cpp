@@ -126,7 +126,7 @@ void check_size(const std::vector<double>& v, std::size_t expected, const char* 
                   std::to_string(expected) + (optional ? " (or none)" : ""));
 }
 
-void validate(const Snapshot& s) {
+void validate(const Snapshot& s, const RestartArrays& r) {
   const std::size_t n = s.num_particles();
   if (s.dim < 1 || s.dim > 3) throw Failure("dim = " + std::to_string(s.dim) + " is not 1, 2 or 3");
   check_size(s.coordinates, 3 * n, "coordinates", false);
@@ -141,14 +141,19 @@ void validate(const Snapshot& s) {
   check_size(s.divb, n, "divb", true);
   check_size(s.divb_err, n, "divb_err", true);
   check_size(s.internal_energy, n, "internal_energy", true);
-  if (!s.solver_state.empty() && s.solver_state.size() != s.state_layout.size())
-    throw Failure("solver_state has " + std::to_string(s.solver_state.size()) +
+  if (!r.state.empty() && r.state.size() != s.state_layout.size())
+    throw Failure("solver_state has " + std::to_string(r.state.size()) +
                   " values but its layout (dim " + std::to_string(s.state_layout.dim) + ", n " +
                   std::to_string(s.state_layout.n) + ") needs " +
                   std::to_string(s.state_layout.size()));
+  for (const auto& [v, name] : {std::pair{r.derivative, "restart_derivative"},
+                                std::pair{r.previous_derivative, "restart_previous_derivative"}})
+    if (!v.empty() && v.size() != r.state.size())
+      throw Failure(std::string(name) + " has " + std::to_string(v.size()) + " values, the state " +
+                    std::to_string(r.state.size()));
 }
 
-void write_file(const std::string& file_name, const Snapshot& s) {
+void write_file(const std::string& file_name, const Snapshot& s, const RestartArrays& r) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "cannot create file access properties");
   // 1.8 format or later: allows attributes above 64 KiB (a long Case) in dense storage.
   check(H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V18, H5F_LIBVER_LATEST),
@@ -219,16 +224,16 @@ void write_file(const std::string& file_name, const Snapshot& s) {
     doubles("InternalEnergy", s.internal_energy, 1, true);
     gas.close("cannot close group /PartType0");
   }
-  if (!s.solver_state.empty()) {
+  if (!r.state.empty()) {
     Handle restart = group(file.get(), "Restart");
     {
-      std::vector<hsize_t> dims{s.solver_state.size()};
+      std::vector<hsize_t> dims{r.state.size()};
       Handle sp = space(dims);
       Handle set(H5Dcreate2(restart.get(), "State", H5T_IEEE_F64LE, sp.get(), H5P_DEFAULT,
                             H5P_DEFAULT, H5P_DEFAULT),
                  H5Dclose, "cannot create dataset /Restart/State");
       check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                     s.solver_state.data()),
+                     r.state.data()),
             "cannot write dataset /Restart/State");
       const hid_t d = set.get();
       attribute(d, "Time", s.restart_time);
@@ -239,26 +244,26 @@ void write_file(const std::string& file_name, const Snapshot& s) {
       attribute(d, "StepCount", static_cast<long long>(s.restart_step));
       set.close("cannot close dataset /Restart/State");
     }
-    if (!s.restart_derivative.empty()) {
-      std::vector<hsize_t> dims{s.restart_derivative.size()};
+    if (!r.derivative.empty()) {
+      std::vector<hsize_t> dims{r.derivative.size()};
       Handle sp = space(dims);
       Handle set(H5Dcreate2(restart.get(), "Derivative", H5T_IEEE_F64LE, sp.get(), H5P_DEFAULT,
                             H5P_DEFAULT, H5P_DEFAULT),
                  H5Dclose, "cannot create dataset /Restart/Derivative");
       check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                     s.restart_derivative.data()),
+                     r.derivative.data()),
             "cannot write dataset /Restart/Derivative");
       attribute(set.get(), "CourantDt", s.restart_courant_dt);
       set.close("cannot close dataset /Restart/Derivative");
     }
-    if (!s.restart_previous_derivative.empty()) {
-      std::vector<hsize_t> dims{s.restart_previous_derivative.size()};
+    if (!r.previous_derivative.empty()) {
+      std::vector<hsize_t> dims{r.previous_derivative.size()};
       Handle sp = space(dims);
       Handle set(H5Dcreate2(restart.get(), "PreviousDerivative", H5T_IEEE_F64LE, sp.get(), H5P_DEFAULT,
                             H5P_DEFAULT, H5P_DEFAULT),
                  H5Dclose, "cannot create dataset /Restart/PreviousDerivative");
       check(H5Dwrite(set.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                     s.restart_previous_derivative.data()),
+                     r.previous_derivative.data()),
             "cannot write dataset /Restart/PreviousDerivative");
       attribute(set.get(), "PreviousDt", s.restart_previous_dt);
       set.close("cannot close dataset /Restart/PreviousDerivative");
@@ -495,11 +500,16 @@ Snapshot read_file(const std::string& path) {
 }  // namespace
 
 void write_snapshot(const std::string& path, const Snapshot& snapshot) {
+  write_snapshot(path, snapshot,
+                 {snapshot.solver_state, snapshot.restart_derivative, snapshot.restart_previous_derivative});
+}
+
+void write_snapshot(const std::string& path, const Snapshot& snapshot, const RestartArrays& restart) {
   const std::string tmp = path + ".tmp";
   QuietHdf5 quiet;
   try {
-    validate(snapshot);
-    write_file(tmp, snapshot);
+    validate(snapshot, restart);
+    write_file(tmp, snapshot, restart);
     std::error_code ec;
     std::filesystem::rename(tmp, path, ec);
     if (ec) throw Failure("cannot rename " + tmp + " into place: " + ec.message());

@@ -125,6 +125,7 @@ const std::vector<BadInput> kBadInputs = {
      "constant, beta_ramp"},
     {kBase + "[physics]\nfixed_h = 1 #<-\n", "physics.fixed_h", "1", "true or false"},
     {kBase + "[physics]\nh_tolerance = 0.5 #<-\n", "physics.h_tolerance", "0.5", "(0, 0.01]"},
+    {kBase + "[physics]\nskin_fraction = 1.5 #<-\n", "physics.skin_fraction", "1.5", "[0, 1]"},
     {kBase + "[physics]\neos = \"polytropic\" #<-\n", "physics.eos", "\"polytropic\"",
      "isothermal, adiabatic"},
     {kBase + "[physics]\ncs = 0 #<-\n", "physics.cs", "0", "> 0"},
@@ -238,6 +239,7 @@ TEST_CASE("case: the example file gives the expected values and defaults") {
   CHECK(c.physics.hfact == 1.0);
   CHECK(c.physics.xi == 0.5);
   CHECK(c.physics.gamma == doctest::Approx(5.0 / 3.0));  // untouched default
+  CHECK(c.physics_extra.skin_fraction == 0.1);            // untouched default
   // beta = 2P/B^2 with P = cs^2 rho0 = 1 and beta = 2 gives |B0| = 1 along x (b_angle 0).
   const auto b = c.background_field();
   CHECK(b[0] == doctest::Approx(1.0).epsilon(1e-15));

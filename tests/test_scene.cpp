@@ -69,6 +69,9 @@ TEST_CASE("a uniform lattice has the summation density rho0 and the field of bet
   // B/rho with rho = rho0 = 1: B0 = sqrt(2 P0 / beta) = sqrt(20).
   CHECK(bvar[0] == doctest::Approx(std::sqrt(20.0)).epsilon(1e-12));
   CHECK(s.h0 == doctest::Approx(1.2 / 32).epsilon(1e-14));
+  CHECK(s.setup.skin_fraction == 0.1);  // physics.skin_fraction's default reaches the scheme
+  c.physics_extra.skin_fraction = 0.0;
+  CHECK(build_scene(c).setup.skin_fraction == 0.0);
 }
 
 TEST_CASE("a travelling slow wave starts with v = c_s drho/rho and displaced particles") {

@@ -205,6 +205,26 @@ TEST_CASE("snapshot: a failed write throws and leaves nothing behind") {
   }
 }
 
+TEST_CASE("snapshot: restart arrays borrowed from the caller are written in place of the snapshot's") {
+  ScratchDir dir;
+  Snapshot a = make_snapshot(5);
+  const std::vector<double> state(a.state_layout.size(), 2.5), derivative(a.state_layout.size(), -0.75);
+  a.solver_state.assign(state.size(), 9.0);  // ignored: the borrowed arrays are written
+  const std::string path = dir.file("borrowed.h5");
+  write_snapshot(path, a, {state, derivative, {}});
+  const Snapshot b = read_snapshot(path);
+  CHECK(same_bits(b.solver_state, state));
+  CHECK(same_bits(b.restart_derivative, derivative));
+  CHECK(b.restart_previous_derivative.empty());
+  // A derivative that is not state-sized is refused by name, and nothing is written.
+  const std::vector<double> short_derivative(state.size() - 1, 1.0);
+  CHECK_THROWS_WITH_AS(write_snapshot(dir.file("bad.h5"), a, {state, {}, short_derivative}),
+                       doctest::Contains("restart_previous_derivative has 44 values, the state 45"),
+                       std::runtime_error);
+  CHECK_FALSE(fs::exists(dir.file("bad.h5")));
+  CHECK_FALSE(fs::exists(dir.file("bad.h5") + ".tmp"));
+}
+
 TEST_CASE("snapshot: read errors name the file and the problem") {
   ScratchDir dir;
   CHECK_THROWS_WITH_AS(read_snapshot(dir.file("absent.h5")), doctest::Contains("no such file"),

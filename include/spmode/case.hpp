@@ -98,6 +98,10 @@ struct PhysicsExtra {
   std::array<double, 3> b_direction{1.0, 0.0, 0.0};  // as written (not normalised)
   std::optional<double> b_angle;  // radians from x in the x-y plane; overrides b_direction
   Units units = Units::code;
+  // Neighbour-list skin as a fraction of the kernel support (SchemeSetup::skin_fraction):
+  // lists are reused until a particle has moved half the skin; 0 rebuilds them at every
+  // evaluation.
+  double skin_fraction = 0.1;
 
   std::array<double, 3> unit_direction() const;  // normalised direction of B0
 };

@@ -22,6 +22,7 @@
 #include <functional>
 #include <memory>
 #include <stdexcept>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,13 @@ struct IntegratorRestart {
   std::vector<double> previous_derivative;  // the step before (leapfrog's field predictor)
   double previous_dt = 0.0;
 };
+// The same data borrowed from the integrator: valid until its next advance_to or resume.
+struct IntegratorRestartView {
+  std::span<const double> derivative;
+  double courant_dt = 0.0;
+  std::span<const double> previous_derivative;
+  double previous_dt = 0.0;
+};
 
 class Integrator {
  public:
@@ -76,7 +84,12 @@ class Integrator {
   virtual std::string name() const = 0;  // e.g. "erk:dormand_prince"
   // Restart data of the state last returned by advance_to, and resuming from it (call
   // resume right after construction with the (t0, y0) the data belongs to).
-  virtual IntegratorRestart restart_data() const { return {}; }
+  virtual IntegratorRestartView restart_view() const { return {}; }
+  IntegratorRestart restart_data() const {  // a copy of restart_view()
+    const IntegratorRestartView v = restart_view();
+    return {{v.derivative.begin(), v.derivative.end()}, v.courant_dt,
+            {v.previous_derivative.begin(), v.previous_derivative.end()}, v.previous_dt};
+  }
   virtual void resume(const IntegratorRestart&) {}
   // Observe progress; the callback does not change the results (the steppers always run
   // in one-step mode internally).

@@ -24,6 +24,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,16 @@ struct Snapshot {
 // failure the temporary is removed and std::runtime_error names the path and the step.
 // Field sizes are checked against n first.
 void write_snapshot(const std::string& path, const Snapshot& snapshot);
+
+// The restart arrays of a snapshot, borrowed: write_snapshot(path, snapshot, restart)
+// writes these in place of the snapshot's solver_state, restart_derivative and
+// restart_previous_derivative (which it ignores), so a run writes its state and the
+// integrator's cache without copying them (3 state-sized copies at the output's memory
+// peak with the leapfrog).
+struct RestartArrays {
+  std::span<const double> state, derivative, previous_derivative;
+};
+void write_snapshot(const std::string& path, const Snapshot& snapshot, const RestartArrays& restart);
 
 // Reads a snapshot written by write_snapshot (or a GADGET-style file with the same
 // names); std::runtime_error names the path and the missing or malformed item.

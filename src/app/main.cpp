@@ -5,6 +5,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "spmode/run.hpp"
 
 namespace {
 
@@ -28,6 +29,7 @@ const char* kUsage =
 }  // namespace
 
 int main(int argc, char** argv) {
+  spmode::configure_allocator_for_runs();
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
