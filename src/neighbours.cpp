@@ -174,7 +174,7 @@ struct NeighbourList<D>::Tree {
   std::vector<double> px, py[2], ph;
   std::vector<std::uint32_t> pb;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
-  std::vector<std::size_t> cursor;         // CSR fill positions of the transposition, per thread
+  std::vector<std::uint32_t> cursor;       // counting sort; per thread, fill position in each list
   std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
   using Slot = neighbour_rows::Window;
   // Per thread: the rows around the current one; for the current particle, the coarse test
@@ -691,31 +691,39 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       // complete, sorted) lower part, from #neighbours of a below max(a, s_t).
       const std::size_t* off = offsets_.data();
       const std::uint32_t* lower = tree.lower.data();
-      auto below_split = [&](std::size_t b, int u) -> std::size_t {  // #neighbours of b below s_u
+      auto below_split = [&](std::size_t b, int u) -> std::uint32_t {  // #neighbours of b below s_u
         return u == 0 ? 0 : u == nt ? tree.counts[b] : tree.block_start[std::size_t(u - 1) * n + b];
       };
-      std::size_t* cursor = tree.cursor.data() + std::size_t(t) * n;
+      // Fill positions relative to each list's start (32 bits: a list has < 2^32 entries).
+      std::uint32_t* cursor = tree.cursor.data() + std::size_t(t) * n;
       std::uint32_t* indices = indices_.data();
       const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
-      for (std::size_t b = 0; b < n; ++b) cursor[b] = off[b] + (lo <= b ? below_split(b, t) : lower[b]);
+      for (std::size_t b = 0; b < n; ++b) cursor[b] = lo <= b ? below_split(b, t) : lower[b];
       for (std::size_t a = lo; a < hi; ++a) {
         const std::uint32_t* upper = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
         const std::size_t n_upper = tree.counts[a] - lower[a];
-        for (std::size_t k = 0; k < n_upper; ++k) indices[cursor[upper[k]]++] = static_cast<std::uint32_t>(a);
+        for (std::size_t k = 0; k < n_upper; ++k) {
+          const std::uint32_t b = upper[k];
+          indices[off[b] + cursor[b]++] = static_cast<std::uint32_t>(a);
+        }
       }
       for (std::size_t b = 0; b < n; ++b)  // each lower part filled exactly up to the next block's
-        if (cursor[b] != off[b] + (hi <= b ? below_split(b, t + 1) : lower[b])) {
+        if (cursor[b] != (hi <= b ? below_split(b, t + 1) : lower[b])) {
 #pragma omp critical
           asymmetric = static_cast<int>(std::min<std::size_t>(b, 1u << 30));
         }
 #pragma omp barrier
-      for (std::size_t a = 0; a < n; ++a) cursor[a] = off[a] + (lo >= a ? below_split(a, t) : lower[a]);
+      for (std::size_t a = 0; a < n; ++a) cursor[a] = lo >= a ? below_split(a, t) : lower[a];
       for (std::size_t b = lo; b < hi; ++b) {
+        const std::uint32_t* lower_b = indices + off[b];
         const std::size_t n_lower = lower[b];
-        for (std::size_t k = 0; k < n_lower; ++k) indices[cursor[indices[off[b] + k]]++] = static_cast<std::uint32_t>(b);
+        for (std::size_t k = 0; k < n_lower; ++k) {
+          const std::uint32_t a = lower_b[k];
+          indices[off[a] + cursor[a]++] = static_cast<std::uint32_t>(b);
+        }
       }
       for (std::size_t a = 0; a < n; ++a)
-        if (cursor[a] != off[a] + (hi >= a ? below_split(a, t + 1) : lower[a])) {
+        if (cursor[a] != (hi >= a ? below_split(a, t + 1) : lower[a])) {
 #pragma omp critical
           asymmetric = static_cast<int>(std::min<std::size_t>(a, 1u << 30));
         }

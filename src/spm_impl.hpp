@@ -292,7 +292,7 @@ class Spm final : public SpmRhs {
     fields_.divb.assign(n_, 0.0);
     fields_.divb_err.assign(n_, 0.0);
     fields_.vsig.assign(n_, 0.0);
-    h_built_ = setup.h0;
+    if (!physics_.fixed_h) h_built_ = setup.h0;  // fixed h: h is always h0, nothing to track
     hfact_pow_d_ = std::pow(physics_.hfact, D);
   }
 
@@ -359,7 +359,7 @@ class Spm final : public SpmRhs {
     // Neighbour list for the current positions and the current (or last) h.
     if (brute_) {
       build_brute(x);
-    } else if (list_.update(x, fields_.h)) {
+    } else if (list_.update(x, fields_.h) && !physics_.fixed_h) {
       h_built_ = fields_.h;
     }
     counters_.h_rebuild_redos = 0;
@@ -423,7 +423,7 @@ class Spm final : public SpmRhs {
 
   void build_brute(std::span<const double> x) {
     brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, kSupport, skin_);
-    h_built_ = fields_.h;
+    if (!physics_.fixed_h) h_built_ = fields_.h;
     ++brute_builds_;
   }
 
@@ -1038,7 +1038,7 @@ class Spm final : public SpmRhs {
   bool brute_;
   std::vector<std::vector<std::uint32_t>> brute_lists_;
   std::size_t brute_builds_ = 0;
-  std::vector<double> h_built_;  // h at the last brute-force build
+  std::vector<double> h_built_;  // h at the last list build (variable h only)
   double length_[D], half_length_[D];
   MinImage min_image_;
   bool periodic_[D];
