@@ -29,7 +29,8 @@ class CvodeIntegrator final : public Integrator {
     bdf_ = options.method == Method::bdf;
     name_ = bdf_ ? "cvode:bdf-spgmr" : "cvode:adams-fixedpoint";
     call_.rhs = &rhs;
-    atol_ = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
+    // SUNDIALS copies the tolerances: the vector is freed when the constructor returns.
+    const ode::VectorPtr atol = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
     std::vector<double> y0_copy = y0;  // SUNDIALS copies the initial state; freed on return
     ode::VectorPtr y0v = ode::make_view(y0_copy, ctx_.get());
     mem_.reset(CVodeCreate(bdf_ ? CV_BDF : CV_ADAMS, ctx_.get()));
@@ -38,7 +39,7 @@ class CvodeIntegrator final : public Integrator {
     check(CVodeSetErrHandlerFn(m, &CvodeIntegrator::error_handler, this), "SetErrHandlerFn");
     check(CVodeInit(m, &CvodeIntegrator::rhs_fn, t0, y0v.get()), "Init");
     check(CVodeSetUserData(m, this), "SetUserData");
-    check(CVodeSVtolerances(m, options.rtol, atol_.get()), "SVtolerances");
+    check(CVodeSVtolerances(m, options.rtol, atol.get()), "SVtolerances");
     check(CVodeSetMaxNumSteps(m, options.max_steps), "SetMaxNumSteps");
     if (bdf_) {
       linear_solver_.reset(SUNLinSol_SPGMR(y0v.get(), SUN_PREC_NONE, 0, ctx_.get()));
@@ -151,7 +152,6 @@ class CvodeIntegrator final : public Integrator {
   IntegratorOptions options_;
   RightHandSide& rhs_;
   ode::ContextPtr ctx_;  // first among SUNDIALS objects: destroyed last
-  ode::VectorPtr atol_;
   ode::LinearSolverPtr linear_solver_;
   ode::NonlinearSolverPtr nonlinear_solver_;
   ode::MemoryPtr<CVodeFree> mem_;  // destroyed before the solvers it uses

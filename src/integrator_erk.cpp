@@ -108,7 +108,8 @@ class ErkIntegrator final : public Integrator {
                                   "\" has no embedded error estimate: set fixed_dt > 0");
     call_.rhs = &rhs;
     name_ = "erk:" + options.table + (fixed_ ? "/fixed" : "");
-    atol_ = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
+    // SUNDIALS copies the tolerances: the vector is freed when the constructor returns.
+    const ode::VectorPtr atol = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
 
     std::vector<double> y0_copy = y0;  // SUNDIALS copies the initial state; freed on return
     ode::VectorPtr y0v = ode::make_view(y0_copy, ctx_.get());
@@ -118,7 +119,7 @@ class ErkIntegrator final : public Integrator {
     check(ERKStepSetErrHandlerFn(m, &ErkIntegrator::error_handler, this), "SetErrHandlerFn");
     check(ERKStepSetUserData(m, this), "SetUserData");
     check(ERKStepSetTable(m, table.get()), "SetTable");  // ERKStep copies the table
-    check(ERKStepSVtolerances(m, options.rtol, atol_.get()), "SVtolerances");
+    check(ERKStepSVtolerances(m, options.rtol, atol.get()), "SVtolerances");
     check(ERKStepSetMaxNumSteps(m, options.max_steps), "SetMaxNumSteps");
     if (fixed_) {
       check(ERKStepSetFixedStep(m, options.fixed_dt), "SetFixedStep");
@@ -244,8 +245,8 @@ class ErkIntegrator final : public Integrator {
   // ARKODE's first step comes from its own estimate, not the stability function: cap it
   // with hmax = cfl * courant_dt(y) (one extra RHS evaluation per (re)start).
   void first_step_cap(double t, std::vector<double>& y) {
-    scratch_.resize(y.size());
-    const int rc = call_(t, y.data(), scratch_.data());
+    std::vector<double> ydot(y.size());  // not kept: it would sit beside the stages all run
+    const int rc = call_(t, y.data(), ydot.data());
     if (call_.exception) {
       auto e = call_.exception;
       call_.exception = nullptr;
@@ -297,14 +298,12 @@ class ErkIntegrator final : public Integrator {
   IntegratorOptions options_;
   RightHandSide& rhs_;
   ode::ContextPtr ctx_;  // declared first among SUNDIALS objects: destroyed last
-  ode::VectorPtr atol_;
   ode::MemoryPtr<ERKStepFree> mem_;
   detail::RhsCall call_;
   mutable IntegratorStats stats_;
   std::string name_;
   std::string sundials_message_;
   std::uint64_t last_y_;  // state_fingerprint of the state the last advance_to returned
-  std::vector<double> scratch_;
   double last_t_;
   bool fixed_ = false;
   bool cap_first_step_ = false;
