@@ -1,7 +1,9 @@
 // Neighbour search benchmark: tree build and neighbour queries for 3D random and cubic
 // lattice particles in a periodic unit box, about 58 neighbours each (M4 support 2), and
 // the 3D pulse's start (13600 close-packed particles, skin 0.1 * 2h, 68 listed; 5 x the
-// repeats), on 1 and 2 OpenMP threads. Prints one table row per (distribution, N, threads).
+// repeats), as built and with every coordinate jittered by a normal 0.05 dx (a lattice
+// after some evolution: "pulse~"), on 1 and 2 OpenMP threads. Prints one table row per
+// (distribution, N, threads).
 //
 //   bench_neighbours [max_n=1e6] [repeats=3]
 //
@@ -9,11 +11,16 @@
 // (serial), "query" the neighbour search, exact pair filter and CSR assembly. Each timing is the minimum over
 // `repeats` builds after one warm-up, thread counts interleaved so that load from other
 // processes affects both alike; "speedup" is query(1 thread) / query(2 threads) of this run.
+// "whole" is the wall time of build() itself: binning, query, the release of the build's
+// buffers and the skin state, with its allocations and page faults (the spmode program
+// runs with glibc's mmap threshold fixed at 1 MiB, configure_allocator_for_runs in
+// run.hpp: run this with MALLOC_MMAP_THRESHOLD_=1048576 for the same allocator).
 // "query CPU" is the process CPU time of the query phase (all threads): unlike the wall time
 // it does not grow when other processes take the cores, so it shows the work itself.
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -69,6 +76,14 @@ Particles pulse_particles() {
   return p;
 }
 
+// p with every coordinate moved by a normal deviate of standard deviation sigma.
+Particles jittered(Particles p, double sigma, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0.0, sigma);
+  for (double& xi : p.x) xi += normal(rng);
+  return p;
+}
+
 // Uniform random positions; h from (4/3) pi (support h)^3 N = 58 in the unit box.
 Particles random_particles(std::size_t n, unsigned seed) {
   std::mt19937_64 rng(seed);
@@ -103,6 +118,7 @@ struct Timing {
   double build = std::numeric_limits<double>::infinity();
   double query = std::numeric_limits<double>::infinity();
   double query_cpu = std::numeric_limits<double>::infinity();
+  double whole = std::numeric_limits<double>::infinity();
   double mean_neighbours = 0.0;
 };
 
@@ -115,17 +131,20 @@ void run(const char* name, const Particles& p, int repeats) {
   for (int r = 0; r < repeats; ++r)
     for (int t = 0; t < 2; ++t) {
       omp_set_num_threads(thread_counts[t]);
+      const auto w0 = std::chrono::steady_clock::now();
       list.build(p.x, p.h);
+      timing[t].whole = std::min(timing[t].whole,
+                                 std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
       timing[t].build = std::min(timing[t].build, list.last_timings().tree_seconds);
       timing[t].query = std::min(timing[t].query, list.last_timings().query_seconds);
       timing[t].query_cpu = std::min(timing[t].query_cpu, list.last_timings().query_cpu_seconds);
       timing[t].mean_neighbours = double(list.total_pairs()) / n;
     }
   for (int t = 0; t < 2; ++t)
-    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %5.2f |\n", name, n,
+    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %5.2f | %8.0f |\n", name, n,
                 thread_counts[t], timing[t].mean_neighbours, 1e9 * timing[t].build / n,
                 1e9 * timing[t].query / n, 1e9 * timing[t].query_cpu / n,
-                timing[0].query / timing[t].query);
+                timing[0].query / timing[t].query, 1e9 * timing[t].whole / n);
   std::fflush(stdout);
 }
 
@@ -135,9 +154,11 @@ int main(int argc, char** argv) {
   const double max_n = argc > 1 ? std::atof(argv[1]) : 1e6;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 3;
   std::printf("| particles | N | threads | neighbours | build ns/particle | query ns/particle |"
-              " query CPU ns/particle | query speedup |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
-  run("pulse", pulse_particles(), 5 * repeats);
+              " query CPU ns/particle | query speedup | whole ns/particle |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  const Particles pulse = pulse_particles();
+  run("pulse", pulse, 5 * repeats);
+  run("pulse~", jittered(pulse, 0.05 * 4.0 / 34.0, 7), 5 * repeats);
   for (double n : {1e4, 1e5, 1e6}) {
     if (n > max_n) break;
     const int reps = n >= 1e6 ? std::max(1, repeats - 1) : repeats;

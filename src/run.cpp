@@ -269,6 +269,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
 
   // One output: fields from an evaluation of this very state, diagnostics, files.
+  std::string last_snapshot;  // the snapshot of the last output, "" if it wrote none
   // (ydot lives only here: not beside the integrator's vectors while it runs.)
   auto output = [&](bool write_snapshot_file) {
     {
@@ -286,12 +287,14 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
                       {diag.vmax, double(st.steps), double(st.rhs_evals), diag.vrms[0], diag.vrms[1],
                        diag.vrms[2]}});
     }
+    last_snapshot.clear();
     if (write_snapshot_file && config.output.snapshots) {
       const std::string path = snapshot_name(dir, index);
       const IntegratorRestartView cache = integrator->restart_view();
       write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index),
                      {y, cache.derivative, cache.previous_derivative});
       result.snapshots.push_back(path);
+      last_snapshot = path;
     }
     return diag;
   };
@@ -306,19 +309,38 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     result.initial = output(false);
   }
   for (; next < out_times.size(); ++next) {
-    std::vector<double> y_good = y;
+    // The last good state: the last output's snapshot when it wrote one (a copy of it
+    // becomes last_good.h5), else a copy of y in memory (not beside the integrator's
+    // vectors for the whole run when the snapshot has it).
+    const std::string good_file = last_snapshot;
+    std::vector<double> y_good;
+    if (good_file.empty()) y_good = y;
     const double t_good = t;
     auto fail = [&](const std::string& why) {
       progress.finish();
       const std::string where = describe_limiting_particle(*rhs, y, t);
       const std::string path = dir + "/last_good.h5";
       t = t_good;
-      y = y_good;
-      std::vector<double> ydot(L.size());
-      if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
-        ydot = {};
-        // The state only: the integrator's cache belongs to a later state.
-        write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1), {y, {}, {}});
+      if (!good_file.empty()) {
+        const std::string tmp = path + ".tmp";
+        std::error_code ec;
+        std::filesystem::copy_file(good_file, tmp, std::filesystem::copy_options::overwrite_existing, ec);
+        if (!ec) std::filesystem::rename(tmp, path, ec);
+        if (ec) {
+          std::error_code ignored;
+          std::filesystem::remove(tmp, ignored);
+          throw RunError(why + where + "; the last good state (t = " + std::to_string(t_good) + ") is in " +
+                             good_file + " (copying it to " + path + " failed: " + ec.message() + ")",
+                         good_file);
+        }
+      } else {
+        y = y_good;
+        std::vector<double> ydot(L.size());
+        if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
+          ydot = {};
+          // The state only: the integrator's cache belongs to a later state.
+          write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1), {y, {}, {}});
+        }
       }
       throw RunError(why + where + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
     };

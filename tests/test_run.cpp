@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "spmode/case.hpp"
+#include "spmode/scene.hpp"
 #include "spmode/pulse_analysis.hpp"
 #include "spmode/run.hpp"
 #include "spmode/snapshot.hpp"
@@ -217,6 +218,29 @@ TEST_CASE("an integrator failure stops the run with when and why and keeps the l
     Snapshot s = read_snapshot(e.last_good);
     CHECK(s.time == 0.0);  // no output interval was completed
     CHECK(s.num_particles() == 32);
+    // With snapshots on, the last good state is a copy of the last output's snapshot.
+    const Snapshot first = read_snapshot(snapshot_name(dir.string(), 0));
+    CHECK(s.solver_state == first.solver_state);
+    CHECK_FALSE(fs::exists(e.last_good + ".tmp"));
+  }
+  // Snapshots off: the run keeps the state in memory and writes it at the failure.
+  const fs::path quiet = scratch("blowup_no_snapshots");
+  CaseConfig c = parse_case(text, "test.toml");
+  c.output.snapshots = false;
+  RunOptions o;
+  o.out_dir = quiet.string();
+  o.quiet = true;
+  o.progress = false;
+  try {
+    run_case(c, o);
+    FAIL("the run should have failed");
+  } catch (const RunError& e) {
+    REQUIRE(fs::exists(e.last_good));
+    const Snapshot s = read_snapshot(e.last_good);
+    CHECK(s.time == 0.0);
+    const Scene scene = build_scene(c);
+    CHECK(s.solver_state == scene.y0);  // the initial state, bit for bit
+    CHECK(s.restart_derivative.empty());
   }
 }
 
