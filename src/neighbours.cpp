@@ -89,27 +89,7 @@ struct WrappedCloud {
   bool kdtree_get_bbox(BBox&) const { return false; }
 };
 
-// An allocator whose resize() leaves new elements uninitialised (value-initialisation is
-// the memset that would otherwise clear a per-thread list's spare room for every particle).
-template <class T>
-struct UninitialisedAllocator : std::allocator<T> {
-  template <class U>
-  struct rebind {
-    using other = UninitialisedAllocator<U>;
-  };
-  UninitialisedAllocator() = default;
-  template <class U>
-  UninitialisedAllocator(const UninitialisedAllocator<U>&) noexcept {}
-  template <class U>
-  void construct(U* p) noexcept {
-    ::new (static_cast<void*>(p)) U;
-  }
-  template <class U, class... Args>
-  void construct(U* p, Args&&... args) {
-    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
-  }
-};
-using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint32_t>>;
+using IndexBuffer = std::vector<std::uint32_t, detail::UninitialisedAllocator<std::uint32_t>>;
 
 // Room for at least `size` entries, growing by a quarter (not std::vector's doubling: the
 // buffers hold half of all the lists while the CSR is assembled, so their spare capacity
@@ -680,7 +660,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         tree.cursor.resize(std::size_t(nt) * n);
         // More pairs than the old lists' memory holds: free it first (a resize would hold
         // the old and the new array at once).
-        if (offsets_[n] > indices_.capacity()) std::vector<std::uint32_t>().swap(indices_);
+        if (offsets_[n] > indices_.capacity()) decltype(indices_)().swap(indices_);
         indices_.resize(offsets_[n]);
       }  // implicit barrier
       // Transposition in two passes, each thread taking the block [s_t, s_t+1) of particles,

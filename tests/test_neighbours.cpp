@@ -381,12 +381,12 @@ TEST_CASE("NeighbourList: identical CSR for any thread count") {
       list.build(p.x, p.h);
       if (offsets.empty()) {
         offsets = list.offsets();
-        indices = list.indices();
+        indices.assign(list.indices().begin(), list.indices().end());
         CHECK(indices.size() > 20 * p.h.size());
         check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0));
       } else {
         CHECK(list.offsets() == offsets);
-        CHECK(list.indices() == indices);
+        CHECK(std::vector<std::uint32_t>(list.indices().begin(), list.indices().end()) == indices);
       }
     }
   omp_set_num_threads(saved);

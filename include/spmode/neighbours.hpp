@@ -28,11 +28,36 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "spmode/box.hpp"
 
 namespace spmode {
+
+namespace detail {
+// An allocator whose resize() leaves new elements uninitialised: the neighbour arrays are
+// written in full right after they are sized, so value-initialisation would only be a
+// memset (serial, and the first touch of every page) before the real writes.
+template <class T>
+struct UninitialisedAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitialisedAllocator<U>;
+  };
+  UninitialisedAllocator() = default;
+  template <class U>
+  UninitialisedAllocator(const UninitialisedAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+}  // namespace detail
 
 // Which search build() uses. automatic: the cell list, unless the particles' extent in an
 // open dimension would need more cells than a few per particle (a far outlier, say), where
@@ -76,7 +101,7 @@ class NeighbourList {
     return {indices_.data() + offsets_[a], offsets_[a + 1] - offsets_[a]};
   }
   const std::vector<std::size_t>& offsets() const { return offsets_; }   // CSR, n + 1
-  const std::vector<std::uint32_t>& indices() const { return indices_; }  // CSR
+  std::span<const std::uint32_t> indices() const { return indices_; }  // CSR
   // Directed pairs: each unordered pair {a, b} counts twice (b in of(a), a in of(b)).
   std::size_t total_pairs() const { return indices_.size(); }
   // Number of build() calls so far (the first build included).
@@ -97,7 +122,7 @@ class NeighbourList {
   std::size_t n_ = 0;
   std::size_t rebuild_count_ = 0;
   std::vector<std::size_t> offsets_{0};
-  std::vector<std::uint32_t> indices_;
+  std::vector<std::uint32_t, detail::UninitialisedAllocator<std::uint32_t>> indices_;
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
