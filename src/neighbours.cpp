@@ -28,7 +28,9 @@ namespace {
 // Particle counts from which the build searches and the skin check run in parallel.
 constexpr std::size_t kParallelBuildMin = 2000;
 constexpr std::size_t kParallelSkinMin = 20000;
-// Bins per search radius in the dimensions >= 1 of the cell list (its rows).
+// Bins per search radius in the dimensions >= 1 of the cell list (its rows). 1: 3^(D-1)
+// windows per particle; 2 (Round 3) gave 5^(D-1) shorter windows, fewer candidates, but
+// more per-window cost, which the AVX-512 search made dominant (docs/performance.md, Round 4).
 constexpr std::size_t kRowSplit = 1;
 
 // |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
@@ -277,8 +279,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 
   if (search == NeighbourSearch::cells) {
     // Rows. Dimension 0 is continuous: the particles of a row are sorted by x_0. Every other
-    // dimension d has fine[d] = 2 * cells[d] bins (one when the extent is below a radius),
-    // at least radius / 2 wide; a row is one bin in each of them. Periodic in dimension 0:
+    // dimension d has fine[d] = kRowSplit * cells[d] bins (one when the extent is below a
+    // radius), at least radius / kRowSplit wide; a row is one bin in each of them. Periodic in dimension 0:
     // each row is padded on both sides with its particles within `pad` of the far face,
     // shifted by -+L, so the x-window of any particle is one contiguous range.
     std::array<std::size_t, D> fine{};

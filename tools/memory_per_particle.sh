@@ -6,6 +6,8 @@
 # fixed cost (binary, HDF5, SUNDIALS, C++ runtime) that a single RSS / N would charge to
 # the particles. Each run is short (t_end = 0.01) with one output, with and without the
 # snapshot writes (a snapshot holds a copy of the particle fields while it is written).
+# CVODE runs longer (t_end = 0.1 x 34 / n): its Adams history vectors are touched only as
+# the order rises over the first steps (at t_end = 0.01 its slope reads ~80 B lower).
 # The pulse builds its neighbour lists once, at the first output; the last row rebuilds
 # them during the integration (random velocities of amplitude c_s, t_end = 0.03 x 34 / n,
 # so that both sizes move by the same fraction of dx), where the integrator's vectors and
@@ -56,7 +58,7 @@ while IFS='|' read -r name t_end args; do
 done <<'EOF'
 erk dormand_prince|0.01|--set integrator.method="erk" --set integrator.table="dormand_prince"
 erk bogacki_shampine|0.01|--set integrator.method="erk" --set integrator.table="bogacki_shampine"
-cvode adams|0.01|--set integrator.method="cvode"
+cvode adams|0.1|--set integrator.method="cvode"
 leapfrog|0.01|--set integrator.method="leapfrog"
 leapfrog, lists rebuilt in the run|0.03|--set integrator.method="leapfrog" --set scene.ic="noise" --set scene.noise.amplitude=1.0
 EOF
