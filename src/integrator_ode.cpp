@@ -19,12 +19,14 @@ ContextPtr make_context() {
 VectorPtr make_view(double* data, std::size_t size, SUNContext ctx) {
   N_Vector v = N_VMake_Serial(static_cast<sunindextype>(size), data, ctx);
   if (v == nullptr) throw std::runtime_error("N_VMake_Serial failed");
+  use_threaded_ops(v);
   return VectorPtr(v);
 }
 
 VectorPtr make_vector(std::size_t size, SUNContext ctx) {
   N_Vector v = N_VNew_Serial(static_cast<sunindextype>(size), ctx);
   if (v == nullptr) throw std::runtime_error("N_VNew_Serial failed");
+  use_threaded_ops(v);
   N_VConst(0.0, v);
   return VectorPtr(v);
 }

@@ -4,6 +4,7 @@
 // nonlinear variant (pendulum dv_x/dt = -w^2 sin x, cyclically coupled field
 // dB_k/dt = -lambda B_k B_{k+1}) has no closed form and serves the order test.
 #include <doctest/doctest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -531,4 +532,27 @@ TEST_CASE("a non-finite state is an IntegrationError naming block and particle")
       CHECK(e.t <= 1.0);
     }
   }
+}
+
+TEST_CASE("ERK and CVODE give the same bits on 1 and 2 threads with threaded vector operations") {
+  // 6000 nonlinear oscillators: 42 000 state entries, above the 32 768 from which the
+  // N_Vector operations run on the OpenMP team (src/threaded_vector_ops.cpp).
+  OscillatorRhs rhs(6000, 0.5, true);
+  REQUIRE(rhs.layout().size() > 32768);
+  IntegratorOptions cvode = erk_options(1e-6);
+  cvode.method = Method::cvode;  // Adams, fixed point
+  const int saved = omp_get_max_threads();
+  for (const IntegratorOptions& o : {erk_options(1e-6), cvode}) {
+    std::vector<double> y_by_threads[2];
+    for (int threads : {1, 2}) {
+      omp_set_num_threads(threads);
+      std::vector<double> y = rhs.initial_state();
+      double t = 0.0;
+      make_integrator(o, rhs, t, y)->advance_to(0.01, y, t);
+      y_by_threads[threads - 1] = y;
+    }
+    CHECK(y_by_threads[0] == y_by_threads[1]);
+    CHECK(y_by_threads[0] != rhs.initial_state());  // it did move
+  }
+  omp_set_num_threads(saved);
 }

@@ -60,6 +60,12 @@ inline VectorPtr make_view(std::vector<double>& y, SUNContext ctx) {
 // An owning serial N_Vector of the given size, zero-filled.
 VectorPtr make_vector(std::size_t size, SUNContext ctx);
 
+// Replaces the serial vector's element-wise operations, dot product, norms and linear
+// combination with OpenMP versions (src/threaded_vector_ops.cpp) that give the same bits
+// for any thread count. Clones (the integrators' own vectors) inherit them. make_view and
+// make_vector apply it.
+void use_threaded_ops(N_Vector v);
+
 // Flat absolute tolerances: every entry of block b equals atol[b]. Throws
 // std::invalid_argument naming the block when a tolerance of a present block is not > 0.
 std::vector<double> block_tolerances(const StateLayout& layout,
