@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <ctime>
 #include <limits>
 #include <sstream>
@@ -70,8 +71,7 @@ class TimedRhs : public RightHandSide {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  configure_allocator_for_runs();  // as the spmode program does
+int run_bench(int argc, char** argv) {
   std::string case_path = "cases/pulse3d_close_packed.toml";
   std::vector<int> threads{1, 2};
   std::vector<double> skins{0.1};
@@ -153,4 +153,14 @@ int main(int argc, char** argv) {
   getrusage(RUSAGE_SELF, &ru);
   std::printf("\npeak RSS (ru_maxrss) %ld KiB\n", ru.ru_maxrss);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  configure_allocator_for_runs();  // as the spmode program does
+  try {
+    return run_bench(argc, argv);
+  } catch (const std::exception& e) {  // a missing or bad case file, say
+    std::fprintf(stderr, "bench_pulse3d: %s\n", e.what());
+    return 1;
+  }
 }
