@@ -141,7 +141,7 @@ struct NeighbourList<D>::Tree {
   std::vector<double> x_sorted, h_sorted;   // the given x and h in tree order (exact filter)
   std::vector<std::uint32_t> counts;                        // neighbours per particle
   std::vector<std::uint32_t> lower;                         // ... of them below it (cell list)
-  std::vector<std::size_t> local_start;                     // start of a's list in its thread's buffer
+  std::vector<std::size_t> local_start;                     // where a's list starts in that buffer
   std::vector<IndexBuffer> thread_lists;                    // per-thread (cell list: b > a only)
   std::size_t pairs_hint = 0;  // directed pairs of the last cell-list build
   std::vector<std::vector<std::uint32_t>> thread_candidates;
@@ -155,7 +155,7 @@ struct NeighbourList<D>::Tree {
   std::vector<std::size_t> row_start, row_home;
   std::vector<double> px, py[2], ph;
   std::vector<std::uint32_t> pb;
-  std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's unsorted list
+  std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
   std::vector<std::uint32_t> cursor;       // counting sort; per thread, fill position in each list
   std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
   using Slot = neighbour_rows::Window;
