@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <exception>
 #include <limits>
 #include <nanoflann.hpp>
 #include <stdexcept>
@@ -217,6 +218,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           std::to_string(range) + " (support * h_max + skin = " + std::to_string(support_) +
           " * " + std::to_string(h_max) + " + " + std::to_string(skin_) + ")");
   }
+  // The previous lists are rebuilt below (their memory is reused). Until the build
+  // completes the list reads as unbuilt (size 0, needs_rebuild), also if it throws. The
+  // skin state goes now (32 B per particle in 3D).
+  indices_.clear();
+  n_ = 0;
+  std::vector<double>().swap(x0_);
+  std::vector<double>().swap(h0_);
   const bool parallel = n >= kParallelBuildMin;
   const int max_threads = parallel ? std::max(1, omp_get_max_threads()) : 1;
 
@@ -432,41 +440,52 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
     // Directed pairs to expect: the last build's, or for the first one the count of a
     // uniform distribution over the extent (a clumped one has more: the buffers grow).
+    // Each particle's own range support h_a + skin, not the search radius of h_max: a
+    // spread of h would make that estimate (h_max / h)^D too large.
     std::size_t expected_pairs = tree.pairs_hint;
     if (expected_pairs == 0 && n > 1) {
       double volume = 1.0;
       for (int d = 0; d < D; ++d) volume *= std::max(extent[d], radius);
-      const double ball = D == 1 ? 2.0 * radius
-                          : D == 2 ? M_PI * radius * radius
-                                   : 4.0 / 3.0 * M_PI * radius * radius * radius;
-      const double per_particle = std::min(double(n - 1), ball * double(n) / volume);
-      expected_pairs = static_cast<std::size_t>(std::min(per_particle * double(n), 1e15));
+      double balls = 0.0;  // sum over a of the volume within a's range
+      for (std::size_t a = 0; a < n; ++a) {
+        const double r = support * h[a] + skin;
+        balls += D == 1 ? 2.0 * r : D == 2 ? M_PI * r * r : 4.0 / 3.0 * M_PI * r * r * r;
+      }
+      const double pairs = std::min(double(n - 1), balls / volume) * double(n);
+      expected_pairs = static_cast<std::size_t>(std::min(pairs, 1e12));
     }
     tree.list_thread.resize(n);
     tree.lower.resize(n);
     tree.block_start.resize(std::size_t(max_threads - 1) * n);
-    // The previous lists are rebuilt below (their memory is reused); until the build
-    // completes the list reads as unbuilt. The skin state goes (32 B per particle in 3D).
-    indices_.clear();
-    n_ = 0;
-    std::vector<double>().swap(x0_);
-    std::vector<double>().swap(h0_);
-    int asymmetric = -1;  // a particle whose list lost entries in the transposition (a bug)
+    // The search, one team; an exception (bad_alloc) must not leave the parallel region, so
+    // the thread that meets one keeps it, skips its remaining rows, and it is rethrown after.
+    int n_team = 1;  // the search's team size: the transposition's blocks are n * u / n_team
+    std::exception_ptr search_failure;
 #pragma omp parallel num_threads(max_threads)
     {
       const int t = omp_get_thread_num();
       const int nt = omp_get_num_threads();
+      if (t == 0) n_team = nt;
       IndexBuffer& out = tree.thread_lists[t];
       typename Tree::Candidates& cand = tree.thread_cells[t];
+      bool failed = false;
       out.clear();
       // Released after every build (they hold the upper half of the lists): reserve this
       // thread's half of the pairs expected (the last build's, or the first build's
       // estimate) with half as much to spare, so that a buffer rarely grows: a growth
       // copies it, and old and new copy both count at the build's memory peak. The spare
       // room is never written, so it is address space only, not resident memory.
-      out.reserve(3 * expected_pairs / (4 * std::size_t(nt)) + 1024);
+      try {
+        out.reserve(3 * expected_pairs / (4 * std::size_t(nt)) + 1024);
+      } catch (...) {
+#pragma omp critical
+        if (!search_failure) search_failure = std::current_exception();
+        failed = true;
+      }
 #pragma omp for schedule(static)
       for (std::size_t r = 0; r < n_rows; ++r) {
+        if (failed) continue;
+        try {
         const std::size_t first = row_home[r];
         const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);
         if (first == home_end) continue;
@@ -634,10 +653,15 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           tree.lower[a] = below_a;
           tree.list_thread[a] = static_cast<std::uint32_t>(t);
         }
+        } catch (...) {
+#pragma omp critical
+          if (!search_failure) search_failure = std::current_exception();
+          failed = true;
+        }
       }
-#pragma omp barrier
-#pragma omp single
-      {
+    }
+    if (search_failure) std::rethrow_exception(search_failure);
+    {
         for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
         // The search's buffers go before the CSR is allocated: the sorted and padded
         // particles, the windows and candidates.
@@ -659,56 +683,77 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         for (auto& v : tree.py) release(v);
         release(tree.ph);
         release(tree.pb);
-        tree.cursor.resize(std::size_t(nt) * n);
+        tree.cursor.resize(std::size_t(n_team) * n);
         // More pairs than the old lists' memory holds: free it first (a resize would hold
         // the old and the new array at once).
         if (offsets_[n] > indices_.capacity()) decltype(indices_)().swap(indices_);
         indices_.resize(offsets_[n]);
-      }  // implicit barrier
-      // Transposition in two passes, each thread taking the block [s_t, s_t+1) of particles,
-      // s_t = n t / nt; every list comes out sorted, lower part (b < a) then upper (b > a).
-      // Pass 1: each a runs up and appends itself to the lower part of each b in its upper
-      // half, from where its block starts there: #neighbours of b below min(b, s_t).
-      // Pass 2: each b runs up and appends itself to the upper part of each a in its (now
-      // complete, sorted) lower part, from #neighbours of a below max(a, s_t).
+    }
+    // Transposition in two passes over the search's blocks [s_u, s_u+1) of particles,
+    // s_u = n u / n_team (any team size takes them in turn: nothing is allocated here);
+    // every list comes out sorted, lower part (b < a) then upper (b > a).
+    // Pass 1: each a runs up and appends itself to the lower part of each b in its upper
+    // half, from where its block starts there: #neighbours of b below min(b, s_u).
+    // Pass 2: each b runs up and appends itself to the upper part of each a in its (now
+    // complete, sorted) lower part, from #neighbours of a below max(a, s_u).
+    // No write leaves its list, and a list whose part did not come out exactly full (an
+    // asymmetric pair: a bug) stops the build before pass 2 reads it.
+    long long asymmetric = -1;  // such a particle
+    const int blocks = n_team;
+#pragma omp parallel num_threads(blocks)
+    {
+      const int team = omp_get_num_threads();
       const std::size_t* off = offsets_.data();
       const std::uint32_t* lower = tree.lower.data();
+      const std::uint32_t* counts = tree.counts.data();
       auto below_split = [&](std::size_t b, int u) -> std::uint32_t {  // #neighbours of b below s_u
-        return u == 0 ? 0 : u == nt ? tree.counts[b] : tree.block_start[std::size_t(u - 1) * n + b];
+        return u == 0 ? 0 : u == blocks ? counts[b] : tree.block_start[std::size_t(u - 1) * n + b];
       };
-      // Fill positions relative to each list's start (32 bits: a list has < 2^32 entries).
-      std::uint32_t* cursor = tree.cursor.data() + std::size_t(t) * n;
       std::uint32_t* indices = indices_.data();
-      const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
-      for (std::size_t b = 0; b < n; ++b) cursor[b] = lo <= b ? below_split(b, t) : lower[b];
-      for (std::size_t a = lo; a < hi; ++a) {
-        const std::uint32_t* upper = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
-        const std::size_t n_upper = tree.counts[a] - lower[a];
-        for (std::size_t k = 0; k < n_upper; ++k) {
-          const std::uint32_t b = upper[k];
-          indices[off[b] + cursor[b]++] = static_cast<std::uint32_t>(a);
+      long long bad = -1;
+      for (int u = omp_get_thread_num(); u < blocks; u += team) {
+        // Fill positions relative to each list's start (32 bits: a list has < 2^32 entries).
+        std::uint32_t* cursor = tree.cursor.data() + std::size_t(u) * n;
+        const std::size_t lo = n * u / blocks, hi = n * (u + 1) / blocks;
+        for (std::size_t b = 0; b < n; ++b) cursor[b] = lo <= b ? below_split(b, u) : lower[b];
+        for (std::size_t a = lo; a < hi; ++a) {
+          const std::uint32_t* upper = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
+          const std::size_t n_upper = counts[a] - lower[a];
+          for (std::size_t k = 0; k < n_upper; ++k) {
+            const std::uint32_t b = upper[k];
+            if (cursor[b] < lower[b]) indices[off[b] + cursor[b]++] = static_cast<std::uint32_t>(a);
+            else bad = b;
+          }
         }
+        for (std::size_t b = 0; b < n; ++b)  // each lower part filled exactly up to the next block's
+          if (cursor[b] != (hi <= b ? below_split(b, u + 1) : lower[b])) bad = static_cast<long long>(b);
       }
-      for (std::size_t b = 0; b < n; ++b)  // each lower part filled exactly up to the next block's
-        if (cursor[b] != (hi <= b ? below_split(b, t + 1) : lower[b])) {
+      if (bad >= 0) {
 #pragma omp critical
-          asymmetric = static_cast<int>(std::min<std::size_t>(b, 1u << 30));
-        }
+        asymmetric = bad;
+      }
 #pragma omp barrier
-      for (std::size_t a = 0; a < n; ++a) cursor[a] = lo >= a ? below_split(a, t) : lower[a];
-      for (std::size_t b = lo; b < hi; ++b) {
-        const std::uint32_t* lower_b = indices + off[b];
-        const std::size_t n_lower = lower[b];
-        for (std::size_t k = 0; k < n_lower; ++k) {
-          const std::uint32_t a = lower_b[k];
-          indices[off[a] + cursor[a]++] = static_cast<std::uint32_t>(b);
+      if (asymmetric < 0)
+        for (int u = omp_get_thread_num(); u < blocks; u += team) {
+          std::uint32_t* cursor = tree.cursor.data() + std::size_t(u) * n;
+          const std::size_t lo = n * u / blocks, hi = n * (u + 1) / blocks;
+          for (std::size_t a = 0; a < n; ++a) cursor[a] = lo >= a ? below_split(a, u) : lower[a];
+          for (std::size_t b = lo; b < hi; ++b) {
+            const std::uint32_t* lower_b = indices + off[b];
+            const std::size_t n_lower = lower[b];
+            for (std::size_t k = 0; k < n_lower; ++k) {
+              const std::uint32_t a = lower_b[k];
+              if (cursor[a] < counts[a]) indices[off[a] + cursor[a]++] = static_cast<std::uint32_t>(b);
+              else bad = a;
+            }
+          }
+          for (std::size_t a = 0; a < n; ++a)
+            if (cursor[a] != (hi >= a ? below_split(a, u + 1) : lower[a])) bad = static_cast<long long>(a);
         }
-      }
-      for (std::size_t a = 0; a < n; ++a)
-        if (cursor[a] != (hi >= a ? below_split(a, t + 1) : lower[a])) {
+      if (bad >= 0) {
 #pragma omp critical
-          asymmetric = static_cast<int>(std::min<std::size_t>(a, 1u << 30));
-        }
+        asymmetric = bad;
+      }
     }
     if (asymmetric >= 0)
       throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +

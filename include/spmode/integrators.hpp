@@ -84,6 +84,7 @@ class Integrator {
   virtual std::string name() const = 0;  // e.g. "erk:dormand_prince"
   // Restart data of the state last returned by advance_to, and resuming from it (call
   // resume right after construction with the (t0, y0) the data belongs to).
+  // (An integrator overrides restart_view; restart_data, not virtual, copies it.)
   virtual IntegratorRestartView restart_view() const { return {}; }
   IntegratorRestart restart_data() const {  // a copy of restart_view()
     const IntegratorRestartView v = restart_view();

@@ -1,7 +1,7 @@
 #pragma once
 // Neighbour lists for symmetric SPH: a cell list (rows of bins at least a search radius
 // wide in dimensions 1.., each row sorted along dimension 0; per particle one window along
-// dimension 0 in each of the 3^(D-1) neighbouring rows; periodic images by ghosts along dimension 0
+// dimension 0 in each neighbouring row, 3^(D-1) of them as a rule; periodic images by ghosts along dimension 0
 // and shifted rows across it) or a k-d tree (nanoflann, periodic images by shifted queries)
 // over the wrapped positions, a Verlet skin so a list can be reused for several
 // right-hand-side evaluations, and an O(N^2) brute-force twin for the tests. Both searches
