@@ -486,173 +486,174 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       for (std::size_t r = 0; r < n_rows; ++r) {
         if (failed) continue;
         try {
-        const std::size_t first = row_home[r];
-        const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);
-        if (first == home_end) continue;
-        std::size_t coord[3] = {0, 0, 0};
-        for (std::size_t rest = r, d = 1; d < std::size_t(D); ++d) {
-          coord[d] = rest % fine[d];
-          rest /= fine[d];
-        }
-        // The neighbouring rows: their padded range, image shift, x_0 half-window.
-        cand.slots.clear();
-        std::size_t total = 0;
-        const long o1 = D > 1 ? reach[1] : 0, o2 = D > 2 ? reach[2] : 0;
-        for (long k2 = -o2; k2 <= o2; ++k2)
-          for (long k1 = -o1; k1 <= o1; ++k1) {
-            const long off[3] = {0, k1, k2};
-            typename Tree::Slot slot{};
-            std::size_t id = 0;
-            double dmin2 = 0.0;
-            bool skip = false;
-            for (int d = D - 1; d >= 1; --d) {
-              long k = static_cast<long>(coord[d]) + off[d];
-              const long m = static_cast<long>(fine[d]);
-              double shift = 0.0;
-              if (k < 0 || k >= m) {
-                if (!box.periodic[d]) { skip = true; break; }
-                const long q = k < 0 ? -((-k + m - 1) / m) : k / m;  // floor(k / m)
-                shift = double(q) * box.length(d);                 // image of the far side
-                k -= q * m;
+          const std::size_t first = row_home[r];
+          const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);
+          if (first == home_end) continue;
+          std::size_t coord[3] = {0, 0, 0};
+          for (std::size_t rest = r, d = 1; d < std::size_t(D); ++d) {
+            coord[d] = rest % fine[d];
+            rest /= fine[d];
+          }
+          // The neighbouring rows: their padded range, image shift, x_0 half-window.
+          cand.slots.clear();
+          std::size_t total = 0;
+          const long o1 = D > 1 ? reach[1] : 0, o2 = D > 2 ? reach[2] : 0;
+          for (long k2 = -o2; k2 <= o2; ++k2)
+            for (long k1 = -o1; k1 <= o1; ++k1) {
+              const long off[3] = {0, k1, k2};
+              typename Tree::Slot slot{};
+              std::size_t id = 0;
+              double dmin2 = 0.0;
+              bool skip = false;
+              for (int d = D - 1; d >= 1; --d) {
+                long k = static_cast<long>(coord[d]) + off[d];
+                const long m = static_cast<long>(fine[d]);
+                double shift = 0.0;
+                if (k < 0 || k >= m) {
+                  if (!box.periodic[d]) { skip = true; break; }
+                  const long q = k < 0 ? -((-k + m - 1) / m) : k / m;  // floor(k / m)
+                  shift = double(q) * box.length(d);                 // image of the far side
+                  k -= q * m;
+                }
+                const long gap = std::abs(off[d]) - 1;
+                if (gap > 0) {
+                  const double g = std::max(0.0, double(gap) * width[d] - slack);
+                  dmin2 += g * g;
+                }
+                slot.shift[d] = shift;
+                id = id * fine[d] + static_cast<std::size_t>(k);
               }
-              const long gap = std::abs(off[d]) - 1;
-              if (gap > 0) {
-                const double g = std::max(0.0, double(gap) * width[d] - slack);
-                dmin2 += g * g;
-              }
-              slot.shift[d] = shift;
-              id = id * fine[d] + static_cast<std::size_t>(k);
+              if (skip || !(dmin2 < reach2)) continue;
+              slot.begin = row_start[id];
+              slot.end = row_start[id + 1] - 1;  // the sentinel
+              if (slot.begin == slot.end) continue;
+              slot.half = std::sqrt(reach2 - dmin2) + slack;
+              slot.lo = slot.hi = slot.begin;
+              total += slot.end - slot.begin;
+              cand.slots.push_back(slot);
             }
-            if (skip || !(dmin2 < reach2)) continue;
-            slot.begin = row_start[id];
-            slot.end = row_start[id + 1] - 1;  // the sentinel
-            if (slot.begin == slot.end) continue;
-            slot.half = std::sqrt(reach2 - dmin2) + slack;
-            slot.lo = slot.hi = slot.begin;
-            total += slot.end - slot.begin;
-            cand.slots.push_back(slot);
-          }
-        if (cand.full.size() < total + 8) cand.full.resize(total + 8);
-        std::uint32_t* full = cand.full.data();
-        if (wide) {
-          if (cand.band_q.size() < total + 8) {
-            cand.band_q.resize(total + 8);
-            cand.band_window.resize(total + 8);
-          }
-        } else if (cand.d2.size() < total) {
-          cand.d2.resize(total);
-          cand.r2.resize(total);
-          cand.pos.resize(total);
-          cand.kept.resize(total);
-        }
-        double* cd2 = cand.d2.data();
-        double* cr2 = cand.r2.data();
-        std::uint32_t* cpos = cand.pos.data();
-        std::uint32_t* kept = cand.kept.data();
-        typename Tree::Slot* slots = cand.slots.data();
-        const std::size_t n_slots = cand.slots.size();
-        // The exact criterion for a candidate in the band, at the nearest image only.
-        auto band_pair = [&](std::size_t a, const double* xa, double ha, std::size_t q,
-                             const typename Tree::Slot& s) {
-          const double cx[3] = {px[q], D > 1 ? py[q] + s.shift[1] : 0.0, D > 2 ? pz[q] + s.shift[2] : 0.0};
-          for (int d = 0; d < D; ++d)
-            if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
-          return is_pair<D>(box, &x[a * D], &x[std::size_t(pb[q]) * D], ha, ph[q], support, skin);
-        };
-        for (std::size_t p = first; p < home_end; ++p) {
-          const std::size_t a = pb[p];
-          const double ha = ph[p];
-          const double x0 = px[p], x1 = py[p], x2 = pz[p];
-          const double xa[3] = {x0, x1, x2};
-          std::size_t count = 0;  // a's whole list, unsorted, in `full`
-#if SPMODE_HAVE_AVX512_PATH
+          if (cand.full.size() < total + 8) cand.full.resize(total + 8);
+          std::uint32_t* full = cand.full.data();
           if (wide) {
-            std::size_t n_band = 0;
-            count = neighbour_rows::search_avx512<D>(rows, slots, n_slots, xa, ha, static_cast<std::uint32_t>(a),
-                                                     support, skin, band, full, cand.band_q.data(),
-                                                     cand.band_window.data(), n_band);
-            for (std::size_t k = 0; k < n_band; ++k) {
-              const std::size_t q = cand.band_q[k];
-              if (band_pair(a, xa, ha, q, slots[cand.band_window[k]])) full[count++] = pb[q];
+            if (cand.band_q.size() < total + 8) {
+              cand.band_q.resize(total + 8);
+              cand.band_window.resize(total + 8);
             }
-          } else
+          } else if (cand.d2.size() < total) {
+            cand.d2.resize(total);
+            cand.r2.resize(total);
+            cand.pos.resize(total);
+            cand.kept.resize(total);
+          }
+          double* cd2 = cand.d2.data();
+          double* cr2 = cand.r2.data();
+          std::uint32_t* cpos = cand.pos.data();
+          std::uint32_t* kept = cand.kept.data();
+          typename Tree::Slot* slots = cand.slots.data();
+          const std::size_t n_slots = cand.slots.size();
+          // The exact criterion for a candidate in the band, at the nearest image only.
+          auto band_pair = [&](std::size_t a, const double* xa, double ha, std::size_t q,
+                               const typename Tree::Slot& s) {
+            const double cx[3] = {px[q], D > 1 ? py[q] + s.shift[1] : 0.0, D > 2 ? pz[q] + s.shift[2] : 0.0};
+            for (int d = 0; d < D; ++d)
+              if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
+            return is_pair<D>(box, &x[a * D], &x[std::size_t(pb[q]) * D], ha, ph[q], support, skin);
+          };
+          for (std::size_t p = first; p < home_end; ++p) {
+            const std::size_t a = pb[p];
+            const double ha = ph[p];
+            const double x0 = px[p], x1 = py[p], x2 = pz[p];
+            const double xa[3] = {x0, x1, x2};
+            std::size_t count = 0;  // a's whole list, unsorted, in `full`
+#if SPMODE_HAVE_AVX512_PATH
+            if (wide) {
+              std::size_t n_band = 0;
+              count = neighbour_rows::search_avx512<D>(rows, slots, n_slots, xa, ha,
+                                                       static_cast<std::uint32_t>(a), support, skin, band,
+                                                       full, cand.band_q.data(), cand.band_window.data(),
+                                                       n_band);
+              for (std::size_t k = 0; k < n_band; ++k) {
+                const std::size_t q = cand.band_q[k];
+                if (band_pair(a, xa, ha, q, slots[cand.band_window[k]])) full[count++] = pb[q];
+              }
+            } else
 #endif
-          {
-            // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
-            // then the compaction of those within range + band.
-            std::size_t n_cand = 0, n_kept = 0;
-            for (std::size_t i = 0; i < n_slots; ++i) {
-              typename Tree::Slot& s = slots[i];
-              // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
-              neighbour_rows::slide(s, px, x0);
-              const std::size_t lo = s.lo, hi = s.hi;
-              s.base = n_cand;
-              const std::size_t len = hi - lo;
-              const double sy = s.shift[1], sz = s.shift[2];
-              const double* cx0 = px + lo;
-              const double* cx1 = py + lo;
-              const double* cx2 = pz + lo;
-              const double* ch = ph + lo;
-              double* od2 = cd2 + n_cand;
-              double* or2 = cr2 + n_cand;
+            {
+              // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
+              // then the compaction of those within range + band.
+              std::size_t n_cand = 0, n_kept = 0;
+              for (std::size_t i = 0; i < n_slots; ++i) {
+                typename Tree::Slot& s = slots[i];
+                // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
+                neighbour_rows::slide(s, px, x0);
+                const std::size_t lo = s.lo, hi = s.hi;
+                s.base = n_cand;
+                const std::size_t len = hi - lo;
+                const double sy = s.shift[1], sz = s.shift[2];
+                const double* cx0 = px + lo;
+                const double* cx1 = py + lo;
+                const double* cx2 = pz + lo;
+                const double* ch = ph + lo;
+                double* od2 = cd2 + n_cand;
+                double* or2 = cr2 + n_cand;
 #pragma omp simd
-              for (std::size_t j = 0; j < len; ++j) {
-                double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
-                if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
-                if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
-                const double outer = support * std::max(ha, ch[j]) + skin + band;
-                od2[j] = d2 - outer * outer;
-                or2[j] = d2;
+                for (std::size_t j = 0; j < len; ++j) {
+                  double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
+                  if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
+                  if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
+                  const double outer = support * std::max(ha, ch[j]) + skin + band;
+                  od2[j] = d2 - outer * outer;
+                  or2[j] = d2;
+                }
+                // Branch-free compaction, window by window: keep d < range + band.
+                for (std::size_t j = 0; j < len; ++j) {
+                  kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
+                  cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
+                  n_kept += od2[j] < 0.0;
+                }
+                n_cand += len;
               }
-              // Branch-free compaction, window by window: keep d < range + band.
-              for (std::size_t j = 0; j < len; ++j) {
-                kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
-                cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
-                n_kept += od2[j] < 0.0;
+              for (std::size_t k = 0; k < n_kept; ++k) {
+                const std::size_t j = kept[k];
+                const std::size_t q = cpos[k];
+                const std::uint32_t b = pb[q];
+                if (b == a) continue;
+                const double inner = support * std::max(ha, ph[q]) + skin - band;
+                bool take = inner > 0.0 && cr2[j] < inner * inner;
+                if (!take) {  // in the band
+                  std::size_t i = n_slots - 1;
+                  while (slots[i].base > j) --i;  // the window j came from
+                  take = band_pair(a, xa, ha, q, slots[i]);
+                }
+                if (take) full[count++] = b;
               }
-              n_cand += len;
             }
-            for (std::size_t k = 0; k < n_kept; ++k) {
-              const std::size_t j = kept[k];
-              const std::size_t q = cpos[k];
-              const std::uint32_t b = pb[q];
-              if (b == a) continue;
-              const double inner = support * std::max(ha, ph[q]) + skin - band;
-              bool take = inner > 0.0 && cr2[j] < inner * inner;
-              if (!take) {  // in the band
-                std::size_t i = n_slots - 1;
-                while (slots[i].base > j) --i;  // the window j came from
-                take = band_pair(a, xa, ha, q, slots[i]);
-              }
-              if (take) full[count++] = b;
+            // Kept for the transposition: how many neighbours lie below a, and below each
+            // thread's block; the upper half (b > a) in this thread's buffer.
+            const std::uint32_t a32 = static_cast<std::uint32_t>(a);
+            std::uint32_t below_a = 0;
+            for (std::size_t k = 0; k < count; ++k) below_a += full[k] < a32;
+            for (int u = 1; u < nt; ++u) {
+              const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
+              std::uint32_t below = 0;
+              for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
+              tree.block_start[std::size_t(u - 1) * n + a] = below;
             }
+            const std::size_t before = out.size();
+            if (out.capacity() < before + count) grow(out, before + count);
+            out.resize(before + count);  // uninitialised, within capacity
+            std::uint32_t* upper = out.data() + before;
+            std::size_t n_upper = 0;
+            for (std::size_t k = 0; k < count; ++k) {
+              upper[n_upper] = full[k];
+              n_upper += full[k] > a32;
+            }
+            out.resize(before + n_upper);
+            tree.local_start[a] = before;
+            tree.counts[a] = static_cast<std::uint32_t>(count);
+            tree.lower[a] = below_a;
+            tree.list_thread[a] = static_cast<std::uint32_t>(t);
           }
-          // Kept for the transposition: how many neighbours lie below a, and below each
-          // thread's block; the upper half (b > a) in this thread's buffer.
-          const std::uint32_t a32 = static_cast<std::uint32_t>(a);
-          std::uint32_t below_a = 0;
-          for (std::size_t k = 0; k < count; ++k) below_a += full[k] < a32;
-          for (int u = 1; u < nt; ++u) {
-            const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
-            std::uint32_t below = 0;
-            for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
-            tree.block_start[std::size_t(u - 1) * n + a] = below;
-          }
-          const std::size_t before = out.size();
-          if (out.capacity() < before + count) grow(out, before + count);
-          out.resize(before + count);  // uninitialised, within capacity
-          std::uint32_t* upper = out.data() + before;
-          std::size_t n_upper = 0;
-          for (std::size_t k = 0; k < count; ++k) {
-            upper[n_upper] = full[k];
-            n_upper += full[k] > a32;
-          }
-          out.resize(before + n_upper);
-          tree.local_start[a] = before;
-          tree.counts[a] = static_cast<std::uint32_t>(count);
-          tree.lower[a] = below_a;
-          tree.list_thread[a] = static_cast<std::uint32_t>(t);
-        }
         } catch (...) {
 #pragma omp critical
           if (!search_failure) search_failure = std::current_exception();
@@ -662,32 +663,32 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     }
     if (search_failure) std::rethrow_exception(search_failure);
     {
-        for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
-        // The search's buffers go before the CSR is allocated: the sorted and padded
-        // particles, the windows and candidates.
-        auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
-        for (auto& c : tree.thread_cells) {
-          release(c.slots);
-          release(c.d2);
-          release(c.r2);
-          release(c.pos);
-          release(c.kept);
-          release(c.band_q);
-          release(c.band_window);
-          release(c.full);
-        }
-        release(tree.cell_start);
-        release(tree.row_start);
-        release(tree.row_home);
-        release(tree.px);
-        for (auto& v : tree.py) release(v);
-        release(tree.ph);
-        release(tree.pb);
-        tree.cursor.resize(std::size_t(n_team) * n);
-        // More pairs than the old lists' memory holds: free it first (a resize would hold
-        // the old and the new array at once).
-        if (offsets_[n] > indices_.capacity()) decltype(indices_)().swap(indices_);
-        indices_.resize(offsets_[n]);
+      for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
+      // The search's buffers go before the CSR is allocated: the sorted and padded
+      // particles, the windows and candidates.
+      auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
+      for (auto& c : tree.thread_cells) {
+        release(c.slots);
+        release(c.d2);
+        release(c.r2);
+        release(c.pos);
+        release(c.kept);
+        release(c.band_q);
+        release(c.band_window);
+        release(c.full);
+      }
+      release(tree.cell_start);
+      release(tree.row_start);
+      release(tree.row_home);
+      release(tree.px);
+      for (auto& v : tree.py) release(v);
+      release(tree.ph);
+      release(tree.pb);
+      tree.cursor.resize(std::size_t(n_team) * n);
+      // More pairs than the old lists' memory holds: free it first (a resize would hold
+      // the old and the new array at once).
+      if (offsets_[n] > indices_.capacity()) decltype(indices_)().swap(indices_);
+      indices_.resize(offsets_[n]);
     }
     // Transposition in two passes over the search's blocks [s_u, s_u+1) of particles,
     // s_u = n u / n_team (any team size takes them in turn: nothing is allocated here);
