@@ -1,5 +1,5 @@
 #pragma once
-// The cell list's row search for one particle, 8 candidates at a time with AVX-512
+// The cell list's row search for one or two particles, 8 candidates at a time with AVX-512
 // (simd_dispatch.hpp): the coarse test of every window and the packing of the sure pairs
 // into the particle's list in one pass (vcompress), where the portable loop in
 // neighbours.cpp stores d^2 per candidate, compacts, and tests the kept ones again. The
@@ -45,11 +45,12 @@ inline void slide(Window& s, const double* px, double x) {
 }
 
 #if SPMODE_HAVE_AVX512_PATH
-// slide() with the pointer steps counted 8 at a time (the leading lanes below the bound),
-// so a step costs no mispredicted loop exit. Reads up to 8 entries past a row's sentinel:
-// the next row's, or the padding of 8 (+inf) after the last row.
-SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x) {
-  const __m512d wlo = _mm512_set1_pd(x - s.half), whi = _mm512_set1_pd(x + s.half);
+// slide() to [x_lo - half, x_hi + half] with the pointer steps counted 8 at a time (the
+// leading lanes below the bound), so a step costs no mispredicted loop exit. Reads up to
+// 8 entries past a row's sentinel: the next row's, or the padding of 8 (+inf) after the
+// last row.
+SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x_lo, double x_hi) {
+  const __m512d wlo = _mm512_set1_pd(x_lo - s.half), whi = _mm512_set1_pd(x_hi + s.half);
   std::size_t lo = s.lo;
   for (;;) {
     const unsigned below = _mm512_cmp_pd_mask(_mm512_loadu_pd(px + lo), wlo, _CMP_LT_OQ);
@@ -68,66 +69,97 @@ SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x)
   s.hi = hi;
 }
 
-// Slides every window to particle a (padded position at xa, smoothing length ha), writes
-// the indices of its sure neighbours to `out` and returns their count; the candidates in
-// the band (padded position, window number) go to band_q / band_window for the exact test,
-// n_band of them. `out`, band_q and band_window need room for the windows' total length
-// plus 8 (whole vectors are stored); rows.x0 needs 8 entries (+inf) after the last row.
-template <int D>
-SPMODE_TARGET_V4 std::size_t search_avx512(const Rows& rows, Window* windows, std::size_t n_windows,
-                                           const double* xa, double ha, std::uint32_t a, double support,
-                                           double skin, double band, std::uint32_t* out,
-                                           std::uint32_t* band_q, std::uint32_t* band_window,
-                                           std::size_t& n_band) {
-  const __m512d x0 = _mm512_set1_pd(xa[0]);
-  const __m512d x1 = _mm512_set1_pd(D > 1 ? xa[1] : 0.0);
-  const __m512d x2 = _mm512_set1_pd(D > 2 ? xa[2] : 0.0);
-  const __m512d vha = _mm512_set1_pd(ha), vsupport = _mm512_set1_pd(support);
+// A home particle of the search (padded position at x, smoothing length h, index) and
+// where its results go: the indices of its sure neighbours in out[0, count), the
+// candidates in the band (padded position, window number) in band_q / band_window [0,
+// n_band) for the exact test. out, band_q and band_window need room for the windows'
+// total length plus 8 (whole vectors are stored).
+struct Home {
+  const double* x;
+  double h;
+  std::uint32_t index;
+  std::uint32_t* out;
+  std::uint32_t* band_q;
+  std::uint32_t* band_window;
+  std::size_t count = 0, n_band = 0;
+};
+
+// Slides every window over K consecutive home particles of a row (x_0 ascending) and
+// tests each block of 8 candidates of the union of their windows against each of them: the
+// window's loads and its loop are shared (K = 2 is 10-17 % faster than one particle at a
+// time, docs/performance.md Round 4). A candidate outside a particle's own window is only
+// a candidate more: the distance test decides. rows.x0 needs 8 entries (+inf) after the
+// last row.
+template <int D, int K>
+SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
+                                    double support, double skin, double band) {
+  const __m512d vsupport = _mm512_set1_pd(support);
   const __m512d outer_add = _mm512_set1_pd(skin + band), inner_add = _mm512_set1_pd(skin - band);
   const __m512d zero = _mm512_setzero_pd();
-  const __m256i va = _mm256_set1_epi32(static_cast<int>(a));
   const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  std::size_t count = 0;
-  n_band = 0;
+  // The particles' constants and running counts in locals (registers), written back at the end.
+  __m512d hx[K][3], hh[K];
+  __m256i hi_index[K];
+  std::uint32_t* out[K];
+  std::size_t count[K], n_band[K];
+  for (int k = 0; k < K; ++k) {
+    for (int d = 0; d < 3; ++d) hx[k][d] = _mm512_set1_pd(d < D ? home[k].x[d] : 0.0);
+    hh[k] = _mm512_set1_pd(home[k].h);
+    hi_index[k] = _mm256_set1_epi32(static_cast<int>(home[k].index));
+    out[k] = home[k].out;
+    count[k] = n_band[k] = 0;
+  }
   for (std::size_t i = 0; i < n_windows; ++i) {
     Window& s = windows[i];
-    slide_avx512(s, rows.x0, xa[0]);
+    slide_avx512(s, rows.x0, home[0].x[0], home[K - 1].x[0]);
     const __m512d sy = _mm512_set1_pd(s.shift[1]), sz = _mm512_set1_pd(s.shift[2]);
     for (std::size_t j = s.lo; j < s.hi; j += 8) {
       const __mmask8 live = simd::lanes_left(s.hi - j);
-      __m512d d = _mm512_sub_pd(x0, _mm512_maskz_loadu_pd(live, rows.x0 + j));
-      __m512d d2 = _mm512_mul_pd(d, d);
-      if constexpr (D > 1) {
-        d = _mm512_sub_pd(x1, _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x1 + j), sy));
-        d2 = _mm512_fmadd_pd(d, d, d2);
-      }
-      if constexpr (D > 2) {
-        d = _mm512_sub_pd(x2, _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x2 + j), sz));
-        d2 = _mm512_fmadd_pd(d, d, d2);
-      }
-      // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
-      const __m512d hmax = _mm512_maskz_max_pd(0xFF, vha, _mm512_maskz_loadu_pd(live, rows.h + j));
-      const __m512d outer = _mm512_fmadd_pd(vsupport, hmax, outer_add);
-      // (No early exit for a block without candidates: its branch would be unpredictable.)
-      __mmask8 near = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(outer, outer), _CMP_LT_OQ);
-      const __m256i idx = _mm256_maskz_loadu_epi32(near, rows.index + j);
-      near = _mm256_mask_cmpneq_epi32_mask(near, idx, va);  // not a itself
-      const __m512d inner = _mm512_fmadd_pd(vsupport, hmax, inner_add);
-      __mmask8 sure = _mm512_mask_cmp_pd_mask(near, inner, zero, _CMP_GT_OQ);
-      sure = _mm512_mask_cmp_pd_mask(sure, d2, _mm512_mul_pd(inner, inner), _CMP_LT_OQ);
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + count), _mm256_maskz_compress_epi32(sure, idx));
-      count += static_cast<std::size_t>(__builtin_popcount(sure));
-      const __mmask8 in_band = near & static_cast<__mmask8>(~sure);
-      if (in_band) {
-        const __m256i q = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), iota);
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(band_q + n_band), _mm256_maskz_compress_epi32(in_band, q));
-        const std::size_t k = static_cast<std::size_t>(__builtin_popcount(in_band));
-        for (std::size_t m = 0; m < k; ++m) band_window[n_band + m] = static_cast<std::uint32_t>(i);
-        n_band += k;
+      const __m512d cx = _mm512_maskz_loadu_pd(live, rows.x0 + j);
+      const __m512d cy = D > 1 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x1 + j), sy) : zero;
+      const __m512d cz = D > 2 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x2 + j), sz) : zero;
+      const __m512d ch = _mm512_maskz_loadu_pd(live, rows.h + j);
+      const __m256i idx = _mm256_maskz_loadu_epi32(live, rows.index + j);
+#pragma GCC unroll 2
+      for (int k = 0; k < K; ++k) {
+        __m512d d = _mm512_sub_pd(hx[k][0], cx);
+        __m512d d2 = _mm512_mul_pd(d, d);
+        if constexpr (D > 1) {
+          d = _mm512_sub_pd(hx[k][1], cy);
+          d2 = _mm512_fmadd_pd(d, d, d2);
+        }
+        if constexpr (D > 2) {
+          d = _mm512_sub_pd(hx[k][2], cz);
+          d2 = _mm512_fmadd_pd(d, d, d2);
+        }
+        // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
+        const __m512d hmax = _mm512_maskz_max_pd(0xFF, hh[k], ch);
+        const __m512d outer = _mm512_fmadd_pd(vsupport, hmax, outer_add);
+        // (No early exit for a block without candidates: its branch would be unpredictable.)
+        __mmask8 near = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(outer, outer), _CMP_LT_OQ);
+        near = _mm256_mask_cmpneq_epi32_mask(near, idx, hi_index[k]);  // not the particle itself
+        const __m512d inner = _mm512_fmadd_pd(vsupport, hmax, inner_add);
+        __mmask8 sure = _mm512_mask_cmp_pd_mask(near, inner, zero, _CMP_GT_OQ);
+        sure = _mm512_mask_cmp_pd_mask(sure, d2, _mm512_mul_pd(inner, inner), _CMP_LT_OQ);
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + count[k]), _mm256_maskz_compress_epi32(sure, idx));
+        count[k] += static_cast<std::size_t>(__builtin_popcount(sure));
+        const __mmask8 in_band = near & static_cast<__mmask8>(~sure);
+        if (in_band) {  // rare: the exact test decides these
+          Home& p = home[k];
+          const __m256i q = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), iota);
+          _mm256_storeu_si256(reinterpret_cast<__m256i*>(p.band_q + n_band[k]),
+                              _mm256_maskz_compress_epi32(in_band, q));
+          const std::size_t m = static_cast<std::size_t>(__builtin_popcount(in_band));
+          for (std::size_t b = 0; b < m; ++b) p.band_window[n_band[k] + b] = static_cast<std::uint32_t>(i);
+          n_band[k] += m;
+        }
       }
     }
   }
-  return count;
+  for (int k = 0; k < K; ++k) {
+    home[k].count = count[k];
+    home[k].n_band = n_band[k];
+  }
 }
 #endif
 

@@ -168,6 +168,7 @@ struct NeighbourList<D>::Tree {
     std::vector<Slot> slots;
     std::vector<double> d2, r2;
     std::vector<std::uint32_t> pos, kept, band_q, band_window, full;  // full: a's whole list
+    std::vector<std::uint32_t> band_q2, band_window2, full2;  // the same for the second of a pair
   };
   std::vector<Candidates> thread_cells;
 };
@@ -533,11 +534,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               cand.slots.push_back(slot);
             }
           if (cand.full.size() < total + 8) cand.full.resize(total + 8);
-          std::uint32_t* full = cand.full.data();
           if (wide) {
             if (cand.band_q.size() < total + 8) {
-              cand.band_q.resize(total + 8);
-              cand.band_window.resize(total + 8);
+              for (auto* v : {&cand.band_q, &cand.band_window, &cand.full2, &cand.band_q2, &cand.band_window2})
+                v->resize(total + 8);
             }
           } else if (cand.d2.size() < total) {
             cand.d2.resize(total);
@@ -559,22 +559,43 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
             return is_pair<D>(box, &x[a * D], &x[std::size_t(pb[q]) * D], ha, ph[q], support, skin);
           };
+#if SPMODE_HAVE_AVX512_PATH
+          neighbour_rows::Home pair[2];
+          bool have_next = false;
+#endif
           for (std::size_t p = first; p < home_end; ++p) {
             const std::size_t a = pb[p];
             const double ha = ph[p];
             const double x0 = px[p], x1 = py[p], x2 = pz[p];
             const double xa[3] = {x0, x1, x2};
             std::size_t count = 0;  // a's whole list, unsorted, in `full`
+            std::uint32_t* full = cand.full.data();
 #if SPMODE_HAVE_AVX512_PATH
             if (wide) {
-              std::size_t n_band = 0;
-              count = neighbour_rows::search_avx512<D>(rows, slots, n_slots, xa, ha,
-                                                       static_cast<std::uint32_t>(a), support, skin, band,
-                                                       full, cand.band_q.data(), cand.band_window.data(),
-                                                       n_band);
-              for (std::size_t k = 0; k < n_band; ++k) {
-                const std::size_t q = cand.band_q[k];
-                if (band_pair(a, xa, ha, q, slots[cand.band_window[k]])) full[count++] = pb[q];
+              // Two consecutive particles of the row per search (the second's results wait in
+              // pair[1] for its turn), the last of an odd row alone.
+              neighbour_rows::Home* mine = &pair[0];
+              if (have_next) {
+                mine = &pair[1];
+                full = cand.full2.data();
+                have_next = false;
+              } else {
+                pair[0] = {xa, ha, static_cast<std::uint32_t>(a), full, cand.band_q.data(),
+                           cand.band_window.data()};
+                if (p + 1 < home_end) {
+                  const double xb[3] = {px[p + 1], py[p + 1], pz[p + 1]};
+                  pair[1] = {xb, ph[p + 1], pb[p + 1], cand.full2.data(), cand.band_q2.data(),
+                             cand.band_window2.data()};
+                  neighbour_rows::search_avx512<D, 2>(rows, slots, n_slots, pair, support, skin, band);
+                  have_next = true;
+                } else {
+                  neighbour_rows::search_avx512<D, 1>(rows, slots, n_slots, pair, support, skin, band);
+                }
+              }
+              count = mine->count;
+              for (std::size_t k = 0; k < mine->n_band; ++k) {
+                const std::size_t q = mine->band_q[k];
+                if (band_pair(a, xa, ha, q, slots[mine->band_window[k]])) full[count++] = pb[q];
               }
             } else
 #endif
@@ -676,6 +697,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         release(c.band_q);
         release(c.band_window);
         release(c.full);
+        release(c.full2);
+        release(c.band_q2);
+        release(c.band_window2);
       }
       release(tree.cell_start);
       release(tree.row_start);
