@@ -1,5 +1,5 @@
 #pragma once
-// The cell list's row search for one or two particles, 8 candidates at a time with AVX-512
+// The cell list's row search for a batch of particles, 8 candidates at a time with AVX-512
 // (simd_dispatch.hpp): the coarse test of every window and the packing of the sure pairs
 // into the particle's list in one pass (vcompress), where the portable loop in
 // neighbours.cpp stores d^2 per candidate, compacts, and tests the kept ones again. The
@@ -74,6 +74,9 @@ SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x_
 // candidates in the band (padded position, window number) in band_q / band_window [0,
 // n_band) for the exact test. out, band_q and band_window need room for the windows'
 // total length plus 8 (whole vectors are stored).
+// Particles per search: the batch of search_batch_avx512.
+constexpr int kBatch = 4;
+
 struct Home {
   const double* x;
   double h;
@@ -86,10 +89,10 @@ struct Home {
 
 // Slides every window over K consecutive home particles of a row (x_0 ascending) and
 // tests each block of 8 candidates of the union of their windows against each of them: the
-// window's loads and its loop are shared (K = 2 is 10-17 % faster than one particle at a
-// time, docs/performance.md Round 4). A candidate outside a particle's own window is only
-// a candidate more: the distance test decides. rows.x0 needs 8 entries (+inf) after the
-// last row.
+// window's loads and its loop are shared (K = 2 is 14-19 % faster than one particle at a
+// time, K = 4 another 5-10 %, docs/performance.md Round 4). A candidate outside a
+// particle's own window is only a candidate more: the distance test decides. rows.x0 needs
+// 8 entries (+inf) after the last row.
 template <int D, int K>
 SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
                                     double support, double skin, double band) {
@@ -120,7 +123,7 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
       const __m512d cz = D > 2 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x2 + j), sz) : zero;
       const __m512d ch = _mm512_maskz_loadu_pd(live, rows.h + j);
       const __m256i idx = _mm256_maskz_loadu_epi32(live, rows.index + j);
-#pragma GCC unroll 2
+#pragma GCC unroll 4
       for (int k = 0; k < K; ++k) {
         __m512d d = _mm512_sub_pd(hx[k][0], cx);
         __m512d d2 = _mm512_mul_pd(d, d);
@@ -161,6 +164,18 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
     home[k].n_band = n_band[k];
   }
 }
+// search_avx512 for a batch of 1 to kBatch particles.
+template <int D>
+SPMODE_TARGET_V4 void search_batch_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
+                                          std::size_t k, double support, double skin, double band) {
+  switch (k) {
+    case 4: return search_avx512<D, 4>(rows, windows, n_windows, home, support, skin, band);
+    case 3: return search_avx512<D, 3>(rows, windows, n_windows, home, support, skin, band);
+    case 2: return search_avx512<D, 2>(rows, windows, n_windows, home, support, skin, band);
+    default: return search_avx512<D, 1>(rows, windows, n_windows, home, support, skin, band);
+  }
+}
+static_assert(kBatch == 4, "search_batch_avx512 dispatches batches of up to 4");
 #endif
 
 }  // namespace spmode::neighbour_rows

@@ -162,13 +162,15 @@ struct NeighbourList<D>::Tree {
   using Slot = neighbour_rows::Window;
   // Per thread: the rows around the current one; for the current particle, the coarse test
   // of its candidates (d2: d^2 - (range + band)^2, r2: d^2, by candidate), and the kept ones
-  // (kept: candidate number, pos: padded position); the AVX-512 search's band candidates
+  // (kept: candidate number, pos: padded position), the particle's whole list (full); the
+  // AVX-512 search's batch of up to kBatch particles: their lists and band candidates
   // (band_q: padded position, band_window: window number).
   struct Candidates {
     std::vector<Slot> slots;
     std::vector<double> d2, r2;
-    std::vector<std::uint32_t> pos, kept, band_q, band_window, full;  // full: a's whole list
-    std::vector<std::uint32_t> band_q2, band_window2, full2;  // the same for the second of a pair
+    std::vector<std::uint32_t> pos, kept, full;
+    std::vector<std::uint32_t> batch_out[neighbour_rows::kBatch], band_q[neighbour_rows::kBatch],
+        band_window[neighbour_rows::kBatch];
   };
   std::vector<Candidates> thread_cells;
 };
@@ -535,10 +537,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             }
           if (cand.full.size() < total + 8) cand.full.resize(total + 8);
           if (wide) {
-            if (cand.band_q.size() < total + 8) {
-              for (auto* v : {&cand.band_q, &cand.band_window, &cand.full2, &cand.band_q2, &cand.band_window2})
-                v->resize(total + 8);
-            }
+            if (cand.batch_out[0].size() < total + 8)
+              for (int k = 0; k < neighbour_rows::kBatch; ++k)
+                for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]}) v->resize(total + 8);
           } else if (cand.d2.size() < total) {
             cand.d2.resize(total);
             cand.r2.resize(total);
@@ -560,8 +561,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             return is_pair<D>(box, &x[a * D], &x[std::size_t(pb[q]) * D], ha, ph[q], support, skin);
           };
 #if SPMODE_HAVE_AVX512_PATH
-          neighbour_rows::Home pair[2];
-          bool have_next = false;
+          neighbour_rows::Home batch[neighbour_rows::kBatch];
+          std::size_t batch_size = 0, batch_next = 0;
 #endif
           for (std::size_t p = first; p < home_end; ++p) {
             const std::size_t a = pb[p];
@@ -572,26 +573,24 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             std::uint32_t* full = cand.full.data();
 #if SPMODE_HAVE_AVX512_PATH
             if (wide) {
-              // Two consecutive particles of the row per search (the second's results wait in
-              // pair[1] for its turn), the last of an odd row alone.
-              neighbour_rows::Home* mine = &pair[0];
-              if (have_next) {
-                mine = &pair[1];
-                full = cand.full2.data();
-                have_next = false;
-              } else {
-                pair[0] = {xa, ha, static_cast<std::uint32_t>(a), full, cand.band_q.data(),
-                           cand.band_window.data()};
-                if (p + 1 < home_end) {
-                  const double xb[3] = {px[p + 1], py[p + 1], pz[p + 1]};
-                  pair[1] = {xb, ph[p + 1], pb[p + 1], cand.full2.data(), cand.band_q2.data(),
-                             cand.band_window2.data()};
-                  neighbour_rows::search_avx512<D, 2>(rows, slots, n_slots, pair, support, skin, band);
-                  have_next = true;
-                } else {
-                  neighbour_rows::search_avx512<D, 1>(rows, slots, n_slots, pair, support, skin, band);
+              // Up to kBatch consecutive particles of the row per search; the results of the
+              // later ones wait in the batch for their turn.
+              if (batch_next == batch_size) {
+                batch_size = std::min<std::size_t>(neighbour_rows::kBatch, home_end - p);
+                double xs[neighbour_rows::kBatch][3];
+                for (std::size_t k = 0; k < batch_size; ++k) {
+                  xs[k][0] = px[p + k];
+                  xs[k][1] = py[p + k];
+                  xs[k][2] = pz[p + k];
+                  batch[k] = {xs[k], ph[p + k], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
+                              cand.band_window[k].data()};
                 }
+                neighbour_rows::search_batch_avx512<D>(rows, slots, n_slots, batch, batch_size, support, skin,
+                                                       band);
+                batch_next = 0;
               }
+              const neighbour_rows::Home* mine = &batch[batch_next++];
+              full = mine->out;
               count = mine->count;
               for (std::size_t k = 0; k < mine->n_band; ++k) {
                 const std::size_t q = mine->band_q[k];
@@ -694,12 +693,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         release(c.r2);
         release(c.pos);
         release(c.kept);
-        release(c.band_q);
-        release(c.band_window);
         release(c.full);
-        release(c.full2);
-        release(c.band_q2);
-        release(c.band_window2);
+        for (int k = 0; k < neighbour_rows::kBatch; ++k) {
+          release(c.batch_out[k]);
+          release(c.band_q[k]);
+          release(c.band_window[k]);
+        }
       }
       release(tree.cell_start);
       release(tree.row_start);
