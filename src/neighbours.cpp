@@ -17,7 +17,6 @@
 #include <nanoflann.hpp>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <utility>
 
 #include "neighbour_rows_avx512.hpp"
@@ -92,7 +91,13 @@ struct WrappedCloud {
   bool kdtree_get_bbox(BBox&) const { return false; }
 };
 
-using IndexBuffer = std::vector<std::uint32_t, detail::UninitialisedAllocator<std::uint32_t>>;
+using detail::IndexBuffer;
+
+// Frees a container's memory (clear() would keep its capacity).
+template <class V>
+void release(V& v) {
+  V().swap(v);
+}
 
 // Room for at least `size` entries, growing by a quarter (not std::vector's doubling: the
 // buffers hold half of all the lists while the CSR is assembled, so their spare capacity
@@ -226,8 +231,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   // skin state goes now (32 B per particle in 3D).
   indices_.clear();
   n_ = 0;
-  std::vector<double>().swap(x0_);
-  std::vector<double>().swap(h0_);
+  release(x0_);
+  release(h0_);
   const bool parallel = n >= kParallelBuildMin;
   const int max_threads = parallel ? std::max(1, omp_get_max_threads()) : 1;
 
@@ -403,13 +408,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         for (int d = 1; d < D; ++d) tree.py[d - 1][q] = tree.scratch[a * D + d];
       }
     }
-    {  // The search reads the padded rows only: the wrapped positions and sorts go first.
-      auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
-      release(tree.scratch);
-      release(tree.cell_of);
-      release(tree.sorted_index);
-      release(tree.sorted_x0);
-    }
+    // The search reads the padded rows only: the wrapped positions and sorts go first.
+    release(tree.scratch);
+    release(tree.cell_of);
+    release(tree.sorted_index);
+    release(tree.sorted_x0);
     t1 = clock::now();
     c1 = std::clock();
 
@@ -535,7 +538,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               total += slot.end - slot.begin;
               cand.slots.push_back(slot);
             }
-          if (cand.full.size() < total + 8) cand.full.resize(total + 8);
+          if (!wide && cand.full.size() < total + 8) cand.full.resize(total + 8);  // the portable loop's list
           if (wide) {
             if (cand.batch_out[0].size() < total + 8)
               for (int k = 0; k < neighbour_rows::kBatch; ++k)
@@ -686,7 +689,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
       // The search's buffers go before the CSR is allocated: the sorted and padded
       // particles, the windows and candidates.
-      auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
       for (auto& c : tree.thread_cells) {
         release(c.slots);
         release(c.d2);
@@ -710,7 +712,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       tree.cursor.resize(std::size_t(n_team) * n);
       // More pairs than the old lists' memory holds: free it first (a resize would hold
       // the old and the new array at once).
-      if (offsets_[n] > indices_.capacity()) decltype(indices_)().swap(indices_);
+      if (offsets_[n] > indices_.capacity()) release(indices_);
       indices_.resize(offsets_[n]);
     }
     // Transposition in two passes over the search's blocks [s_u, s_u+1) of particles,
@@ -785,7 +787,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // Release the transposition's buffers (the upper halves, the cursors and counts):
     // between builds only the CSR and the skin state stay.
     tree.pairs_hint = indices_.size();
-    auto release = [](auto& v) { std::remove_reference_t<decltype(v)>().swap(v); };
     for (auto& buffer : tree.thread_lists) release(buffer);
     release(tree.list_thread);
     release(tree.cursor);

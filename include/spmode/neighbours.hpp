@@ -57,6 +57,7 @@ struct UninitialisedAllocator : std::allocator<T> {
     ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
   }
 };
+using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint32_t>>;
 }  // namespace detail
 
 // Which search build() uses. automatic: the cell list, unless the particles' extent in an
@@ -122,7 +123,7 @@ class NeighbourList {
   std::size_t n_ = 0;
   std::size_t rebuild_count_ = 0;
   std::vector<std::size_t> offsets_{0};
-  std::vector<std::uint32_t, detail::UninitialisedAllocator<std::uint32_t>> indices_;
+  detail::IndexBuffer indices_;
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
