@@ -93,12 +93,18 @@ struct Home {
 // time, K = 4 another 5-10 %, docs/performance.md Round 4). A candidate outside a
 // particle's own window is only a candidate more: the distance test decides. rows.x0 needs
 // 8 entries (+inf) after the last row.
-template <int D, int K>
+// Uniform: every particle has the same h (uniform_h), and support * h + skin - band > 0. Then
+// (range -+ band)^2 are constants (no h loads, max or products per candidate), and the
+// particle itself, at d = 0, is always a sure pair: it is not masked out but listed, and
+// the caller drops it (it is the one entry equal to the particle's index).
+template <int D, int K, bool Uniform>
 SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
-                                    double support, double skin, double band) {
+                                    double support, double skin, double band, double uniform_h) {
   const __m512d vsupport = _mm512_set1_pd(support);
   const __m512d outer_add = _mm512_set1_pd(skin + band), inner_add = _mm512_set1_pd(skin - band);
   const __m512d zero = _mm512_setzero_pd();
+  const double outer_u = support * uniform_h + skin + band, inner_u = support * uniform_h + skin - band;
+  const __m512d outer2_u = _mm512_set1_pd(outer_u * outer_u), inner2_u = _mm512_set1_pd(inner_u * inner_u);
   const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   // The particles' constants and running counts in locals (registers), written back at the end.
   __m512d hx[K][3], hh[K];
@@ -121,7 +127,7 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
       const __m512d cx = _mm512_maskz_loadu_pd(live, rows.x0 + j);
       const __m512d cy = D > 1 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x1 + j), sy) : zero;
       const __m512d cz = D > 2 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x2 + j), sz) : zero;
-      const __m512d ch = _mm512_maskz_loadu_pd(live, rows.h + j);
+      const __m512d ch = Uniform ? zero : _mm512_maskz_loadu_pd(live, rows.h + j);
       const __m256i idx = _mm256_maskz_loadu_epi32(live, rows.index + j);
 #pragma GCC unroll 4
       for (int k = 0; k < K; ++k) {
@@ -135,15 +141,21 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
           d = _mm512_sub_pd(hx[k][2], cz);
           d2 = _mm512_fmadd_pd(d, d, d2);
         }
-        // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
-        const __m512d hmax = _mm512_maskz_max_pd(0xFF, hh[k], ch);
-        const __m512d outer = _mm512_fmadd_pd(vsupport, hmax, outer_add);
         // (No early exit for a block without candidates: its branch would be unpredictable.)
-        __mmask8 near = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(outer, outer), _CMP_LT_OQ);
-        near = _mm256_mask_cmpneq_epi32_mask(near, idx, hi_index[k]);  // not the particle itself
-        const __m512d inner = _mm512_fmadd_pd(vsupport, hmax, inner_add);
-        __mmask8 sure = _mm512_mask_cmp_pd_mask(near, inner, zero, _CMP_GT_OQ);
-        sure = _mm512_mask_cmp_pd_mask(sure, d2, _mm512_mul_pd(inner, inner), _CMP_LT_OQ);
+        __mmask8 near, sure;
+        if constexpr (Uniform) {
+          near = _mm512_mask_cmp_pd_mask(live, d2, outer2_u, _CMP_LT_OQ);
+          sure = _mm512_mask_cmp_pd_mask(near, d2, inner2_u, _CMP_LT_OQ);
+        } else {
+          // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
+          const __m512d hmax = _mm512_maskz_max_pd(0xFF, hh[k], ch);
+          const __m512d outer = _mm512_fmadd_pd(vsupport, hmax, outer_add);
+          near = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(outer, outer), _CMP_LT_OQ);
+          near = _mm256_mask_cmpneq_epi32_mask(near, idx, hi_index[k]);  // not the particle itself
+          const __m512d inner = _mm512_fmadd_pd(vsupport, hmax, inner_add);
+          sure = _mm512_mask_cmp_pd_mask(near, inner, zero, _CMP_GT_OQ);
+          sure = _mm512_mask_cmp_pd_mask(sure, d2, _mm512_mul_pd(inner, inner), _CMP_LT_OQ);
+        }
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + count[k]), _mm256_maskz_compress_epi32(sure, idx));
         count[k] += static_cast<std::size_t>(__builtin_popcount(sure));
         const __mmask8 in_band = near & static_cast<__mmask8>(~sure);
@@ -165,17 +177,54 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
   }
 }
 // search_avx512 for a batch of 1 to kBatch particles.
-template <int D>
+template <int D, bool Uniform>
 SPMODE_TARGET_V4 void search_batch_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
-                                          std::size_t k, double support, double skin, double band) {
+                                          std::size_t k, double support, double skin, double band,
+                                          double uniform_h) {
   switch (k) {
-    case 4: return search_avx512<D, 4>(rows, windows, n_windows, home, support, skin, band);
-    case 3: return search_avx512<D, 3>(rows, windows, n_windows, home, support, skin, band);
-    case 2: return search_avx512<D, 2>(rows, windows, n_windows, home, support, skin, band);
-    default: return search_avx512<D, 1>(rows, windows, n_windows, home, support, skin, band);
+    case 4: return search_avx512<D, 4, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    case 3: return search_avx512<D, 3, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    case 2: return search_avx512<D, 2, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    default: return search_avx512<D, 1, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
   }
 }
 static_assert(kBatch == 4, "search_batch_avx512 dispatches batches of up to 4");
+
+// A particle's list for the transposition, 16 entries at a time: the number of entries
+// below `a`, and those above it copied to `upper` in their order (the count returned).
+// `a` itself, if listed, is in neither.
+struct Halves {
+  std::uint32_t below;
+  std::size_t n_upper;
+};
+SPMODE_TARGET_V4 inline Halves split_list_avx512(const std::uint32_t* list, std::size_t count, std::uint32_t a,
+                                                 std::uint32_t* upper) {
+  const __m512i va = _mm512_set1_epi32(static_cast<int>(a));
+  Halves h{0, 0};
+  for (std::size_t k = 0; k < count; k += 16) {
+    const __mmask16 live = count - k >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << (count - k)) - 1u);
+    const __m512i v = _mm512_maskz_loadu_epi32(live, list + k);
+    const __mmask16 below = _mm512_mask_cmplt_epu32_mask(live, v, va);
+    const __mmask16 above = _mm512_mask_cmpgt_epu32_mask(live, v, va);
+    _mm512_mask_compressstoreu_epi32(upper + h.n_upper, above, v);
+    h.below += static_cast<std::uint32_t>(__builtin_popcount(below));
+    h.n_upper += static_cast<std::size_t>(__builtin_popcount(above));
+  }
+  return h;
+}
+
+// The number of entries of a list below `split`.
+SPMODE_TARGET_V4 inline std::uint32_t count_below_avx512(const std::uint32_t* list, std::size_t count,
+                                                         std::uint32_t split) {
+  const __m512i vs = _mm512_set1_epi32(static_cast<int>(split));
+  std::uint32_t below = 0;
+  for (std::size_t k = 0; k < count; k += 16) {
+    const __mmask16 live = count - k >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << (count - k)) - 1u);
+    const __m512i v = _mm512_maskz_loadu_epi32(live, list + k);
+    below += static_cast<std::uint32_t>(__builtin_popcount(_mm512_mask_cmplt_epu32_mask(live, v, vs)));
+  }
+  return below;
+}
 #endif
 
 }  // namespace spmode::neighbour_rows

@@ -210,8 +210,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   // Search radius: every pair has |r_ab| < support*max(h_a,h_b) + skin <= support*h_max + skin.
   // The search sees wrapped positions, the filter the given ones, so widen the radius by a
   // few round-offs of the coordinates; the exact filter removes the extra candidates.
-  double h_max = 0.0, coord_max = 0.0;
-  for (std::size_t a = 0; a < n; ++a) h_max = std::max(h_max, h[a]);
+  double h_max = 0.0, h_min = std::numeric_limits<double>::infinity(), coord_max = 0.0;
+  for (std::size_t a = 0; a < n; ++a) {
+    h_max = std::max(h_max, h[a]);
+    h_min = std::min(h_min, h[a]);
+  }
   for (double xi : x) coord_max = std::max(coord_max, std::abs(xi));
   double length_max = 0.0;
   for (int d = 0; d < D; ++d) length_max = std::max(length_max, box_.length(d));
@@ -444,6 +447,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const neighbour_rows::Rows rows{px, py, pz, ph, pb};
     // The AVX-512 search stores padded positions as 32-bit lanes.
     const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
+    // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
+    // ranges, where the particle itself comes out listed once (a sure pair at d = 0).
+    const bool uniform = h_min == h_max && support * h_max + skin - band > 0.0;
     // Directed pairs to expect: the last build's, or for the first one the count of a
     // uniform distribution over the extent (a clumped one has more: the buffers grow).
     // Each particle's own range support h_a + skin, not the search radius of h_max: a
@@ -573,6 +579,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             const double x0 = px[p], x1 = py[p], x2 = pz[p];
             const double xa[3] = {x0, x1, x2};
             std::size_t count = 0;  // a's whole list, unsorted, in `full`
+            std::size_t self_listed = 0;  // 1: a itself is in `full` (the uniform AVX-512 search)
             std::uint32_t* full = cand.full.data();
 #if SPMODE_HAVE_AVX512_PATH
             if (wide) {
@@ -588,13 +595,18 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   batch[k] = {xs[k], ph[p + k], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
                               cand.band_window[k].data()};
                 }
-                neighbour_rows::search_batch_avx512<D>(rows, slots, n_slots, batch, batch_size, support, skin,
-                                                       band);
+                if (uniform)
+                  neighbour_rows::search_batch_avx512<D, true>(rows, slots, n_slots, batch, batch_size, support,
+                                                               skin, band, h_max);
+                else
+                  neighbour_rows::search_batch_avx512<D, false>(rows, slots, n_slots, batch, batch_size, support,
+                                                                skin, band, h_max);
                 batch_next = 0;
               }
               const neighbour_rows::Home* mine = &batch[batch_next++];
               full = mine->out;
               count = mine->count;
+              self_listed = uniform ? 1 : 0;
               for (std::size_t k = 0; k < mine->n_band; ++k) {
                 const std::size_t q = mine->band_q[k];
                 if (band_pair(a, xa, ha, q, slots[mine->band_window[k]])) full[count++] = pb[q];
@@ -652,28 +664,43 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               }
             }
             // Kept for the transposition: how many neighbours lie below a, and below each
-            // thread's block; the upper half (b > a) in this thread's buffer.
+            // thread's block; the upper half (b > a) in this thread's buffer. (a itself, where
+            // listed, counts in neither half.)
             const std::uint32_t a32 = static_cast<std::uint32_t>(a);
-            std::uint32_t below_a = 0;
-            for (std::size_t k = 0; k < count; ++k) below_a += full[k] < a32;
-            for (int u = 1; u < nt; ++u) {
-              const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
-              std::uint32_t below = 0;
-              for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
-              tree.block_start[std::size_t(u - 1) * n + a] = below;
-            }
             const std::size_t before = out.size();
             if (out.capacity() < before + count) grow(out, before + count);
             out.resize(before + count);  // uninitialised, within capacity
             std::uint32_t* upper = out.data() + before;
+            std::uint32_t below_a = 0;
             std::size_t n_upper = 0;
-            for (std::size_t k = 0; k < count; ++k) {
-              upper[n_upper] = full[k];
-              n_upper += full[k] > a32;
+#if SPMODE_HAVE_AVX512_PATH
+            if (wide) {
+              const neighbour_rows::Halves halves = neighbour_rows::split_list_avx512(full, count, a32, upper);
+              below_a = halves.below;
+              n_upper = halves.n_upper;
+            } else
+#endif
+            {
+              for (std::size_t k = 0; k < count; ++k) {
+                below_a += full[k] < a32;
+                upper[n_upper] = full[k];
+                n_upper += full[k] > a32;
+              }
             }
             out.resize(before + n_upper);
+            for (int u = 1; u < nt; ++u) {
+              const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
+              std::uint32_t below = 0;
+#if SPMODE_HAVE_AVX512_PATH
+              if (wide) below = neighbour_rows::count_below_avx512(full, count, split);
+              else
+#endif
+                for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
+              if (self_listed && a32 < split) --below;
+              tree.block_start[std::size_t(u - 1) * n + a] = below;
+            }
             tree.local_start[a] = before;
-            tree.counts[a] = static_cast<std::uint32_t>(count);
+            tree.counts[a] = static_cast<std::uint32_t>(count - self_listed);
             tree.lower[a] = below_a;
             tree.list_thread[a] = static_cast<std::uint32_t>(t);
           }

@@ -154,9 +154,14 @@ void check_random_against_brute_force(std::array<bool, D> periodic, unsigned see
   const Box<D> box = make_box<D>(periodic);
   const std::size_t n_random = D == 1 ? 150 : (D == 2 ? 300 : 400);
   const double h0 = h_for_neighbours<D>(n_random, box.volume(), 20.0);
-  const Particles p = awkward_particles<D>(box, n_random, h0, seed);
+  Particles p = awkward_particles<D>(box, n_random, h0, seed);
+  // Each h its own, and one h for all (the AVX-512 search's uniform variant, which lists
+  // the particle itself and drops it afterwards).
+  for (const bool uniform_h : {false, true})
   for (double skin : {0.0, 0.2 * h0}) {
+    CAPTURE(uniform_h);
     CAPTURE(skin);
+    if (uniform_h) p.h.assign(p.h.size(), h0);
     const auto brute = brute_force_neighbours<D>(box, p.x, p.h, kSupport, skin);
     const auto reference = reference_neighbours<D>(box, p, kSupport, skin);
     CHECK(brute == reference);
@@ -594,8 +599,11 @@ void check_rows(std::array<double, D> lengths, std::array<bool, D> periodic, std
     f[i] = 0.6 + 0.4 * unit(rng);
   }
   f[1] = 1.0;
+  for (const bool uniform_h : {false, true})
   for (double skin : {0.0, 0.01}) {
+    CAPTURE(uniform_h);
     CAPTURE(skin);
+    if (uniform_h) f.assign(n, 1.0);  // one h for all: the uniform variant of the AVX-512 search
     p.h.resize(n);
     for (std::size_t i = 0; i < n; ++i) p.h[i] = (range - skin) / kSupport * f[i];
     const auto brute = brute_force_neighbours<D>(box, p.x, p.h, kSupport, skin);
