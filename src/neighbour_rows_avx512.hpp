@@ -24,13 +24,18 @@ struct Window {
 };
 
 // The padded rows, structure of arrays: x_0 with the ghost's image shift, the other
-// wrapped coordinates (unused ones alias x0), h and the particle index.
+// wrapped coordinates (unused ones alias x0), h and the particle index; the same rounded
+// to float for the single-precision search (null when it does not run).
 struct Rows {
   const double* x0;
   const double* x1;
   const double* x2;
   const double* h;
   const std::uint32_t* index;
+  const float* x0f = nullptr;
+  const float* x1f = nullptr;
+  const float* x2f = nullptr;
+  const float* hf = nullptr;
 };
 
 // Moves window s to [x - half, x + half] (the rows end in a +inf sentinel).
@@ -87,83 +92,154 @@ struct Home {
   std::size_t count = 0, n_band = 0;
 };
 
+// The search's lanes: 8 doubles, or 16 floats (twice the candidates per instruction; the
+// caller widens the band by the float rounding bound). One kernel below for both.
+struct LanesF64 {
+  using T = double;
+  using V = __m512d;
+  using M = __mmask8;
+  using I = __m256i;  // 8 particle indices
+  static constexpr int kWidth = 8;
+  static const T* x0(const Rows& r) { return r.x0; }
+  static const T* x1(const Rows& r) { return r.x1; }
+  static const T* x2(const Rows& r) { return r.x2; }
+  static const T* h(const Rows& r) { return r.h; }
+  SPMODE_TARGET_V4 static M live(std::size_t left) { return simd::lanes_left(left); }
+  SPMODE_TARGET_V4 static V set1(double v) { return _mm512_set1_pd(v); }
+  SPMODE_TARGET_V4 static V load(M m, const T* p) { return _mm512_maskz_loadu_pd(m, p); }
+  SPMODE_TARGET_V4 static V add(V a, V b) { return _mm512_add_pd(a, b); }
+  SPMODE_TARGET_V4 static V sub(V a, V b) { return _mm512_sub_pd(a, b); }
+  SPMODE_TARGET_V4 static V mul(V a, V b) { return _mm512_mul_pd(a, b); }
+  SPMODE_TARGET_V4 static V fmadd(V a, V b, V c) { return _mm512_fmadd_pd(a, b, c); }
+  // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
+  SPMODE_TARGET_V4 static V max(V a, V b) { return _mm512_maskz_max_pd(0xFF, a, b); }
+  SPMODE_TARGET_V4 static M less(M m, V a, V b) { return _mm512_mask_cmp_pd_mask(m, a, b, _CMP_LT_OQ); }
+  SPMODE_TARGET_V4 static I load_index(M m, const std::uint32_t* p) { return _mm256_maskz_loadu_epi32(m, p); }
+  SPMODE_TARGET_V4 static I set1_index(std::uint32_t v) { return _mm256_set1_epi32(static_cast<int>(v)); }
+  SPMODE_TARGET_V4 static I iota_from(std::size_t j) {
+    return _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  }
+  SPMODE_TARGET_V4 static M not_equal(M m, I a, I b) { return _mm256_mask_cmpneq_epi32_mask(m, a, b); }
+  // Stores the selected indices packed at out (a whole vector: out needs kWidth of room).
+  SPMODE_TARGET_V4 static void store_packed(std::uint32_t* out, M m, I v) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out), _mm256_maskz_compress_epi32(m, v));
+  }
+};
+
+struct LanesF32 {
+  using T = float;
+  using V = __m512;
+  using M = __mmask16;
+  using I = __m512i;  // 16 particle indices
+  static constexpr int kWidth = 16;
+  static const T* x0(const Rows& r) { return r.x0f; }
+  static const T* x1(const Rows& r) { return r.x1f; }
+  static const T* x2(const Rows& r) { return r.x2f; }
+  static const T* h(const Rows& r) { return r.hf; }
+  SPMODE_TARGET_V4 static M live(std::size_t left) {
+    return left >= 16 ? M(0xFFFF) : M((1u << left) - 1u);
+  }
+  SPMODE_TARGET_V4 static V set1(double v) { return _mm512_set1_ps(static_cast<float>(v)); }
+  SPMODE_TARGET_V4 static V load(M m, const T* p) { return _mm512_maskz_loadu_ps(m, p); }
+  SPMODE_TARGET_V4 static V add(V a, V b) { return _mm512_add_ps(a, b); }
+  SPMODE_TARGET_V4 static V sub(V a, V b) { return _mm512_sub_ps(a, b); }
+  SPMODE_TARGET_V4 static V mul(V a, V b) { return _mm512_mul_ps(a, b); }
+  SPMODE_TARGET_V4 static V fmadd(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
+  SPMODE_TARGET_V4 static V max(V a, V b) { return _mm512_maskz_max_ps(0xFFFF, a, b); }
+  SPMODE_TARGET_V4 static M less(M m, V a, V b) { return _mm512_mask_cmp_ps_mask(m, a, b, _CMP_LT_OQ); }
+  SPMODE_TARGET_V4 static I load_index(M m, const std::uint32_t* p) { return _mm512_maskz_loadu_epi32(m, p); }
+  SPMODE_TARGET_V4 static I set1_index(std::uint32_t v) { return _mm512_set1_epi32(static_cast<int>(v)); }
+  SPMODE_TARGET_V4 static I iota_from(std::size_t j) {
+    return _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)),
+                            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15));
+  }
+  SPMODE_TARGET_V4 static M not_equal(M m, I a, I b) { return _mm512_mask_cmpneq_epi32_mask(m, a, b); }
+  SPMODE_TARGET_V4 static void store_packed(std::uint32_t* out, M m, I v) {
+    _mm512_storeu_si512(out, _mm512_maskz_compress_epi32(m, v));
+  }
+};
+
 // Slides every window over K consecutive home particles of a row (x_0 ascending) and
-// tests each block of 8 candidates of the union of their windows against each of them: the
+// tests each block of candidates of the union of their windows against each of them: the
 // window's loads and its loop are shared (K = 2 is 14-19 % faster than one particle at a
 // time, K = 4 another 5-10 %, docs/performance.md Round 4). A candidate outside a
 // particle's own window is only a candidate more: the distance test decides. rows.x0 needs
-// 8 entries (+inf) after the last row.
+// 8 entries (+inf) after the last row. Lanes: LanesF64 or LanesF32 (rows.x0f.. then set).
 // Uniform: every particle has the same h (uniform_h), and support * h + skin - band > 0. Then
 // (range -+ band)^2 are constants (no h loads, max or products per candidate), and the
 // particle itself, at d = 0, is always a sure pair: it is not masked out but listed, and
 // the caller drops it (it is the one entry equal to the particle's index).
-template <int D, int K, bool Uniform>
+template <class L, int D, int K, bool Uniform>
 SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
                                     double support, double skin, double band, double uniform_h) {
-  const __m512d vsupport = _mm512_set1_pd(support);
-  const __m512d outer_add = _mm512_set1_pd(skin + band), inner_add = _mm512_set1_pd(skin - band);
-  const __m512d zero = _mm512_setzero_pd();
+  using V = typename L::V;
+  using M = typename L::M;
+  using I = typename L::I;
+  constexpr int W = L::kWidth;
+  const V vsupport = L::set1(support);
+  const V outer_add = L::set1(skin + band), inner_add = L::set1(skin - band);
+  const V zero = L::set1(0.0);
   const double outer_u = support * uniform_h + skin + band, inner_u = support * uniform_h + skin - band;
-  const __m512d outer2_u = _mm512_set1_pd(outer_u * outer_u), inner2_u = _mm512_set1_pd(inner_u * inner_u);
-  const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const V outer2_u = L::set1(outer_u * outer_u), inner2_u = L::set1(inner_u * inner_u);
+  const typename L::T* cx0 = L::x0(rows);
+  const typename L::T* cx1 = L::x1(rows);
+  const typename L::T* cx2 = L::x2(rows);
+  const typename L::T* ch0 = L::h(rows);
   // The particles' constants and running counts in locals (registers), written back at the end.
-  __m512d hx[K][3], hh[K];
-  __m256i hi_index[K];
+  V hx[K][3], hh[K];
+  I hi_index[K];
   std::uint32_t* out[K];
   std::size_t count[K], n_band[K];
   for (int k = 0; k < K; ++k) {
-    for (int d = 0; d < 3; ++d) hx[k][d] = _mm512_set1_pd(d < D ? home[k].x[d] : 0.0);
-    hh[k] = _mm512_set1_pd(home[k].h);
-    hi_index[k] = _mm256_set1_epi32(static_cast<int>(home[k].index));
+    for (int d = 0; d < 3; ++d) hx[k][d] = L::set1(d < D ? home[k].x[d] : 0.0);
+    hh[k] = L::set1(home[k].h);
+    hi_index[k] = L::set1_index(home[k].index);
     out[k] = home[k].out;
     count[k] = n_band[k] = 0;
   }
   for (std::size_t i = 0; i < n_windows; ++i) {
     Window& s = windows[i];
     slide_avx512(s, rows.x0, home[0].x[0], home[K - 1].x[0]);
-    const __m512d sy = _mm512_set1_pd(s.shift[1]), sz = _mm512_set1_pd(s.shift[2]);
-    for (std::size_t j = s.lo; j < s.hi; j += 8) {
-      const __mmask8 live = simd::lanes_left(s.hi - j);
-      const __m512d cx = _mm512_maskz_loadu_pd(live, rows.x0 + j);
-      const __m512d cy = D > 1 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x1 + j), sy) : zero;
-      const __m512d cz = D > 2 ? _mm512_add_pd(_mm512_maskz_loadu_pd(live, rows.x2 + j), sz) : zero;
-      const __m512d ch = Uniform ? zero : _mm512_maskz_loadu_pd(live, rows.h + j);
-      const __m256i idx = _mm256_maskz_loadu_epi32(live, rows.index + j);
+    const V sy = L::set1(s.shift[1]), sz = L::set1(s.shift[2]);
+    for (std::size_t j = s.lo; j < s.hi; j += W) {
+      const M live = L::live(s.hi - j);
+      const V cx = L::load(live, cx0 + j);
+      const V cy = D > 1 ? L::add(L::load(live, cx1 + j), sy) : zero;
+      const V cz = D > 2 ? L::add(L::load(live, cx2 + j), sz) : zero;
+      const V ch = Uniform ? zero : L::load(live, ch0 + j);
+      const I idx = L::load_index(live, rows.index + j);
 #pragma GCC unroll 4
       for (int k = 0; k < K; ++k) {
-        __m512d d = _mm512_sub_pd(hx[k][0], cx);
-        __m512d d2 = _mm512_mul_pd(d, d);
+        V d = L::sub(hx[k][0], cx);
+        V d2 = L::mul(d, d);
         if constexpr (D > 1) {
-          d = _mm512_sub_pd(hx[k][1], cy);
-          d2 = _mm512_fmadd_pd(d, d, d2);
+          d = L::sub(hx[k][1], cy);
+          d2 = L::fmadd(d, d, d2);
         }
         if constexpr (D > 2) {
-          d = _mm512_sub_pd(hx[k][2], cz);
-          d2 = _mm512_fmadd_pd(d, d, d2);
+          d = L::sub(hx[k][2], cz);
+          d2 = L::fmadd(d, d, d2);
         }
         // (No early exit for a block without candidates: its branch would be unpredictable.)
-        __mmask8 near, sure;
+        M near, sure;
         if constexpr (Uniform) {
-          near = _mm512_mask_cmp_pd_mask(live, d2, outer2_u, _CMP_LT_OQ);
-          sure = _mm512_mask_cmp_pd_mask(near, d2, inner2_u, _CMP_LT_OQ);
+          near = L::less(live, d2, outer2_u);
+          sure = L::less(near, d2, inner2_u);
         } else {
-          // (maskz with all lanes: GCC 12 warns of _mm512_max_pd's undefined pass-through.)
-          const __m512d hmax = _mm512_maskz_max_pd(0xFF, hh[k], ch);
-          const __m512d outer = _mm512_fmadd_pd(vsupport, hmax, outer_add);
-          near = _mm512_mask_cmp_pd_mask(live, d2, _mm512_mul_pd(outer, outer), _CMP_LT_OQ);
-          near = _mm256_mask_cmpneq_epi32_mask(near, idx, hi_index[k]);  // not the particle itself
-          const __m512d inner = _mm512_fmadd_pd(vsupport, hmax, inner_add);
-          sure = _mm512_mask_cmp_pd_mask(near, inner, zero, _CMP_GT_OQ);
-          sure = _mm512_mask_cmp_pd_mask(sure, d2, _mm512_mul_pd(inner, inner), _CMP_LT_OQ);
+          const V hmax = L::max(hh[k], ch);
+          const V outer = L::fmadd(vsupport, hmax, outer_add);
+          near = L::less(live, d2, L::mul(outer, outer));
+          near = L::not_equal(near, idx, hi_index[k]);  // not the particle itself
+          const V inner = L::fmadd(vsupport, hmax, inner_add);
+          sure = L::less(near, zero, inner);
+          sure = L::less(sure, d2, L::mul(inner, inner));
         }
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(out[k] + count[k]), _mm256_maskz_compress_epi32(sure, idx));
+        L::store_packed(out[k] + count[k], sure, idx);
         count[k] += static_cast<std::size_t>(__builtin_popcount(sure));
-        const __mmask8 in_band = near & static_cast<__mmask8>(~sure);
+        const M in_band = near & static_cast<M>(~sure);
         if (in_band) {  // rare: the exact test decides these
           Home& p = home[k];
-          const __m256i q = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(j)), iota);
-          _mm256_storeu_si256(reinterpret_cast<__m256i*>(p.band_q + n_band[k]),
-                              _mm256_maskz_compress_epi32(in_band, q));
+          L::store_packed(p.band_q + n_band[k], in_band, L::iota_from(j));
           const std::size_t m = static_cast<std::size_t>(__builtin_popcount(in_band));
           for (std::size_t b = 0; b < m; ++b) p.band_window[n_band[k] + b] = static_cast<std::uint32_t>(i);
           n_band[k] += m;
@@ -177,15 +253,15 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
   }
 }
 // search_avx512 for a batch of 1 to kBatch particles.
-template <int D, bool Uniform>
+template <class L, int D, bool Uniform>
 SPMODE_TARGET_V4 void search_batch_avx512(const Rows& rows, Window* windows, std::size_t n_windows, Home* home,
                                           std::size_t k, double support, double skin, double band,
                                           double uniform_h) {
   switch (k) {
-    case 4: return search_avx512<D, 4, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
-    case 3: return search_avx512<D, 3, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
-    case 2: return search_avx512<D, 2, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
-    default: return search_avx512<D, 1, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    case 4: return search_avx512<L, D, 4, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    case 3: return search_avx512<L, D, 3, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    case 2: return search_avx512<L, D, 2, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
+    default: return search_avx512<L, D, 1, Uniform>(rows, windows, n_windows, home, support, skin, band, uniform_h);
   }
 }
 static_assert(kBatch == 4, "search_batch_avx512 dispatches batches of up to 4");

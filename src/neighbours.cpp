@@ -160,6 +160,7 @@ struct NeighbourList<D>::Tree {
   std::vector<double> sorted_x0;
   std::vector<std::size_t> row_start, row_home;
   std::vector<double> px, py[2], ph;
+  std::vector<float> pxf, pyf[2], phf;  // the same in float, for the single-precision search
   std::vector<std::uint32_t> pb;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
   std::vector<std::uint32_t> cursor;       // counting sort; per thread, fill position in each list
@@ -384,6 +385,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     tree.ph.resize(n_padded);
     tree.pb.resize(n_padded);
     for (int d = 1; d < D; ++d) tree.py[d - 1].resize(n_padded);
+    double padded_max = 0.0;  // max |coordinate| in the padded rows (x_0 with its ghost shift)
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
       const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
@@ -408,7 +410,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         tree.px[q] = xq;
         tree.ph[q] = h[a];
         tree.pb[q] = static_cast<std::uint32_t>(a);
-        for (int d = 1; d < D; ++d) tree.py[d - 1][q] = tree.scratch[a * D + d];
+        padded_max = std::max(padded_max, std::abs(xq));
+        for (int d = 1; d < D; ++d) {
+          tree.py[d - 1][q] = tree.scratch[a * D + d];
+          padded_max = std::max(padded_max, std::abs(tree.scratch[a * D + d]));
+        }
       }
     }
     // The search reads the padded rows only: the wrapped positions and sorts go first.
@@ -444,12 +450,40 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       reach[d] = fine[d] == 1 && !box.periodic[d]
                      ? 0
                      : 1 + static_cast<long>(std::floor((radius + slack) / width[d]));
-    const neighbour_rows::Rows rows{px, py, pz, ph, pb};
     // The AVX-512 search stores padded positions as 32-bit lanes.
     const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
+    // The AVX-512 search in float (16 lanes) where its rounding stays small against every
+    // range: single_band bounds |d_float - d| for any candidate that can be near. In each
+    // dimension the home and candidate coordinates (|.| <= P = padded_max), the image shift
+    // (<= 2 L, L = length_max), their sum (<= P + R near a home, R = radius) and the
+    // difference (<= R) are each rounded once to float (unit u = 2^-24): at most
+    // u (3 P + 2 L + 2 R) <= 3 u M with M = P + L + R, so sqrt(3) * 3 u M over three
+    // dimensions; the squares, the sums and the range itself add a few u R. single_band =
+    // 32 u M is that with a margin of five. The sure and near tests take band +
+    // single_band, and the candidates between are decided exactly, as before.
+    const double single_band = 32.0 * std::ldexp(1.0, -24) * (padded_max + length_max + radius);
+    const bool single = wide && single_band <= 0.01 * (support * h_min + skin - band);
+    const double search_band = band + (single ? single_band : 0.0);
     // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
     // ranges, where the particle itself comes out listed once (a sure pair at d = 0).
-    const bool uniform = h_min == h_max && support * h_max + skin - band > 0.0;
+    const bool uniform = h_min == h_max && support * h_max + skin - search_band > 0.0;
+    if (single) {
+      tree.pxf.resize(n_padded);
+      tree.phf.resize(n_padded);
+      for (int d = 1; d < D; ++d) tree.pyf[d - 1].resize(n_padded);
+      for (std::size_t q = 0; q < n_padded; ++q) {
+        tree.pxf[q] = static_cast<float>(tree.px[q]);
+        tree.phf[q] = static_cast<float>(tree.ph[q]);
+        for (int d = 1; d < D; ++d) tree.pyf[d - 1][q] = static_cast<float>(tree.py[d - 1][q]);
+      }
+    }
+    neighbour_rows::Rows rows{px, py, pz, ph, pb};
+    if (single) {
+      rows.x0f = tree.pxf.data();
+      rows.x1f = D > 1 ? tree.pyf[0].data() : rows.x0f;
+      rows.x2f = D > 2 ? tree.pyf[1].data() : rows.x0f;
+      rows.hf = tree.phf.data();
+    }
     // Directed pairs to expect: the last build's, or for the first one the count of a
     // uniform distribution over the extent (a clumped one has more: the buffers grow).
     // Each particle's own range support h_a + skin, not the search radius of h_max: a
@@ -546,9 +580,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             }
           if (!wide && cand.full.size() < total + 8) cand.full.resize(total + 8);  // the portable loop's list
           if (wide) {
-            if (cand.batch_out[0].size() < total + 8)
+            if (cand.batch_out[0].size() < total + 16)
               for (int k = 0; k < neighbour_rows::kBatch; ++k)
-                for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]}) v->resize(total + 8);
+                for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]}) v->resize(total + 16);
           } else if (cand.d2.size() < total) {
             cand.d2.resize(total);
             cand.r2.resize(total);
@@ -595,12 +629,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   batch[k] = {xs[k], ph[p + k], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
                               cand.band_window[k].data()};
                 }
-                if (uniform)
-                  neighbour_rows::search_batch_avx512<D, true>(rows, slots, n_slots, batch, batch_size, support,
-                                                               skin, band, h_max);
-                else
-                  neighbour_rows::search_batch_avx512<D, false>(rows, slots, n_slots, batch, batch_size, support,
-                                                                skin, band, h_max);
+                using neighbour_rows::LanesF32, neighbour_rows::LanesF64;
+                const auto search = single ? (uniform ? neighbour_rows::search_batch_avx512<LanesF32, D, true>
+                                                      : neighbour_rows::search_batch_avx512<LanesF32, D, false>)
+                                           : (uniform ? neighbour_rows::search_batch_avx512<LanesF64, D, true>
+                                                      : neighbour_rows::search_batch_avx512<LanesF64, D, false>);
+                search(rows, slots, n_slots, batch, batch_size, support, skin, search_band, h_max);
                 batch_next = 0;
               }
               const neighbour_rows::Home* mine = &batch[batch_next++];
@@ -735,6 +769,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       release(tree.px);
       for (auto& v : tree.py) release(v);
       release(tree.ph);
+      release(tree.pxf);
+      for (auto& v : tree.pyf) release(v);
+      release(tree.phf);
       release(tree.pb);
       tree.cursor.resize(std::size_t(n_team) * n);
       // More pairs than the old lists' memory holds: free it first (a resize would hold

@@ -346,6 +346,33 @@ TEST_CASE("NeighbourList equals brute force: random particles, faces, corners, u
   }
 }
 
+TEST_CASE("NeighbourList equals brute force far from the origin (double-precision search)") {
+  // A box at 2e4 with ranges ~0.1: coordinates 2e5 ranges large, where float rounding
+  // (~1e-3 of a range) is too coarse for the single-precision AVX-512 search, so the
+  // double one runs (neighbours.cpp, single_band); the portable loop under
+  // SPMODE_PORTABLE_SIMD=1. Both must still give brute force's lists, variable and uniform h.
+  Box<3> box = make_box<3>({true, false, true});
+  for (int d = 0; d < 3; ++d) {
+    box.lo[d] += 2e4;
+    box.hi[d] += 2e4;
+  }
+  const double h0 = h_for_neighbours<3>(400, box.volume(), 20.0);
+  Particles p = awkward_particles<3>(box, 400, h0, 35);
+  for (const bool uniform_h : {false, true}) {
+    CAPTURE(uniform_h);
+    if (uniform_h) p.h.assign(p.h.size(), h0);
+    const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0);
+    CHECK(count_pairs<3>(brute) > 10 * p.h.size());
+    for (NeighbourSearch search : kSearches) {
+      CAPTURE(static_cast<int>(search));
+      NeighbourList<3> list(box, kSupport, 0.1 * h0);
+      list.set_search(search);
+      list.build(p.x, p.h);
+      check_csr_matches(list, brute);
+    }
+  }
+}
+
 TEST_CASE("NeighbourList on lattices: exact counts from integer enumeration") {
   SUBCASE("1D") { check_lattice<1>(40); }
   SUBCASE("2D") { check_lattice<2>(16); }
