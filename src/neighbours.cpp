@@ -381,18 +381,55 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       tree.row_start[r + 1] = tree.row_start[r] + left + (last - first) + right + 1;  // + sentinel
     }
     const std::size_t n_padded = tree.row_start[n_rows];
+
+    // Which search runs. The AVX-512 one stores padded positions as 32-bit lanes.
+    const double band = 2.0 * (radius - range);  // see "Coarse test" below
+    const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
+    // The AVX-512 search in float (16 lanes) where its rounding stays small against every
+    // range: single_band bounds |d_float - d| for any candidate that can be near. In each
+    // dimension the home and candidate coordinates (|.| <= P: the wrapped coordinates, x_0
+    // with a ghost's shift of one length), the image shift (<= 2 L, L = length_max), their
+    // sum (<= P + R near a home, R = radius) and the difference (<= R) are each rounded once
+    // to float (unit u = 2^-24): at most u (3 P + 2 L + 2 R) <= 3 u M with M = P + L + R, so
+    // sqrt(3) * 3 u M over three dimensions; the squares, the sums and the range itself add
+    // a few u R. single_band = 32 u M is that with a margin of five. The sure and near tests
+    // take band + single_band, and the candidates between are decided exactly, as before.
+    double padded_max = 0.0;
+    for (double v : tree.scratch) padded_max = std::max(padded_max, std::abs(v));
+    if (wrap0) padded_max += length0;
+    const double single_band = 32.0 * std::ldexp(1.0, -24) * (padded_max + length_max + radius);
+    const bool single = wide && single_band <= 0.01 * (support * h_min + skin - band);
+    const double search_band = band + (single ? single_band : 0.0);
+    // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
+    // ranges, where the particle itself comes out listed once (a sure pair at d = 0).
+    const bool uniform = h_min == h_max && support * h_max + skin - search_band > 0.0;
+
+    // The padded rows: x_0 (double: the windows' pointers) and the particle; the other
+    // coordinates and h in double, or only in float for the float search (the exact tests
+    // then take them from x and h).
     tree.px.assign(n_padded + 8, std::numeric_limits<double>::infinity());  // + 8: the AVX-512 slide
-    tree.ph.resize(n_padded);
     tree.pb.resize(n_padded);
-    for (int d = 1; d < D; ++d) tree.py[d - 1].resize(n_padded);
-    double padded_max = 0.0;  // max |coordinate| in the padded rows (x_0 with its ghost shift)
+    if (single) {
+      tree.pxf.resize(n_padded);
+      tree.phf.resize(n_padded);
+      for (int d = 1; d < D; ++d) tree.pyf[d - 1].resize(n_padded);
+    } else {
+      tree.ph.resize(n_padded);
+      for (int d = 1; d < D; ++d) tree.py[d - 1].resize(n_padded);
+    }
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
       const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
       tree.px[end] = std::numeric_limits<double>::infinity();  // stops the window pointers
-      tree.ph[end] = 0.0;
       tree.pb[end] = 0;
-      for (int d = 1; d < D; ++d) tree.py[d - 1][end] = 0.0;
+      if (single) {
+        tree.pxf[end] = std::numeric_limits<float>::infinity();
+        tree.phf[end] = 0.0f;
+        for (int d = 1; d < D; ++d) tree.pyf[d - 1][end] = 0.0f;
+      } else {
+        tree.ph[end] = 0.0;
+        for (int d = 1; d < D; ++d) tree.py[d - 1][end] = 0.0;
+      }
       for (std::size_t q = tree.row_start[r]; q < end; ++q) {
         std::size_t p;  // sorted position of the particle at padded position q
         double xq;
@@ -408,12 +445,14 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         }
         const std::size_t a = order[p];
         tree.px[q] = xq;
-        tree.ph[q] = h[a];
         tree.pb[q] = static_cast<std::uint32_t>(a);
-        padded_max = std::max(padded_max, std::abs(xq));
-        for (int d = 1; d < D; ++d) {
-          tree.py[d - 1][q] = tree.scratch[a * D + d];
-          padded_max = std::max(padded_max, std::abs(tree.scratch[a * D + d]));
+        if (single) {
+          tree.pxf[q] = static_cast<float>(xq);
+          tree.phf[q] = static_cast<float>(h[a]);
+          for (int d = 1; d < D; ++d) tree.pyf[d - 1][q] = static_cast<float>(tree.scratch[a * D + d]);
+        } else {
+          tree.ph[q] = h[a];
+          for (int d = 1; d < D; ++d) tree.py[d - 1][q] = tree.scratch[a * D + d];
         }
       }
     }
@@ -434,49 +473,26 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // Every b at a wrapped distance < radius is a candidate: a neighbouring row at least
     // dmin away (bin to bin in dimensions >= 1) is searched in x_0 within
     // sqrt(radius^2 - dmin^2) of x_a, both with `slack` to spare for the binning round-off.
-    const double band = 2.0 * (radius - range);
     const double reach2 = (radius + slack) * (radius + slack);
     const std::uint32_t* cell_start = tree.cell_start.data();
     const std::size_t* row_start = tree.row_start.data();
     const std::size_t* row_home = tree.row_home.data();
     const double* px = tree.px.data();
-    const double* ph = tree.ph.data();
     const std::uint32_t* pb = tree.pb.data();
-    const double* py = D > 1 ? tree.py[0].data() : px;
-    const double* pz = D > 2 ? tree.py[1].data() : px;
+    // (null for the float search, which reads rows.x0f.. and takes the rest from x and h)
+    const double* ph = single ? nullptr : tree.ph.data();
+    const double* py = single || D < 2 ? px : tree.py[0].data();
+    const double* pz = single || D < 3 ? px : tree.py[1].data();
+    // The wrapped coordinate d >= 1 of the particle at padded position q.
+    auto wrapped = [&](std::size_t q, int d) {
+      return single ? box.wrap(x[std::size_t(pb[q]) * D + d], d) : (d == 1 ? py[q] : pz[q]);
+    };
     // Offsets of the neighbouring rows per dimension >= 1: |o| <= reach[d].
     long reach[3] = {0, 0, 0};
     for (int d = 1; d < D; ++d)
       reach[d] = fine[d] == 1 && !box.periodic[d]
                      ? 0
                      : 1 + static_cast<long>(std::floor((radius + slack) / width[d]));
-    // The AVX-512 search stores padded positions as 32-bit lanes.
-    const bool wide = simd::cpu_has_avx512() && n_padded < (std::size_t{1} << 31);
-    // The AVX-512 search in float (16 lanes) where its rounding stays small against every
-    // range: single_band bounds |d_float - d| for any candidate that can be near. In each
-    // dimension the home and candidate coordinates (|.| <= P = padded_max), the image shift
-    // (<= 2 L, L = length_max), their sum (<= P + R near a home, R = radius) and the
-    // difference (<= R) are each rounded once to float (unit u = 2^-24): at most
-    // u (3 P + 2 L + 2 R) <= 3 u M with M = P + L + R, so sqrt(3) * 3 u M over three
-    // dimensions; the squares, the sums and the range itself add a few u R. single_band =
-    // 32 u M is that with a margin of five. The sure and near tests take band +
-    // single_band, and the candidates between are decided exactly, as before.
-    const double single_band = 32.0 * std::ldexp(1.0, -24) * (padded_max + length_max + radius);
-    const bool single = wide && single_band <= 0.01 * (support * h_min + skin - band);
-    const double search_band = band + (single ? single_band : 0.0);
-    // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
-    // ranges, where the particle itself comes out listed once (a sure pair at d = 0).
-    const bool uniform = h_min == h_max && support * h_max + skin - search_band > 0.0;
-    if (single) {
-      tree.pxf.resize(n_padded);
-      tree.phf.resize(n_padded);
-      for (int d = 1; d < D; ++d) tree.pyf[d - 1].resize(n_padded);
-      for (std::size_t q = 0; q < n_padded; ++q) {
-        tree.pxf[q] = static_cast<float>(tree.px[q]);
-        tree.phf[q] = static_cast<float>(tree.ph[q]);
-        for (int d = 1; d < D; ++d) tree.pyf[d - 1][q] = static_cast<float>(tree.py[d - 1][q]);
-      }
-    }
     neighbour_rows::Rows rows{px, py, pz, ph, pb};
     if (single) {
       rows.x0f = tree.pxf.data();
@@ -598,10 +614,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           // The exact criterion for a candidate in the band, at the nearest image only.
           auto band_pair = [&](std::size_t a, const double* xa, double ha, std::size_t q,
                                const typename Tree::Slot& s) {
-            const double cx[3] = {px[q], D > 1 ? py[q] + s.shift[1] : 0.0, D > 2 ? pz[q] + s.shift[2] : 0.0};
+            const double cx[3] = {px[q], D > 1 ? wrapped(q, 1) + s.shift[1] : 0.0,
+                                  D > 2 ? wrapped(q, 2) + s.shift[2] : 0.0};
             for (int d = 0; d < D; ++d)
               if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
-            return is_pair<D>(box, &x[a * D], &x[std::size_t(pb[q]) * D], ha, ph[q], support, skin);
+            const std::size_t b = pb[q];
+            return is_pair<D>(box, &x[a * D], &x[b * D], ha, h[b], support, skin);
           };
 #if SPMODE_HAVE_AVX512_PATH
           neighbour_rows::Home batch[neighbour_rows::kBatch];
@@ -609,8 +627,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 #endif
           for (std::size_t p = first; p < home_end; ++p) {
             const std::size_t a = pb[p];
-            const double ha = ph[p];
-            const double x0 = px[p], x1 = py[p], x2 = pz[p];
+            const double ha = h[a];
+            const double x0 = px[p], x1 = D > 1 ? wrapped(p, 1) : 0.0, x2 = D > 2 ? wrapped(p, 2) : 0.0;
             const double xa[3] = {x0, x1, x2};
             std::size_t count = 0;  // a's whole list, unsorted, in `full`
             std::size_t self_listed = 0;  // 1: a itself is in `full` (the uniform AVX-512 search)
@@ -624,9 +642,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                 double xs[neighbour_rows::kBatch][3];
                 for (std::size_t k = 0; k < batch_size; ++k) {
                   xs[k][0] = px[p + k];
-                  xs[k][1] = py[p + k];
-                  xs[k][2] = pz[p + k];
-                  batch[k] = {xs[k], ph[p + k], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
+                  xs[k][1] = D > 1 ? wrapped(p + k, 1) : 0.0;
+                  xs[k][2] = D > 2 ? wrapped(p + k, 2) : 0.0;
+                  batch[k] = {xs[k], h[pb[p + k]], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
                               cand.band_window[k].data()};
                 }
                 using neighbour_rows::LanesF32, neighbour_rows::LanesF64;
