@@ -8,7 +8,8 @@
 //   bench_neighbours [max_n=1e6] [repeats=3]
 //
 // The search is the automatic one (the cell list here). "build" is wrapping + binning
-// (serial), "query" the neighbour search, exact pair filter and CSR assembly. Each timing is the minimum over
+// (serial), "query" the neighbour search, exact pair filter and CSR assembly ("of which
+// assembly": the sorted, symmetric CSR from the search's half lists). Each timing is the minimum over
 // `repeats` builds after one warm-up, thread counts interleaved so that load from other
 // processes affects both alike; "speedup" is query(1 thread) / query(2 threads) of this run.
 // "whole" is the wall time of build() itself: binning, query, the release of the build's
@@ -118,6 +119,7 @@ struct Timing {
   double build = std::numeric_limits<double>::infinity();
   double query = std::numeric_limits<double>::infinity();
   double query_cpu = std::numeric_limits<double>::infinity();
+  double assembly = std::numeric_limits<double>::infinity();
   double whole = std::numeric_limits<double>::infinity();
   double mean_neighbours = 0.0;
 };
@@ -138,12 +140,13 @@ void run(const char* name, const Particles& p, int repeats) {
       timing[t].build = std::min(timing[t].build, list.last_timings().tree_seconds);
       timing[t].query = std::min(timing[t].query, list.last_timings().query_seconds);
       timing[t].query_cpu = std::min(timing[t].query_cpu, list.last_timings().query_cpu_seconds);
+      timing[t].assembly = std::min(timing[t].assembly, list.last_timings().assembly_seconds);
       timing[t].mean_neighbours = double(list.total_pairs()) / n;
     }
   for (int t = 0; t < 2; ++t)
-    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %5.2f | %8.0f |\n", name, n,
+    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %8.0f | %5.2f | %8.0f |\n", name, n,
                 thread_counts[t], timing[t].mean_neighbours, 1e9 * timing[t].build / n,
-                1e9 * timing[t].query / n, 1e9 * timing[t].query_cpu / n,
+                1e9 * timing[t].query / n, 1e9 * timing[t].assembly / n, 1e9 * timing[t].query_cpu / n,
                 timing[0].query / timing[t].query, 1e9 * timing[t].whole / n);
   std::fflush(stdout);
 }
@@ -154,8 +157,8 @@ int main(int argc, char** argv) {
   const double max_n = argc > 1 ? std::atof(argv[1]) : 1e6;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 3;
   std::printf("| particles | N | threads | neighbours | build ns/particle | query ns/particle |"
-              " query CPU ns/particle | query speedup | whole ns/particle |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+              " of which assembly | query CPU ns/particle | query speedup | whole ns/particle |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   const Particles pulse = pulse_particles();
   run("pulse", pulse, 5 * repeats);
   run("pulse~", jittered(pulse, 0.05 * 4.0 / 34.0, 7), 5 * repeats);

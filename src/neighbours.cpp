@@ -295,7 +295,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   const Box<D>& box = box_;
   const double support = support_, skin = skin_;
   std::clock_t c1;
-  clock::time_point t1;
+  clock::time_point t1, t_assembly;
 
   if (search == NeighbourSearch::cells) {
     // Rows. Dimension 0 is continuous: the particles of a row are sorted by x_0. Every other
@@ -764,6 +764,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       }
     }
     if (search_failure) std::rethrow_exception(search_failure);
+    t_assembly = clock::now();
     {
       for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
       // The search's buffers go before the CSR is allocated: the sorted and padded
@@ -986,6 +987,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   const std::clock_t c2 = std::clock();
   timings_.tree_seconds = std::chrono::duration<double>(t1 - t0).count();
   timings_.query_seconds = std::chrono::duration<double>(t2 - t1).count();
+  timings_.assembly_seconds =
+      search == NeighbourSearch::cells ? std::chrono::duration<double>(t2 - t_assembly).count() : 0.0;
   timings_.tree_cpu_seconds = double(c1 - c0) / CLOCKS_PER_SEC;
   timings_.query_cpu_seconds = double(c2 - c1) / CLOCKS_PER_SEC;
 }
