@@ -479,7 +479,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const std::size_t* row_home = tree.row_home.data();
     const double* px = tree.px.data();
     const std::uint32_t* pb = tree.pb.data();
-    // (null for the float search, which reads rows.x0f.. and takes the rest from x and h)
+    // The float search has no double rows but x_0 (ph null, py and pz alias px): it reads
+    // rows.x0f.., and the exact tests take the rest from x and h.
     const double* ph = single ? nullptr : tree.ph.data();
     const double* py = single || D < 2 ? px : tree.py[0].data();
     const double* pz = single || D < 3 ? px : tree.py[1].data();
@@ -628,8 +629,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           for (std::size_t p = first; p < home_end; ++p) {
             const std::size_t a = pb[p];
             const double ha = h[a];
-            const double x0 = px[p], x1 = D > 1 ? wrapped(p, 1) : 0.0, x2 = D > 2 ? wrapped(p, 2) : 0.0;
-            const double xa[3] = {x0, x1, x2};
+            // a's wrapped position (the float search: its d >= 1 only where a band candidate
+            // needs the exact test; x[a] would be a cache miss per particle on a large,
+            // disordered set).
+            const double x0 = px[p], x1 = D > 1 && !single ? py[p] : 0.0, x2 = D > 2 && !single ? pz[p] : 0.0;
+            double xa[3] = {x0, x1, x2};
             std::size_t count = 0;  // a's whole list, unsorted, in `full`
             std::size_t self_listed = 0;  // 1: a itself is in `full` (the uniform AVX-512 search)
             std::uint32_t* full = cand.full.data();
@@ -642,8 +646,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                 double xs[neighbour_rows::kBatch][3];
                 for (std::size_t k = 0; k < batch_size; ++k) {
                   xs[k][0] = px[p + k];
-                  xs[k][1] = D > 1 ? wrapped(p + k, 1) : 0.0;
-                  xs[k][2] = D > 2 ? wrapped(p + k, 2) : 0.0;
+                  // (the float search rounds these to float: its rows' values)
+                  xs[k][1] = D < 2 ? 0.0 : single ? double(rows.x1f[p + k]) : py[p + k];
+                  xs[k][2] = D < 3 ? 0.0 : single ? double(rows.x2f[p + k]) : pz[p + k];
                   batch[k] = {xs[k], h[pb[p + k]], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
                               cand.band_window[k].data()};
                 }
@@ -659,6 +664,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               full = mine->out;
               count = mine->count;
               self_listed = uniform ? 1 : 0;
+              if (single && mine->n_band > 0)
+                for (int d = 1; d < D; ++d) xa[d] = wrapped(p, d);
               for (std::size_t k = 0; k < mine->n_band; ++k) {
                 const std::size_t q = mine->band_q[k];
                 if (band_pair(a, xa, ha, q, slots[mine->band_window[k]])) full[count++] = pb[q];
