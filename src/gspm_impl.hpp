@@ -95,6 +95,9 @@ class Gspm final : public GspmRhs {
   const ParticleFields& fields() const override { return fields_; }
   std::span<const double> masses() const override { return masses_; }
   const GspmCounters& counters() const override { return counters_; }
+  NeighbourWork neighbour_work() const override {
+    return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
+  }
 
   int evaluate(double /*t*/, const double* y, double* ydot) override {
     error_.clear();

@@ -997,6 +997,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   timings_.assembly_seconds =
       search == NeighbourSearch::cells ? std::chrono::duration<double>(t2 - t_assembly).count() : 0.0;
   timings_.tree_cpu_seconds = double(c1 - c0) / CLOCKS_PER_SEC;
+  total_build_seconds_ += std::chrono::duration<double>(t2 - t0).count();
   timings_.query_cpu_seconds = double(c2 - c1) / CLOCKS_PER_SEC;
 }
 

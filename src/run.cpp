@@ -359,6 +359,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   result.y = y;
   result.stats = integrator->stats();
   result.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  result.neighbours = rhs->neighbour_work();
   if (out_times.empty() || next == 0) result.final = result.initial;
   return result;
 }

@@ -302,6 +302,9 @@ class Spm final : public SpmRhs {
   const ParticleFields& fields() const override { return fields_; }
   std::span<const double> masses() const override { return masses_; }
   const SpmCounters& counters() const override { return counters_; }
+  NeighbourWork neighbour_work() const override {
+    return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
+  }
 
   int evaluate(double /*t*/, const double* y, double* ydot) override {
     error_.clear();

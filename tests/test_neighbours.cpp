@@ -482,8 +482,11 @@ TEST_CASE("NeighbourList skin rule: rebuilt exactly when the bound is exceeded")
     const bool expect_rebuild = bound > skin;
     REQUIRE(list.needs_rebuild(p.x, p.h) == expect_rebuild);
     const std::size_t before = list.rebuild_count();
+    const double seconds_before = list.total_build_seconds();
     CHECK(list.update(p.x, p.h) == expect_rebuild);
     CHECK(list.rebuild_count() == before + (expect_rebuild ? 1 : 0));
+    if (expect_rebuild) CHECK(list.total_build_seconds() > seconds_before);  // a build takes time
+    else CHECK(list.total_build_seconds() == seconds_before);
     if (expect_rebuild) {
       ++rebuilds;
       x0 = p.x;

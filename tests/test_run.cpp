@@ -98,6 +98,11 @@ TEST_CASE("spmode run writes snapshots, the time series and the stats line") {
   INFO(c.output);
   REQUIRE(c.status == 0);
   CHECK(c.output.find("stats: particles=32 steps=") != std::string::npos);
+  // The stats line counts the scheme's neighbour-list builds: at least the first.
+  const auto builds_at = c.output.find(" list_builds=");
+  REQUIRE(builds_at != std::string::npos);
+  CHECK(std::stoul(c.output.substr(builds_at + 13)) >= 1);
+  CHECK(c.output.find(" list_build_s=", builds_at) != std::string::npos);
   for (int i = 0; i <= 4; ++i) CHECK(fs::exists(snapshot_name((dir / "out").string(), i)));
   std::ifstream ts(dir / "out" / "timeseries.csv");
   std::string header, line;
@@ -269,6 +274,8 @@ TEST_CASE("the Iwasaki pulse: xi = 1/2 travels at c_s, xi = 1 too fast (METHOD.m
     o.out_dir = scratch("pulse").string();
     o.progress = false;
     const RunResult r = run_case(c, o);
+    CHECK(r.neighbours.builds >= 1);  // the run's own list builds, timed
+    CHECK(r.neighbours.build_seconds > 0.0);
     const std::size_t n = r.particles;
     std::vector<double> x(n), vx(n);
     for (std::size_t a = 0; a < n; ++a) x[a] = r.y[a], vx[a] = r.y[n + 3 * a];

@@ -107,8 +107,9 @@ class NeighbourList {
   std::span<const std::uint32_t> indices() const { return indices_; }  // CSR
   // Directed pairs: each unordered pair {a, b} counts twice (b in of(a), a in of(b)).
   std::size_t total_pairs() const { return indices_.size(); }
-  // Number of build() calls so far (the first build included).
+  // Number of build() calls so far (the first build included), and their wall time.
   std::size_t rebuild_count() const { return rebuild_count_; }
+  double total_build_seconds() const { return total_build_seconds_; }
   const Box<D>& box() const { return box_; }
   double support() const { return support_; }
   double skin() const { return skin_; }
@@ -124,6 +125,7 @@ class NeighbourList {
   double skin_;
   std::size_t n_ = 0;
   std::size_t rebuild_count_ = 0;
+  double total_build_seconds_ = 0.0;
   std::vector<std::size_t> offsets_{0};
   detail::IndexBuffer indices_;
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule

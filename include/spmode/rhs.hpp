@@ -23,6 +23,12 @@ struct ParticleFields {
   std::vector<double> vsig;      // max signal speed over neighbours (Courant limit)
 };
 
+// Neighbour-list work of a scheme so far: builds (the first included) and their wall time.
+struct NeighbourWork {
+  std::size_t builds = 0;
+  double build_seconds = 0.0;
+};
+
 class RightHandSide {
  public:
   virtual ~RightHandSide() = default;
@@ -35,6 +41,8 @@ class RightHandSide {
   virtual const std::string& last_error() const = 0;
   virtual const ParticleFields& fields() const = 0;
   virtual std::span<const double> masses() const = 0;
+  // Schemes without neighbour lists keep the default (none).
+  virtual NeighbourWork neighbour_work() const { return {}; }
 };
 
 }  // namespace spmode

@@ -24,6 +24,7 @@ struct RunResult {
   double t = 0;                   // time reached
   std::vector<double> y;          // final state
   IntegratorStats stats;
+  NeighbourWork neighbours;       // the run's scheme: its neighbour-list builds and their time
   std::string integrator;
   GlobalDiagnostics initial, final;
   std::vector<std::string> snapshots;  // written files
