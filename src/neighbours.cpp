@@ -397,8 +397,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     double padded_max = 0.0;
     for (double v : tree.scratch) padded_max = std::max(padded_max, std::abs(v));
     if (wrap0) padded_max += length0;
+    // (The bound takes float's relative rounding, so the squares of the distances must stay
+    // normal floats: lengths between 1e-15 and 1e15, or the double search runs.)
     const double single_band = 32.0 * std::ldexp(1.0, -24) * (padded_max + length_max + radius);
-    const bool single = wide && single_band <= 0.01 * (support * h_min + skin - band);
+    const bool single = wide && single_band <= 0.01 * (support * h_min + skin - band) &&
+                        support * h_min + skin > 1e-15 && padded_max + length_max + radius < 1e15;
     const double search_band = band + (single ? single_band : 0.0);
     // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
     // ranges, where the particle itself comes out listed once (a sure pair at d = 0).

@@ -373,6 +373,34 @@ TEST_CASE("NeighbourList equals brute force far from the origin (double-precisio
   }
 }
 
+TEST_CASE("NeighbourList equals brute force at tiny and huge length scales") {
+  // Box and particles scaled by 1e-22 and 1e21: the squares of the distances, fine in
+  // double, would underflow or overflow in float, so the float search must not run there.
+  for (const double scale : {1e-22, 1e21}) {
+    CAPTURE(scale);
+    Box<3> box = make_box<3>({true, false, true});
+    for (int d = 0; d < 3; ++d) {
+      box.lo[d] *= scale;
+      box.hi[d] *= scale;
+    }
+    const double h0 = h_for_neighbours<3>(400, box.volume(), 20.0);
+    Particles p = awkward_particles<3>(box, 400, h0, 36);
+    for (const bool uniform_h : {false, true}) {
+      CAPTURE(uniform_h);
+      if (uniform_h) p.h.assign(p.h.size(), h0);
+      const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0);
+      CHECK(count_pairs<3>(brute) > 10 * p.h.size());
+      for (NeighbourSearch search : kSearches) {
+        CAPTURE(static_cast<int>(search));
+        NeighbourList<3> list(box, kSupport, 0.1 * h0);
+        list.set_search(search);
+        list.build(p.x, p.h);
+        check_csr_matches(list, brute);
+      }
+    }
+  }
+}
+
 TEST_CASE("NeighbourList on lattices: exact counts from integer enumeration") {
   SUBCASE("1D") { check_lattice<1>(40); }
   SUBCASE("2D") { check_lattice<2>(16); }
