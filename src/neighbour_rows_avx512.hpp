@@ -1,11 +1,12 @@
 #pragma once
-// The cell list's row search for a batch of particles, 8 candidates at a time with AVX-512
-// (simd_dispatch.hpp): the coarse test of every window and the packing of the sure pairs
-// into the particle's list in one pass (vcompress), where the portable loop in
-// neighbours.cpp stores d^2 per candidate, compacts, and tests the kept ones again. The
-// decisions are the portable loop's: d^2 against (range_ab -+ band)^2, with
-// range_ab = support * max(h_a, h_b) + skin, so both give the same lists (FMA contraction
-// moves d^2 by round-off, far inside the band). Private to src/neighbours.cpp.
+// The cell list's row search for a batch of particles with AVX-512 (simd_dispatch.hpp), 8
+// candidates at a time in double or 16 in float: the coarse test of every window and the
+// packing of the sure pairs into the particle's list in one pass (vcompress), where the
+// portable loop in neighbours.cpp stores d^2 per candidate, compacts, and tests the kept
+// ones again. The decisions are the portable loop's: d^2 against (range_ab -+ band)^2, with
+// range_ab = support * max(h_a, h_b) + skin, and the candidates between decided exactly, so
+// both give the same lists (FMA contraction moves d^2 by round-off, far inside the band;
+// float rounding inside the band the caller widens for it). Private to src/neighbours.cpp.
 #include <cstddef>
 #include <cstdint>
 
@@ -78,7 +79,7 @@ SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x_
 // where its results go: the indices of its sure neighbours in out[0, count), the
 // candidates in the band (padded position, window number) in band_q / band_window [0,
 // n_band) for the exact test. out, band_q and band_window need room for the windows'
-// total length plus 8 (whole vectors are stored).
+// total length plus 16 (whole vectors are stored).
 // Particles per search: the batch of search_batch_avx512.
 constexpr int kBatch = 4;
 

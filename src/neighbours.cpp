@@ -388,12 +388,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // The AVX-512 search in float (16 lanes) where its rounding stays small against every
     // range: single_band bounds |d_float - d| for any candidate that can be near. In each
     // dimension the home and candidate coordinates (|.| <= P: the wrapped coordinates, x_0
-    // with a ghost's shift of one length), the image shift (<= 2 L, L = length_max), their
-    // sum (<= P + R near a home, R = radius) and the difference (<= R) are each rounded once
-    // to float (unit u = 2^-24): at most u (3 P + 2 L + 2 R) <= 3 u M with M = P + L + R, so
-    // sqrt(3) * 3 u M over three dimensions; the squares, the sums and the range itself add
-    // a few u R. single_band = 32 u M is that with a margin of five. The sure and near tests
-    // take band + single_band, and the candidates between are decided exactly, as before.
+    // with a ghost's shift of one length), the image shift (one length at most, 2 L allowed
+    // for, L = length_max), their sum (<= P + R near a home, R = radius) and the difference
+    // (<= R) are each rounded once to float (unit u = 2^-24): at most u (3 P + 2 L + 2 R)
+    // <= 3 u M with M = P + L + R, so sqrt(3) * 3 u M over three dimensions; the squares,
+    // the sums and the range itself add a few u R. single_band = 32 u M is that with a
+    // margin of five. The sure and near tests take band + single_band, and the candidates
+    // between are decided exactly, as before.
     double padded_max = 0.0;
     for (double v : tree.scratch) padded_max = std::max(padded_max, std::abs(v));
     if (wrap0) padded_max += length0;

@@ -401,6 +401,41 @@ TEST_CASE("NeighbourList equals brute force at tiny and huge length scales") {
   }
 }
 
+TEST_CASE("NeighbourList on a lattice far from the origin: the float search near its limit") {
+  // dx = 0.1 at an origin of 600: coordinates ~3000 ranges large put the float search's
+  // rounding band at ~0.6 % of the range, below its 1 % limit (neighbours.cpp,
+  // single_band), so it runs, periodic ghosts included. In float, 600 + k dx is off by up
+  // to ~3e-5 (a few 1e-4 of the range); at h = 1.0 dx the lattice pairs at 2 dx, the range
+  // itself, are then decided by the band's exact test (without the band the float search
+  // gets them wrong: the test fails with single_band = 0). At h = 1.2 dx no pair is near
+  // the range and the counts are the lattice's.
+  const double dx = 0.1, origin = 600.0;
+  const int m = 9;
+  Box<3> box = cube<3>(m * dx, true);
+  for (int d = 0; d < 3; ++d) {
+    box.lo[d] += origin;
+    box.hi[d] += origin;
+  }
+  for (double hfact : {1.2, 1.0}) {
+    CAPTURE(hfact);
+    Particles p = lattice<3>(m, dx, hfact * dx);
+    for (double& xi : p.x) xi += origin;
+    for (const bool uniform_h : {true, false}) {
+      CAPTURE(uniform_h);
+      if (!uniform_h)
+        for (std::size_t a = 0; a < p.h.size(); a += 3) p.h[a] = 0.9 * hfact * dx;
+      NeighbourList<3> list(box, kSupport, 0.0);
+      list.set_search(NeighbourSearch::cells);
+      list.build(p.x, p.h);
+      if (uniform_h && hfact == 1.2) {
+        const std::size_t expected = lattice_count<3>(std::pow(kSupport * hfact, 2));
+        for (std::size_t a = 0; a < list.size(); ++a) REQUIRE(list.of(a).size() == expected);
+      }
+      check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0));
+    }
+  }
+}
+
 TEST_CASE("NeighbourList on lattices: exact counts from integer enumeration") {
   SUBCASE("1D") { check_lattice<1>(40); }
   SUBCASE("2D") { check_lattice<2>(16); }

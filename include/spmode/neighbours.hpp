@@ -68,7 +68,8 @@ enum class NeighbourSearch { automatic, cells, kd_tree };
 // Split of the last build(): wrapping + binning (cells) or tree construction, and the
 // neighbour search + CSR assembly; wall clock, and the process CPU time (all threads,
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
-// list's search (the sorted, symmetric CSR from its half lists; 0 for the k-d tree).
+// list's search (the sorted, symmetric CSR from its half lists, and the copy of the skin
+// state; 0 for the k-d tree).
 struct NeighbourBuildTimings {
   double tree_seconds = 0.0;
   double query_seconds = 0.0;

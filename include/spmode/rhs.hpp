@@ -23,7 +23,8 @@ struct ParticleFields {
   std::vector<double> vsig;      // max signal speed over neighbours (Courant limit)
 };
 
-// Neighbour-list work of a scheme so far: builds (the first included) and their wall time.
+// Neighbour-list work of a scheme so far: builds (the first included) and their wall time
+// (0 for the tests' brute-force neighbour mode, which is not timed).
 struct NeighbourWork {
   std::size_t builds = 0;
   double build_seconds = 0.0;
