@@ -346,18 +346,11 @@ TEST_CASE("NeighbourList equals brute force: random particles, faces, corners, u
   }
 }
 
-TEST_CASE("NeighbourList equals brute force far from the origin (double-precision search)") {
-  // A box at 2e4 with ranges ~0.1: coordinates 2e5 ranges large, where float rounding
-  // (~1e-3 of a range) is too coarse for the single-precision AVX-512 search, so the
-  // double one runs (neighbours.cpp, single_band); the portable loop under
-  // SPMODE_PORTABLE_SIMD=1. Both must still give brute force's lists, variable and uniform h.
-  Box<3> box = make_box<3>({true, false, true});
-  for (int d = 0; d < 3; ++d) {
-    box.lo[d] += 2e4;
-    box.hi[d] += 2e4;
-  }
+// 3D awkward particles in `box` (periodic x and z), each h its own and one h for all, skin
+// 0.1 h0: both searches must give brute force's lists.
+void check_box_against_brute_force(const Box<3>& box, unsigned seed) {
   const double h0 = h_for_neighbours<3>(400, box.volume(), 20.0);
-  Particles p = awkward_particles<3>(box, 400, h0, 35);
+  Particles p = awkward_particles<3>(box, 400, h0, seed);
   for (const bool uniform_h : {false, true}) {
     CAPTURE(uniform_h);
     if (uniform_h) p.h.assign(p.h.size(), h0);
@@ -373,6 +366,19 @@ TEST_CASE("NeighbourList equals brute force far from the origin (double-precisio
   }
 }
 
+TEST_CASE("NeighbourList equals brute force far from the origin (double-precision search)") {
+  // A box at 2e4 with ranges ~0.1: coordinates 2e5 ranges large, where float rounding
+  // (~1e-3 of a range) is too coarse for the single-precision AVX-512 search, so the
+  // double one runs (neighbours.cpp, single_band); the portable loop under
+  // SPMODE_PORTABLE_SIMD=1. Both must still give brute force's lists, variable and uniform h.
+  Box<3> box = make_box<3>({true, false, true});
+  for (int d = 0; d < 3; ++d) {
+    box.lo[d] += 2e4;
+    box.hi[d] += 2e4;
+  }
+  check_box_against_brute_force(box, 35);
+}
+
 TEST_CASE("NeighbourList equals brute force at tiny and huge length scales") {
   // Box and particles scaled by 1e-22 and 1e21: the squares of the distances, fine in
   // double, would underflow or overflow in float, so the float search must not run there.
@@ -383,21 +389,7 @@ TEST_CASE("NeighbourList equals brute force at tiny and huge length scales") {
       box.lo[d] *= scale;
       box.hi[d] *= scale;
     }
-    const double h0 = h_for_neighbours<3>(400, box.volume(), 20.0);
-    Particles p = awkward_particles<3>(box, 400, h0, 36);
-    for (const bool uniform_h : {false, true}) {
-      CAPTURE(uniform_h);
-      if (uniform_h) p.h.assign(p.h.size(), h0);
-      const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0);
-      CHECK(count_pairs<3>(brute) > 10 * p.h.size());
-      for (NeighbourSearch search : kSearches) {
-        CAPTURE(static_cast<int>(search));
-        NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(search);
-        list.build(p.x, p.h);
-        check_csr_matches(list, brute);
-      }
-    }
+    check_box_against_brute_force(box, 36);
   }
 }
 
