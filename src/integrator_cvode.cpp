@@ -81,8 +81,9 @@ class CvodeIntegrator final : public Integrator {
       absorb_counters();
       if (flag < 0 && call_.fatal)  // CVODE may report it as a convergence failure
         fail(t, t_out, "RHS_FAILURE",
-             std::string("CVODE returned ") + CVodeGetReturnFlagName(flag) + ": " + sundials_message_);
-      if (flag < 0) fail(t, t_out, CVodeGetReturnFlagName(flag), sundials_message_);
+             std::string("CVODE returned ") + detail::take_flag_name(CVodeGetReturnFlagName(flag)) + ": " +
+                 sundials_message_);
+      if (flag < 0) fail(t, t_out, detail::take_flag_name(CVodeGetReturnFlagName(flag)), sundials_message_);
       if (call_.fatal) {  // an accepted step after a swallowed negative return
         t = flag == CV_TSTOP_RETURN ? t_out : tret;
         fail(t, t_out, "RHS_FAILURE", "CVODE retried an unrecoverable RHS failure");
@@ -141,7 +142,7 @@ class CvodeIntegrator final : public Integrator {
   void check(int flag, const char* what) const {
     if (flag < 0)
       throw std::runtime_error(name_ + ": CVode" + what + " failed: " +
-                               CVodeGetReturnFlagName(flag) + " " + sundials_message_);
+                               detail::take_flag_name(CVodeGetReturnFlagName(flag)) + " " + sundials_message_);
   }
 
   [[noreturn]] void fail(double t, double t_out, const std::string& flag,

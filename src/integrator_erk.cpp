@@ -187,7 +187,7 @@ class ErkIntegrator final : public Integrator {
           check(ERKStepSetStopTime(m, t_out), "SetStopTime");
           continue;
         }
-        fail(t, t_out, ERKStepGetReturnFlagName(flag), sundials_message_);
+        fail(t, t_out, detail::take_flag_name(ERKStepGetReturnFlagName(flag)), sundials_message_);
       }
       retries = 0;
       h_retry = 0.0;
@@ -287,7 +287,7 @@ class ErkIntegrator final : public Integrator {
   void check(int flag, const char* what) const {
     if (flag < 0)
       throw std::runtime_error(name_ + ": ERKStep" + what + " failed: " +
-                               ERKStepGetReturnFlagName(flag) + " " + sundials_message_);
+                               detail::take_flag_name(ERKStepGetReturnFlagName(flag)) + " " + sundials_message_);
   }
 
   [[noreturn]] void fail(double t, double t_out, const std::string& flag,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <memory>
@@ -52,6 +53,14 @@ void check_finite(const StateLayout& layout, const std::vector<double>& y, doubl
                   const std::string& integrator);
 
 // A step-size collapse threshold: options.min_dt relative to the output time scale.
+// The text of a SUNDIALS *GetReturnFlagName result, which is malloc'ed for the caller to
+// free (the SUNDIALS 6 documentation of CVodeGetReturnFlagName and ERKStepGetReturnFlagName).
+inline std::string take_flag_name(char* name) {
+  std::string text = name ? name : "(unknown return flag)";
+  std::free(name);
+  return text;
+}
+
 inline double min_step(const IntegratorOptions& options, double t, double t_out) {
   const double scale = std::max({std::abs(t_out), std::abs(t), std::abs(t_out - t)});
   return options.min_dt * scale;
