@@ -50,6 +50,10 @@ inline void slide(Window& s, const double* px, double x) {
   s.hi = hi;
 }
 
+// Particles per search: the batch of search_batch_avx512 (declared on every platform: the
+// search's per-thread buffers are sized by it).
+constexpr int kBatch = 4;
+
 #if SPMODE_HAVE_AVX512_PATH
 // slide() to [x_lo - half, x_hi + half] with the pointer steps counted 8 at a time (the
 // leading lanes below the bound), so a step costs no mispredicted loop exit. Reads up to
@@ -80,9 +84,6 @@ SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x_
 // candidates in the band (padded position, window number) in band_q / band_window [0,
 // n_band) for the exact test. out, band_q and band_window need room for the windows'
 // total length plus 16 (whole vectors are stored).
-// Particles per search: the batch of search_batch_avx512.
-constexpr int kBatch = 4;
-
 struct Home {
   const double* x;
   double h;

@@ -403,10 +403,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const double single_band = 32.0 * std::ldexp(1.0, -24) * (padded_max + length_max + radius);
     const bool single = wide && single_band <= 0.01 * (support * h_min + skin - band) &&
                         support * h_min + skin > 1e-15 && padded_max + length_max + radius < 1e15;
-    const double search_band = band + (single ? single_band : 0.0);
-    // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
-    // ranges, where the particle itself comes out listed once (a sure pair at d = 0).
-    const bool uniform = h_min == h_max && support * h_max + skin - search_band > 0.0;
 
     // The padded rows: x_0 (double: the windows' pointers) and the particle; the other
     // coordinates and h in double, or only in float for the float search (the exact tests
@@ -498,6 +494,18 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       reach[d] = fine[d] == 1 && !box.periodic[d]
                      ? 0
                      : 1 + static_cast<long>(std::floor((radius + slack) / width[d]));
+#if SPMODE_HAVE_AVX512_PATH
+    // The AVX-512 search's variant for this build (used where `wide`), and its band.
+    const double search_band = band + (single ? single_band : 0.0);
+    // One h for all (fixed h on a lattice, any scene's start): the AVX-512 search's constant
+    // ranges, where the particle itself comes out listed once (a sure pair at d = 0).
+    const bool uniform = h_min == h_max && support * h_max + skin - search_band > 0.0;
+    using neighbour_rows::LanesF32, neighbour_rows::LanesF64, neighbour_rows::search_batch_avx512;
+    const auto search_batch = single ? (uniform ? search_batch_avx512<LanesF32, D, true>
+                                                : search_batch_avx512<LanesF32, D, false>)
+                                     : (uniform ? search_batch_avx512<LanesF64, D, true>
+                                                : search_batch_avx512<LanesF64, D, false>);
+#endif
     neighbour_rows::Rows rows{px, py, pz, ph, pb};
     if (single) {
       rows.x0f = tree.pxf.data();
@@ -656,12 +664,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   batch[k] = {xs[k], h[pb[p + k]], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
                               cand.band_window[k].data()};
                 }
-                using neighbour_rows::LanesF32, neighbour_rows::LanesF64;
-                const auto search = single ? (uniform ? neighbour_rows::search_batch_avx512<LanesF32, D, true>
-                                                      : neighbour_rows::search_batch_avx512<LanesF32, D, false>)
-                                           : (uniform ? neighbour_rows::search_batch_avx512<LanesF64, D, true>
-                                                      : neighbour_rows::search_batch_avx512<LanesF64, D, false>);
-                search(rows, slots, n_slots, batch, batch_size, support, skin, search_band, h_max);
+                search_batch(rows, slots, n_slots, batch, batch_size, support, skin, search_band, h_max);
                 batch_next = 0;
               }
               const neighbour_rows::Home* mine = &batch[batch_next++];

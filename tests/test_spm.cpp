@@ -533,8 +533,9 @@ TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
       auto wide = make_spm(s.setup), wide_again = make_spm(s.setup), narrow = make_spm(s.setup, portable);
       const auto fw = evaluate(*wide, s.y), fw2 = evaluate(*wide_again, s.y), fn = evaluate(*narrow, s.y);
       CHECK(std::memcmp(fw.data(), fw2.data(), fw.size() * sizeof(double)) == 0);
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-      // 2D/3D lists are long enough for the vector path: it ran, so f rounds differently
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
+      // 2D/3D lists are long enough for the vector path (where it is compiled in, as
+      // simd_dispatch.hpp decides): it ran, so f rounds differently
       const char* portable_env = std::getenv("SPMODE_PORTABLE_SIMD");  // forces portable
       const bool env_portable = portable_env && *portable_env && std::string(portable_env) != "0";
       if (dim >= 2 && __builtin_cpu_supports("x86-64-v4") && !env_portable)
