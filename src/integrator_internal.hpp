@@ -52,7 +52,6 @@ bool check_advance_arguments(const RightHandSide& rhs, double t_out,
 void check_finite(const StateLayout& layout, const std::vector<double>& y, double t,
                   const std::string& integrator);
 
-// A step-size collapse threshold: options.min_dt relative to the output time scale.
 // The text of a SUNDIALS *GetReturnFlagName result, which is malloc'ed for the caller to
 // free (the SUNDIALS 6 documentation of CVodeGetReturnFlagName and ERKStepGetReturnFlagName).
 inline std::string take_flag_name(char* name) {
@@ -61,6 +60,7 @@ inline std::string take_flag_name(char* name) {
   return text;
 }
 
+// A step-size collapse threshold: options.min_dt relative to the output time scale.
 inline double min_step(const IntegratorOptions& options, double t, double t_out) {
   const double scale = std::max({std::abs(t_out), std::abs(t), std::abs(t_out - t)});
   return options.min_dt * scale;
