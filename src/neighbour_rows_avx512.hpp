@@ -268,41 +268,6 @@ SPMODE_TARGET_V4 void search_batch_avx512(const Rows& rows, Window* windows, std
 }
 static_assert(kBatch == 4, "search_batch_avx512 dispatches batches of up to 4");
 
-// A particle's list for the transposition, 16 entries at a time: the number of entries
-// below `a`, and those above it copied to `upper` in their order (the count returned).
-// `a` itself, if listed, is in neither.
-struct Halves {
-  std::uint32_t below;
-  std::size_t n_upper;
-};
-SPMODE_TARGET_V4 inline Halves split_list_avx512(const std::uint32_t* list, std::size_t count, std::uint32_t a,
-                                                 std::uint32_t* upper) {
-  const __m512i va = _mm512_set1_epi32(static_cast<int>(a));
-  Halves h{0, 0};
-  for (std::size_t k = 0; k < count; k += 16) {
-    const __mmask16 live = count - k >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << (count - k)) - 1u);
-    const __m512i v = _mm512_maskz_loadu_epi32(live, list + k);
-    const __mmask16 below = _mm512_mask_cmplt_epu32_mask(live, v, va);
-    const __mmask16 above = _mm512_mask_cmpgt_epu32_mask(live, v, va);
-    _mm512_mask_compressstoreu_epi32(upper + h.n_upper, above, v);
-    h.below += static_cast<std::uint32_t>(__builtin_popcount(below));
-    h.n_upper += static_cast<std::size_t>(__builtin_popcount(above));
-  }
-  return h;
-}
-
-// The number of entries of a list below `split`.
-SPMODE_TARGET_V4 inline std::uint32_t count_below_avx512(const std::uint32_t* list, std::size_t count,
-                                                         std::uint32_t split) {
-  const __m512i vs = _mm512_set1_epi32(static_cast<int>(split));
-  std::uint32_t below = 0;
-  for (std::size_t k = 0; k < count; k += 16) {
-    const __mmask16 live = count - k >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << (count - k)) - 1u);
-    const __m512i v = _mm512_maskz_loadu_epi32(live, list + k);
-    below += static_cast<std::uint32_t>(__builtin_popcount(_mm512_mask_cmplt_epu32_mask(live, v, vs)));
-  }
-  return below;
-}
 #endif
 
 }  // namespace spmode::neighbour_rows

@@ -11,6 +11,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <exception>
 #include <limits>
@@ -20,6 +21,7 @@
 #include <utility>
 
 #include "neighbour_rows_avx512.hpp"
+#include "sort_list_avx512.hpp"
 
 namespace spmode {
 
@@ -106,6 +108,91 @@ void grow(IndexBuffer& buffer, std::size_t size) {
   buffer.reserve(std::max(size, buffer.capacity() + buffer.capacity() / 4 + 1024));
 }
 
+// Slots. The AVX-512 cell list sorts each list (sort_list_avx512.hpp) straight into its
+// slot of indices_, in particle order, so that the RHS reads the lists as one stream and
+// no transposition or copy is needed. A layout (the first build, a new particle count, or
+// lists grown past what the overflow takes) gives each list slot_size(its count) entries:
+// a list changes by a few entries between builds. A list that outgrows its slot waits in
+// its thread's overflow buffer; settle_slots then grows those slots in place. Slots that
+// hold twice the layout's spare room in all are shrunk. The lists cost slot_size per
+// entry count (~1/16 more) plus at most as much again before a shrink.
+constexpr std::size_t slot_size(std::size_t count) { return count + count / 16 + 2; }
+constexpr std::uint32_t kOverflowed = 0x80000000u;  // count_ flag during a build: a's list waits
+
+// The first layout (or a new particle count): a slot of slot_size for each count.
+void lay_out_slots(std::vector<std::size_t>& slot, const std::vector<std::uint32_t>& count,
+                   IndexBuffer& indices) {
+  const std::size_t n = count.size();
+  slot.resize(n + 1);
+  slot[0] = 0;
+  for (std::size_t a = 0; a < n; ++a) slot[a + 1] = slot[a] + slot_size(count[a]);
+  if (slot[n] > indices.capacity()) {
+    release(indices);  // (not copied: nothing in it is kept)
+    indices.reserve(slot[n] + slot[n] / 16);
+  }
+  indices.resize(slot[n]);
+}
+
+// After a search into the slots: a list that outgrew its slot (count flagged, the list in
+// its thread's overflow buffer, in the order of overflow_who) gets slot_size, every other
+// slot keeps its size, so every slot starts at or after where it did and the lists move
+// up from the last down, in place. Then, if the slots hold more than twice slot_size's
+// spare room in all, each shrinks to min(its size, slot_size), so that they start at or
+// before where they did and the lists move down from the first up. Returns false, and
+// changes nothing, where the grown slots would not fit the array's capacity (the caller
+// then lays them out afresh and searches again: a reallocation would hold two copies).
+// `moved`: set when a list moved.
+template <class Threads>
+bool settle_slots(std::vector<std::size_t>& slot, std::vector<std::uint32_t>& count, IndexBuffer& indices,
+                  Threads& threads, bool& moved) {
+  const std::size_t n = count.size();
+  bool waiting = false;
+  for (auto& c : threads) waiting |= !c.overflow_who.empty();
+  if (waiting) {
+    std::vector<std::size_t> fresh(n + 1);
+    fresh[0] = 0;
+    for (std::size_t a = 0; a < n; ++a) {
+      const std::size_t size = slot[a + 1] - slot[a];
+      fresh[a + 1] = fresh[a] + ((count[a] & kOverflowed) ? std::max(size, slot_size(count[a] & ~kOverflowed)) : size);
+    }
+    if (fresh[n] > indices.capacity()) return false;
+    indices.resize(fresh[n]);
+    for (std::size_t a = n; a-- > 0;)
+      if (!(count[a] & kOverflowed) && fresh[a] != slot[a])
+        std::memmove(indices.data() + fresh[a], indices.data() + slot[a], count[a] * sizeof(std::uint32_t));
+    for (auto& c : threads) {
+      const std::uint32_t* from = c.overflow.data();
+      for (std::uint32_t a : c.overflow_who) {
+        count[a] &= ~kOverflowed;
+        std::copy_n(from, count[a], indices.data() + fresh[a]);
+        from += count[a];
+      }
+      release(c.overflow_who);
+      release(c.overflow);
+    }
+    slot.swap(fresh);
+    moved = true;
+  }
+  std::size_t total = 0, fit = 0;
+  for (std::size_t a = 0; a < n; ++a) {
+    total += count[a];
+    fit += slot_size(count[a]);
+  }
+  if (slot[n] > fit + total / 16) {
+    std::size_t at = 0;
+    for (std::size_t a = 0; a < n; ++a) {
+      const std::size_t size = std::min(slot[a + 1] - slot[a], slot_size(count[a]));
+      if (at != slot[a]) std::memmove(indices.data() + at, indices.data() + slot[a], count[a] * sizeof(std::uint32_t));
+      slot[a] = at;
+      at += size;
+    }
+    slot[n] = at;
+    indices.resize(at);
+    moved = true;
+  }
+  return true;
+}
+
 // nanoflann result set that keeps the indices only (the distances are recomputed exactly).
 struct IndexCollector {
   double radius_sq;
@@ -172,6 +259,9 @@ struct NeighbourList<D>::Tree {
   // AVX-512 search's batch of up to kBatch particles: their lists and band candidates
   // (band_q: padded position, band_window: window number).
   struct Candidates {
+    std::vector<std::uint32_t> overflow_who;  // the AVX-512 search: lists that outgrew their slot
+    IndexBuffer overflow;                     // ... one after the other
+    bool overflow_full = false;               // more outgrew theirs than the overflow takes
     std::vector<Slot> slots;
     std::vector<double> d2, r2;
     std::vector<std::uint32_t> pos, kept, full;
@@ -233,8 +323,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   // The previous lists are rebuilt below (their memory is reused). Until the build
   // completes the list reads as unbuilt (size 0, needs_rebuild), also if it throws. The
   // skin state goes now (32 B per particle in 3D).
-  indices_.clear();
   n_ = 0;
+  total_pairs_ = 0;
+  const bool slots_known = slots_valid_ && slot_.size() == n + 1;  // else the AVX-512 search counts first
+  slots_valid_ = false;
+  timings_.searches = 0;
+  timings_.lists_moved = false;
   release(x0_);
   release(h0_);
   const bool parallel = n >= kParallelBuildMin;
@@ -284,7 +378,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     }
   last_search_ = search;
 
-  offsets_.assign(n + 1, 0);
+  count_.resize(n);
   tree.counts.assign(n, 0);
   tree.local_start.resize(n);
   if (tree.thread_lists.size() < static_cast<std::size_t>(max_threads)) {
@@ -529,258 +623,308 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       const double pairs = std::min(double(n - 1), balls / volume) * double(n);
       expected_pairs = static_cast<std::size_t>(std::min(pairs, 1e12));
     }
-    tree.list_thread.resize(n);
-    tree.lower.resize(n);
-    tree.block_start.resize(std::size_t(max_threads - 1) * n);
-    // The search, one team; an exception (bad_alloc) must not leave the parallel region, so
-    // the thread that meets one keeps it, skips its remaining rows, and it is rethrown after.
+    // Where the lists go. The AVX-512 search sorts each into its slot (pass 1), after a
+    // pass that only counts them (0) where the slots are not known; the portable search
+    // keeps the upper halves for the transposition below.
+    const bool into_slots = wide;
+    if (!into_slots) {
+      tree.list_thread.resize(n);
+      tree.lower.resize(n);
+      tree.block_start.resize(std::size_t(max_threads - 1) * n);
+    }
     int n_team = 1;  // the search's team size: the transposition's blocks are n * u / n_team
-    std::exception_ptr search_failure;
-#pragma omp parallel num_threads(max_threads)
-    {
-      const int t = omp_get_thread_num();
-      const int nt = omp_get_num_threads();
-      if (t == 0) n_team = nt;
-      IndexBuffer& out = tree.thread_lists[t];
-      typename Tree::Candidates& cand = tree.thread_cells[t];
-      bool failed = false;
-      out.clear();
-      // Released after every build (they hold the upper half of the lists): reserve this
-      // thread's half of the pairs expected (the last build's, or the first build's
-      // estimate) with half as much to spare, so that a buffer rarely grows: a growth
-      // copies it, and old and new copy both count at the build's memory peak. The spare
-      // room is never written, so it is address space only, not resident memory.
-      try {
-        out.reserve(3 * expected_pairs / (4 * std::size_t(nt)) + 1024);
-      } catch (...) {
-#pragma omp critical
-        if (!search_failure) search_failure = std::current_exception();
-        failed = true;
+    bool lay_out = !slots_known, laid_out = false;
+    for (int pass = into_slots && !slots_known ? 0 : 1; pass < 2; ++pass) {
+      if (into_slots && pass == 1 && lay_out) {
+        lay_out_slots(slot_, count_, indices_);
+        laid_out = true;
       }
-#pragma omp for schedule(static)
-      for (std::size_t r = 0; r < n_rows; ++r) {
-        if (failed) continue;
+      // Each thread's overflow holds at most ~1/32 of the lists' entries (a growth local to
+      // one thread's rows fits); beyond, the slots are laid out afresh from the counts (all
+      // known then) and the lists searched again.
+      [[maybe_unused]] const std::size_t overflow_budget = slot_.back() / 32 + 1024;
+      // The search, one team; an exception (bad_alloc) must not leave the parallel region, so
+      // the thread that meets one keeps it, skips its remaining rows, and it is rethrown after.
+      std::exception_ptr search_failure;
+      ++timings_.searches;
+#pragma omp parallel num_threads(max_threads)
+      {
+        const int t = omp_get_thread_num();
+        const int nt = omp_get_num_threads();
+        if (t == 0) n_team = nt;
+        IndexBuffer& out = tree.thread_lists[t];
+        typename Tree::Candidates& cand = tree.thread_cells[t];
+        bool failed = false;
+        out.clear();
+        cand.overflow_who.clear();
+        cand.overflow.clear();
+        cand.overflow_full = false;
+        // Released after every build (they hold the upper half of the lists): reserve this
+        // thread's half of the pairs expected (the last build's, or the first build's
+        // estimate) with half as much to spare, so that a buffer rarely grows: a growth
+        // copies it, and old and new copy both count at the build's memory peak. The spare
+        // room is never written, so it is address space only, not resident memory.
         try {
-          const std::size_t first = row_home[r];
-          const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);
-          if (first == home_end) continue;
-          std::size_t coord[3] = {0, 0, 0};
-          for (std::size_t rest = r, d = 1; d < std::size_t(D); ++d) {
-            coord[d] = rest % fine[d];
-            rest /= fine[d];
-          }
-          // The neighbouring rows: their padded range, image shift, x_0 half-window.
-          cand.slots.clear();
-          std::size_t total = 0;
-          const long o1 = D > 1 ? reach[1] : 0, o2 = D > 2 ? reach[2] : 0;
-          for (long k2 = -o2; k2 <= o2; ++k2)
-            for (long k1 = -o1; k1 <= o1; ++k1) {
-              const long off[3] = {0, k1, k2};
-              typename Tree::Slot slot{};
-              std::size_t id = 0;
-              double dmin2 = 0.0;
-              bool skip = false;
-              for (int d = D - 1; d >= 1; --d) {
-                long k = static_cast<long>(coord[d]) + off[d];
-                const long m = static_cast<long>(fine[d]);
-                double shift = 0.0;
-                if (k < 0 || k >= m) {
-                  if (!box.periodic[d]) { skip = true; break; }
-                  const long q = k < 0 ? -((-k + m - 1) / m) : k / m;  // floor(k / m)
-                  shift = double(q) * box.length(d);                 // image of the far side
-                  k -= q * m;
-                }
-                const long gap = std::abs(off[d]) - 1;
-                if (gap > 0) {
-                  const double g = std::max(0.0, double(gap) * width[d] - slack);
-                  dmin2 += g * g;
-                }
-                slot.shift[d] = shift;
-                id = id * fine[d] + static_cast<std::size_t>(k);
-              }
-              if (skip || !(dmin2 < reach2)) continue;
-              slot.begin = row_start[id];
-              slot.end = row_start[id + 1] - 1;  // the sentinel
-              if (slot.begin == slot.end) continue;
-              slot.half = std::sqrt(reach2 - dmin2) + slack;
-              slot.lo = slot.hi = slot.begin;
-              total += slot.end - slot.begin;
-              cand.slots.push_back(slot);
-            }
-          if (!wide && cand.full.size() < total + 8) cand.full.resize(total + 8);  // the portable loop's list
-          if (wide) {
-            if (cand.batch_out[0].size() < total + 16)
-              for (int k = 0; k < neighbour_rows::kBatch; ++k)
-                for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]}) v->resize(total + 16);
-          } else if (cand.d2.size() < total) {
-            cand.d2.resize(total);
-            cand.r2.resize(total);
-            cand.pos.resize(total);
-            cand.kept.resize(total);
-          }
-          double* cd2 = cand.d2.data();
-          double* cr2 = cand.r2.data();
-          std::uint32_t* cpos = cand.pos.data();
-          std::uint32_t* kept = cand.kept.data();
-          typename Tree::Slot* slots = cand.slots.data();
-          const std::size_t n_slots = cand.slots.size();
-          // The exact criterion for a candidate in the band, at the nearest image only.
-          auto band_pair = [&](std::size_t a, const double* xa, double ha, std::size_t q,
-                               const typename Tree::Slot& s) {
-            const double cx[3] = {px[q], D > 1 ? wrapped(q, 1) + s.shift[1] : 0.0,
-                                  D > 2 ? wrapped(q, 2) + s.shift[2] : 0.0};
-            for (int d = 0; d < D; ++d)
-              if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
-            const std::size_t b = pb[q];
-            return is_pair<D>(box, &x[a * D], &x[b * D], ha, h[b], support, skin);
-          };
-#if SPMODE_HAVE_AVX512_PATH
-          neighbour_rows::Home batch[neighbour_rows::kBatch];
-          std::size_t batch_size = 0, batch_next = 0;
-#endif
-          for (std::size_t p = first; p < home_end; ++p) {
-            const std::size_t a = pb[p];
-            const double ha = h[a];
-            // a's wrapped position (the float search: its d >= 1 only where a band candidate
-            // needs the exact test; x[a] would be a cache miss per particle on a large,
-            // disordered set).
-            const double x0 = px[p], x1 = D > 1 && !single ? py[p] : 0.0, x2 = D > 2 && !single ? pz[p] : 0.0;
-            double xa[3] = {x0, x1, x2};
-            std::size_t count = 0;  // a's whole list, unsorted, in `full`
-            std::size_t self_listed = 0;  // 1: a itself is in `full` (the uniform AVX-512 search)
-            std::uint32_t* full = cand.full.data();
-#if SPMODE_HAVE_AVX512_PATH
-            if (wide) {
-              // Up to kBatch consecutive particles of the row per search; the results of the
-              // later ones wait in the batch for their turn.
-              if (batch_next == batch_size) {
-                batch_size = std::min<std::size_t>(neighbour_rows::kBatch, home_end - p);
-                double xs[neighbour_rows::kBatch][3];
-                for (std::size_t k = 0; k < batch_size; ++k) {
-                  xs[k][0] = px[p + k];
-                  // (the float search rounds these to float: its rows' values)
-                  xs[k][1] = D < 2 ? 0.0 : single ? double(rows.x1f[p + k]) : py[p + k];
-                  xs[k][2] = D < 3 ? 0.0 : single ? double(rows.x2f[p + k]) : pz[p + k];
-                  batch[k] = {xs[k], h[pb[p + k]], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
-                              cand.band_window[k].data()};
-                }
-                search_batch(rows, slots, n_slots, batch, batch_size, support, skin, search_band, h_max);
-                batch_next = 0;
-              }
-              const neighbour_rows::Home* mine = &batch[batch_next++];
-              full = mine->out;
-              count = mine->count;
-              self_listed = uniform ? 1 : 0;
-              if (single && mine->n_band > 0)
-                for (int d = 1; d < D; ++d) xa[d] = wrapped(p, d);
-              for (std::size_t k = 0; k < mine->n_band; ++k) {
-                const std::size_t q = mine->band_q[k];
-                if (band_pair(a, xa, ha, q, slots[mine->band_window[k]])) full[count++] = pb[q];
-              }
-            } else
-#endif
-            {
-              // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
-              // then the compaction of those within range + band.
-              std::size_t n_cand = 0, n_kept = 0;
-              for (std::size_t i = 0; i < n_slots; ++i) {
-                typename Tree::Slot& s = slots[i];
-                // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
-                neighbour_rows::slide(s, px, x0);
-                const std::size_t lo = s.lo, hi = s.hi;
-                s.base = n_cand;
-                const std::size_t len = hi - lo;
-                const double sy = s.shift[1], sz = s.shift[2];
-                const double* cx0 = px + lo;
-                const double* cx1 = py + lo;
-                const double* cx2 = pz + lo;
-                const double* ch = ph + lo;
-                double* od2 = cd2 + n_cand;
-                double* or2 = cr2 + n_cand;
-#pragma omp simd
-                for (std::size_t j = 0; j < len; ++j) {
-                  double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
-                  if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
-                  if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
-                  const double outer = support * std::max(ha, ch[j]) + skin + band;
-                  od2[j] = d2 - outer * outer;
-                  or2[j] = d2;
-                }
-                // Branch-free compaction, window by window: keep d < range + band.
-                for (std::size_t j = 0; j < len; ++j) {
-                  kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
-                  cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
-                  n_kept += od2[j] < 0.0;
-                }
-                n_cand += len;
-              }
-              for (std::size_t k = 0; k < n_kept; ++k) {
-                const std::size_t j = kept[k];
-                const std::size_t q = cpos[k];
-                const std::uint32_t b = pb[q];
-                if (b == a) continue;
-                const double inner = support * std::max(ha, ph[q]) + skin - band;
-                bool take = inner > 0.0 && cr2[j] < inner * inner;
-                if (!take) {  // in the band
-                  std::size_t i = n_slots - 1;
-                  while (slots[i].base > j) --i;  // the window j came from
-                  take = band_pair(a, xa, ha, q, slots[i]);
-                }
-                if (take) full[count++] = b;
-              }
-            }
-            // Kept for the transposition: how many neighbours lie below a, and below each
-            // thread's block; the upper half (b > a) in this thread's buffer. (a itself, where
-            // listed, counts in neither half.)
-            const std::uint32_t a32 = static_cast<std::uint32_t>(a);
-            const std::size_t before = out.size();
-            if (out.capacity() < before + count) grow(out, before + count);
-            out.resize(before + count);  // uninitialised, within capacity
-            std::uint32_t* upper = out.data() + before;
-            std::uint32_t below_a = 0;
-            std::size_t n_upper = 0;
-#if SPMODE_HAVE_AVX512_PATH
-            if (wide) {
-              const neighbour_rows::Halves halves = neighbour_rows::split_list_avx512(full, count, a32, upper);
-              below_a = halves.below;
-              n_upper = halves.n_upper;
-            } else
-#endif
-            {
-              for (std::size_t k = 0; k < count; ++k) {
-                below_a += full[k] < a32;
-                upper[n_upper] = full[k];
-                n_upper += full[k] > a32;
-              }
-            }
-            out.resize(before + n_upper);
-            for (int u = 1; u < nt; ++u) {
-              const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
-              std::uint32_t below = 0;
-#if SPMODE_HAVE_AVX512_PATH
-              if (wide) below = neighbour_rows::count_below_avx512(full, count, split);
-              else
-#endif
-                for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
-              if (self_listed && a32 < split) --below;
-              tree.block_start[std::size_t(u - 1) * n + a] = below;
-            }
-            tree.local_start[a] = before;
-            tree.counts[a] = static_cast<std::uint32_t>(count - self_listed);
-            tree.lower[a] = below_a;
-            tree.list_thread[a] = static_cast<std::uint32_t>(t);
-          }
+          if (!into_slots) out.reserve(3 * expected_pairs / (4 * std::size_t(nt)) + 1024);
         } catch (...) {
 #pragma omp critical
           if (!search_failure) search_failure = std::current_exception();
           failed = true;
         }
+#pragma omp for schedule(static)
+        for (std::size_t r = 0; r < n_rows; ++r) {
+          if (failed) continue;
+          try {
+            const std::size_t first = row_home[r];
+            const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);
+            if (first == home_end) continue;
+            std::size_t coord[3] = {0, 0, 0};
+            for (std::size_t rest = r, d = 1; d < std::size_t(D); ++d) {
+              coord[d] = rest % fine[d];
+              rest /= fine[d];
+            }
+            // The neighbouring rows: their padded range, image shift, x_0 half-window.
+            cand.slots.clear();
+            std::size_t total = 0;
+            const long o1 = D > 1 ? reach[1] : 0, o2 = D > 2 ? reach[2] : 0;
+            for (long k2 = -o2; k2 <= o2; ++k2)
+              for (long k1 = -o1; k1 <= o1; ++k1) {
+                const long off[3] = {0, k1, k2};
+                typename Tree::Slot slot{};
+                std::size_t id = 0;
+                double dmin2 = 0.0;
+                bool skip = false;
+                for (int d = D - 1; d >= 1; --d) {
+                  long k = static_cast<long>(coord[d]) + off[d];
+                  const long m = static_cast<long>(fine[d]);
+                  double shift = 0.0;
+                  if (k < 0 || k >= m) {
+                    if (!box.periodic[d]) { skip = true; break; }
+                    const long q = k < 0 ? -((-k + m - 1) / m) : k / m;  // floor(k / m)
+                    shift = double(q) * box.length(d);                 // image of the far side
+                    k -= q * m;
+                  }
+                  const long gap = std::abs(off[d]) - 1;
+                  if (gap > 0) {
+                    const double g = std::max(0.0, double(gap) * width[d] - slack);
+                    dmin2 += g * g;
+                  }
+                  slot.shift[d] = shift;
+                  id = id * fine[d] + static_cast<std::size_t>(k);
+                }
+                if (skip || !(dmin2 < reach2)) continue;
+                slot.begin = row_start[id];
+                slot.end = row_start[id + 1] - 1;  // the sentinel
+                if (slot.begin == slot.end) continue;
+                slot.half = std::sqrt(reach2 - dmin2) + slack;
+                slot.lo = slot.hi = slot.begin;
+                total += slot.end - slot.begin;
+                cand.slots.push_back(slot);
+              }
+            if (!wide && cand.full.size() < total + 8) cand.full.resize(total + 8);  // the portable loop's list
+            if (wide) {
+              if (cand.batch_out[0].size() < total + 16)
+                for (int k = 0; k < neighbour_rows::kBatch; ++k)
+                  for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]}) v->resize(total + 16);
+            } else if (cand.d2.size() < total) {
+              cand.d2.resize(total);
+              cand.r2.resize(total);
+              cand.pos.resize(total);
+              cand.kept.resize(total);
+            }
+            double* cd2 = cand.d2.data();
+            double* cr2 = cand.r2.data();
+            std::uint32_t* cpos = cand.pos.data();
+            std::uint32_t* kept = cand.kept.data();
+            typename Tree::Slot* slots = cand.slots.data();
+            const std::size_t n_slots = cand.slots.size();
+            // The exact criterion for a candidate in the band, at the nearest image only.
+            auto band_pair = [&](std::size_t a, const double* xa, double ha, std::size_t q,
+                                 const typename Tree::Slot& s) {
+              const double cx[3] = {px[q], D > 1 ? wrapped(q, 1) + s.shift[1] : 0.0,
+                                    D > 2 ? wrapped(q, 2) + s.shift[2] : 0.0};
+              for (int d = 0; d < D; ++d)
+                if (box.periodic[d] && !(std::abs(xa[d] - cx[d]) < 0.5 * box.length(d))) return false;
+              const std::size_t b = pb[q];
+              return is_pair<D>(box, &x[a * D], &x[b * D], ha, h[b], support, skin);
+            };
+#if SPMODE_HAVE_AVX512_PATH
+            neighbour_rows::Home batch[neighbour_rows::kBatch];
+            std::size_t batch_size = 0, batch_next = 0;
+#endif
+            for (std::size_t p = first; p < home_end; ++p) {
+              const std::size_t a = pb[p];
+              const double ha = h[a];
+              // a's wrapped position (the float search: its d >= 1 only where a band candidate
+              // needs the exact test; x[a] would be a cache miss per particle on a large,
+              // disordered set).
+              const double x0 = px[p], x1 = D > 1 && !single ? py[p] : 0.0, x2 = D > 2 && !single ? pz[p] : 0.0;
+              double xa[3] = {x0, x1, x2};
+              std::size_t count = 0;  // a's whole list, unsorted, in `full`
+              std::size_t self_listed = 0;  // 1: a itself is in `full` (the uniform AVX-512 search)
+              std::uint32_t* full = cand.full.data();
+#if SPMODE_HAVE_AVX512_PATH
+              if (wide) {
+                // Up to kBatch consecutive particles of the row per search; the results of the
+                // later ones wait in the batch for their turn.
+                if (batch_next == batch_size) {
+                  batch_size = std::min<std::size_t>(neighbour_rows::kBatch, home_end - p);
+                  double xs[neighbour_rows::kBatch][3];
+                  for (std::size_t k = 0; k < batch_size; ++k) {
+                    xs[k][0] = px[p + k];
+                    // (the float search rounds these to float: its rows' values)
+                    xs[k][1] = D < 2 ? 0.0 : single ? double(rows.x1f[p + k]) : py[p + k];
+                    xs[k][2] = D < 3 ? 0.0 : single ? double(rows.x2f[p + k]) : pz[p + k];
+                    batch[k] = {xs[k], h[pb[p + k]], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
+                                cand.band_window[k].data()};
+                  }
+                  search_batch(rows, slots, n_slots, batch, batch_size, support, skin, search_band, h_max);
+                  batch_next = 0;
+                }
+                const neighbour_rows::Home* mine = &batch[batch_next++];
+                full = mine->out;
+                count = mine->count;
+                self_listed = uniform ? 1 : 0;
+                if (single && mine->n_band > 0)
+                  for (int d = 1; d < D; ++d) xa[d] = wrapped(p, d);
+                for (std::size_t k = 0; k < mine->n_band; ++k) {
+                  const std::size_t q = mine->band_q[k];
+                  if (band_pair(a, xa, ha, q, slots[mine->band_window[k]])) full[count++] = pb[q];
+                }
+              } else
+#endif
+              {
+                // Every window: d^2 - (range + band)^2 and d^2 of its candidates (a vector loop),
+                // then the compaction of those within range + band.
+                std::size_t n_cand = 0, n_kept = 0;
+                for (std::size_t i = 0; i < n_slots; ++i) {
+                  typename Tree::Slot& s = slots[i];
+                  // Windows move up with x_a (the rows are sorted, a sentinel ends each): two pointers.
+                  neighbour_rows::slide(s, px, x0);
+                  const std::size_t lo = s.lo, hi = s.hi;
+                  s.base = n_cand;
+                  const std::size_t len = hi - lo;
+                  const double sy = s.shift[1], sz = s.shift[2];
+                  const double* cx0 = px + lo;
+                  const double* cx1 = py + lo;
+                  const double* cx2 = pz + lo;
+                  const double* ch = ph + lo;
+                  double* od2 = cd2 + n_cand;
+                  double* or2 = cr2 + n_cand;
+#pragma omp simd
+                  for (std::size_t j = 0; j < len; ++j) {
+                    double d2 = (x0 - cx0[j]) * (x0 - cx0[j]);
+                    if constexpr (D > 1) d2 += (x1 - (cx1[j] + sy)) * (x1 - (cx1[j] + sy));
+                    if constexpr (D > 2) d2 += (x2 - (cx2[j] + sz)) * (x2 - (cx2[j] + sz));
+                    const double outer = support * std::max(ha, ch[j]) + skin + band;
+                    od2[j] = d2 - outer * outer;
+                    or2[j] = d2;
+                  }
+                  // Branch-free compaction, window by window: keep d < range + band.
+                  for (std::size_t j = 0; j < len; ++j) {
+                    kept[n_kept] = static_cast<std::uint32_t>(n_cand + j);
+                    cpos[n_kept] = static_cast<std::uint32_t>(lo + j);
+                    n_kept += od2[j] < 0.0;
+                  }
+                  n_cand += len;
+                }
+                for (std::size_t k = 0; k < n_kept; ++k) {
+                  const std::size_t j = kept[k];
+                  const std::size_t q = cpos[k];
+                  const std::uint32_t b = pb[q];
+                  if (b == a) continue;
+                  const double inner = support * std::max(ha, ph[q]) + skin - band;
+                  bool take = inner > 0.0 && cr2[j] < inner * inner;
+                  if (!take) {  // in the band
+                    std::size_t i = n_slots - 1;
+                    while (slots[i].base > j) --i;  // the window j came from
+                    take = band_pair(a, xa, ha, q, slots[i]);
+                  }
+                  if (take) full[count++] = b;
+                }
+              }
+              const std::uint32_t a32 = static_cast<std::uint32_t>(a);
+#if SPMODE_HAVE_AVX512_PATH
+              if (into_slots) {
+                // a's list sorted into its slot, a itself (where listed) dropped; one that
+                // no longer fits waits in the overflow (settle_slots).
+                if (pass == 0) {
+                  count_[a] = static_cast<std::uint32_t>(count - self_listed);
+                  continue;
+                }
+                if (count <= slot_[a + 1] - slot_[a]) {
+                  count_[a] = static_cast<std::uint32_t>(
+                      neighbour_rows::sort_list_avx512(full, count, a32, indices_.data() + slot_[a]));
+                } else if (cand.overflow_full || cand.overflow.size() + count > overflow_budget) {
+                  cand.overflow_full = true;  // counted only: this pass is repeated
+                  count_[a] = static_cast<std::uint32_t>(count - self_listed) | kOverflowed;
+                } else {
+                  IndexBuffer& wait = cand.overflow;
+                  const std::size_t at = wait.size();
+                  if (wait.capacity() < at + count) grow(wait, at + count);
+                  wait.resize(at + count);
+                  const std::size_t kept = neighbour_rows::sort_list_avx512(full, count, a32, wait.data() + at);
+                  wait.resize(at + kept);
+                  cand.overflow_who.push_back(a32);
+                  count_[a] = static_cast<std::uint32_t>(kept) | kOverflowed;
+                }
+                continue;
+              }
+#endif
+              // Kept for the transposition: how many neighbours lie below a, and below each
+              // thread's block; the upper half (b > a) in this thread's buffer. (a itself, where
+              // listed, counts in neither half.)
+              const std::size_t before = out.size();
+              if (out.capacity() < before + count) grow(out, before + count);
+              out.resize(before + count);  // uninitialised, within capacity
+              std::uint32_t* upper = out.data() + before;
+              std::uint32_t below_a = 0;
+              std::size_t n_upper = 0;
+              for (std::size_t k = 0; k < count; ++k) {
+                below_a += full[k] < a32;
+                upper[n_upper] = full[k];
+                n_upper += full[k] > a32;
+              }
+              out.resize(before + n_upper);
+              for (int u = 1; u < nt; ++u) {
+                const std::uint32_t split = static_cast<std::uint32_t>(n * u / nt);
+                std::uint32_t below = 0;
+                for (std::size_t k = 0; k < count; ++k) below += full[k] < split;
+                if (self_listed && a32 < split) --below;
+                tree.block_start[std::size_t(u - 1) * n + a] = below;
+              }
+              tree.local_start[a] = before;
+              tree.counts[a] = static_cast<std::uint32_t>(count - self_listed);
+              tree.lower[a] = below_a;
+              tree.list_thread[a] = static_cast<std::uint32_t>(t);
+            }
+          } catch (...) {
+#pragma omp critical
+            if (!search_failure) search_failure = std::current_exception();
+            failed = true;
+          }
+        }
+      }
+      if (search_failure) std::rethrow_exception(search_failure);
+      if (into_slots && pass == 1) {
+        bool settled = true;
+        for (const auto& c : tree.thread_cells) settled &= !c.overflow_full;
+        if (settled) settled = settle_slots(slot_, count_, indices_, tree.thread_cells, timings_.lists_moved);
+        if (!settled) {
+          if (laid_out)  // (fresh slots hold every list: a bug)
+            throw std::logic_error("NeighbourList::build: lists outgrew freshly laid out slots");
+          for (auto& c : tree.thread_cells) {
+            release(c.overflow_who);
+            release(c.overflow);
+          }
+          for (std::uint32_t& c : count_) c &= ~kOverflowed;
+          lay_out = true;
+          --pass;  // pass 1 again, into the new slots
+        }
       }
     }
-    if (search_failure) std::rethrow_exception(search_failure);
     t_assembly = clock::now();
     {
-      for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
       // The search's buffers go before the CSR is allocated: the sorted and padded
       // particles, the windows and candidates.
       for (auto& c : tree.thread_cells) {
@@ -806,84 +950,88 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       for (auto& v : tree.pyf) release(v);
       release(tree.phf);
       release(tree.pb);
+    }
+    if (!into_slots) {
+      slot_.assign(n + 1, 0);
+      for (std::size_t a = 0; a < n; ++a) slot_[a + 1] = slot_[a] + tree.counts[a];
       tree.cursor.resize(std::size_t(n_team) * n);
       // More pairs than the old lists' memory holds: free it first (a resize would hold
       // the old and the new array at once).
-      if (offsets_[n] > indices_.capacity()) release(indices_);
-      indices_.resize(offsets_[n]);
-    }
-    // Transposition in two passes over the search's blocks [s_u, s_u+1) of particles,
-    // s_u = n u / n_team (any team size takes them in turn: nothing is allocated here);
-    // every list comes out sorted, lower part (b < a) then upper (b > a).
-    // Pass 1: each a runs up and appends itself to the lower part of each b in its upper
-    // half, from where its block starts there: #neighbours of b below min(b, s_u).
-    // Pass 2: each b runs up and appends itself to the upper part of each a in its (now
-    // complete, sorted) lower part, from #neighbours of a below max(a, s_u).
-    // No write leaves its list, and a list whose part did not come out exactly full (an
-    // asymmetric pair: a bug) stops the build before pass 2 reads it.
-    long long asymmetric = -1;  // such a particle
-    const int blocks = n_team;
+      if (slot_[n] > indices_.capacity()) release(indices_);
+      indices_.resize(slot_[n]);
+      // Transposition in two passes over the search's blocks [s_u, s_u+1) of particles,
+      // s_u = n u / n_team (any team size takes them in turn: nothing is allocated here);
+      // every list comes out sorted, lower part (b < a) then upper (b > a).
+      // Pass 1: each a runs up and appends itself to the lower part of each b in its upper
+      // half, from where its block starts there: #neighbours of b below min(b, s_u).
+      // Pass 2: each b runs up and appends itself to the upper part of each a in its (now
+      // complete, sorted) lower part, from #neighbours of a below max(a, s_u).
+      // No write leaves its list, and a list whose part did not come out exactly full (an
+      // asymmetric pair: a bug) stops the build before pass 2 reads it.
+      long long asymmetric = -1;  // such a particle
+      const int blocks = n_team;
 #pragma omp parallel num_threads(blocks)
-    {
-      const int team = omp_get_num_threads();
-      const std::size_t* off = offsets_.data();
-      const std::uint32_t* lower = tree.lower.data();
-      const std::uint32_t* counts = tree.counts.data();
-      auto below_split = [&](std::size_t b, int u) -> std::uint32_t {  // #neighbours of b below s_u
-        return u == 0 ? 0 : u == blocks ? counts[b] : tree.block_start[std::size_t(u - 1) * n + b];
-      };
-      std::uint32_t* indices = indices_.data();
-      long long bad = -1;
-      for (int u = omp_get_thread_num(); u < blocks; u += team) {
-        // Fill positions relative to each list's start (32 bits: a list has < 2^32 entries).
-        std::uint32_t* cursor = tree.cursor.data() + std::size_t(u) * n;
-        const std::size_t lo = n * u / blocks, hi = n * (u + 1) / blocks;
-        for (std::size_t b = 0; b < n; ++b) cursor[b] = lo <= b ? below_split(b, u) : lower[b];
-        for (std::size_t a = lo; a < hi; ++a) {
-          const std::uint32_t* upper = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
-          const std::size_t n_upper = counts[a] - lower[a];
-          for (std::size_t k = 0; k < n_upper; ++k) {
-            const std::uint32_t b = upper[k];
-            if (cursor[b] < lower[b]) indices[off[b] + cursor[b]++] = static_cast<std::uint32_t>(a);
-            else bad = b;
-          }
-        }
-        for (std::size_t b = 0; b < n; ++b)  // each lower part filled exactly up to the next block's
-          if (cursor[b] != (hi <= b ? below_split(b, u + 1) : lower[b])) bad = static_cast<long long>(b);
-      }
-      if (bad >= 0) {
-#pragma omp critical
-        asymmetric = bad;
-      }
-#pragma omp barrier
-      if (asymmetric < 0)
+      {
+        const int team = omp_get_num_threads();
+        const std::size_t* off = slot_.data();
+        const std::uint32_t* lower = tree.lower.data();
+        const std::uint32_t* counts = tree.counts.data();
+        auto below_split = [&](std::size_t b, int u) -> std::uint32_t {  // #neighbours of b below s_u
+          return u == 0 ? 0 : u == blocks ? counts[b] : tree.block_start[std::size_t(u - 1) * n + b];
+        };
+        std::uint32_t* indices = indices_.data();
+        long long bad = -1;
         for (int u = omp_get_thread_num(); u < blocks; u += team) {
+          // Fill positions relative to each list's start (32 bits: a list has < 2^32 entries).
           std::uint32_t* cursor = tree.cursor.data() + std::size_t(u) * n;
           const std::size_t lo = n * u / blocks, hi = n * (u + 1) / blocks;
-          for (std::size_t a = 0; a < n; ++a) cursor[a] = lo >= a ? below_split(a, u) : lower[a];
-          for (std::size_t b = lo; b < hi; ++b) {
-            const std::uint32_t* lower_b = indices + off[b];
-            const std::size_t n_lower = lower[b];
-            for (std::size_t k = 0; k < n_lower; ++k) {
-              const std::uint32_t a = lower_b[k];
-              if (cursor[a] < counts[a]) indices[off[a] + cursor[a]++] = static_cast<std::uint32_t>(b);
-              else bad = a;
+          for (std::size_t b = 0; b < n; ++b) cursor[b] = lo <= b ? below_split(b, u) : lower[b];
+          for (std::size_t a = lo; a < hi; ++a) {
+            const std::uint32_t* upper = tree.thread_lists[tree.list_thread[a]].data() + tree.local_start[a];
+            const std::size_t n_upper = counts[a] - lower[a];
+            for (std::size_t k = 0; k < n_upper; ++k) {
+              const std::uint32_t b = upper[k];
+              if (cursor[b] < lower[b]) indices[off[b] + cursor[b]++] = static_cast<std::uint32_t>(a);
+              else bad = b;
             }
           }
-          for (std::size_t a = 0; a < n; ++a)
-            if (cursor[a] != (hi >= a ? below_split(a, u + 1) : lower[a])) bad = static_cast<long long>(a);
+          for (std::size_t b = 0; b < n; ++b)  // each lower part filled exactly up to the next block's
+            if (cursor[b] != (hi <= b ? below_split(b, u + 1) : lower[b])) bad = static_cast<long long>(b);
         }
-      if (bad >= 0) {
+        if (bad >= 0) {
 #pragma omp critical
-        asymmetric = bad;
+          asymmetric = bad;
+        }
+#pragma omp barrier
+        if (asymmetric < 0)
+          for (int u = omp_get_thread_num(); u < blocks; u += team) {
+            std::uint32_t* cursor = tree.cursor.data() + std::size_t(u) * n;
+            const std::size_t lo = n * u / blocks, hi = n * (u + 1) / blocks;
+            for (std::size_t a = 0; a < n; ++a) cursor[a] = lo >= a ? below_split(a, u) : lower[a];
+            for (std::size_t b = lo; b < hi; ++b) {
+              const std::uint32_t* lower_b = indices + off[b];
+              const std::size_t n_lower = lower[b];
+              for (std::size_t k = 0; k < n_lower; ++k) {
+                const std::uint32_t a = lower_b[k];
+                if (cursor[a] < counts[a]) indices[off[a] + cursor[a]++] = static_cast<std::uint32_t>(b);
+                else bad = a;
+              }
+            }
+            for (std::size_t a = 0; a < n; ++a)
+              if (cursor[a] != (hi >= a ? below_split(a, u + 1) : lower[a])) bad = static_cast<long long>(a);
+          }
+        if (bad >= 0) {
+#pragma omp critical
+          asymmetric = bad;
+        }
       }
+      if (asymmetric >= 0)
+        throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
+                               std::to_string(asymmetric) + " (a bug: the criterion is symmetric)");
+      for (std::size_t a = 0; a < n; ++a) count_[a] = tree.counts[a];
     }
-    if (asymmetric >= 0)
-      throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
-                             std::to_string(asymmetric) + " (a bug: the criterion is symmetric)");
     // Release the transposition's buffers (the upper halves, the cursors and counts):
-    // between builds only the CSR and the skin state stay.
-    tree.pairs_hint = indices_.size();
+    // between builds only the lists and the skin state stay.
     for (auto& buffer : tree.thread_lists) release(buffer);
     release(tree.list_thread);
     release(tree.cursor);
@@ -981,18 +1129,26 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 #pragma omp barrier
 #pragma omp single
       {
-        for (std::size_t a = 0; a < n; ++a) offsets_[a + 1] = offsets_[a] + tree.counts[a];
-        indices_.resize(offsets_[n]);
+        slot_.assign(n + 1, 0);
+        for (std::size_t a = 0; a < n; ++a) {
+          slot_[a + 1] = slot_[a] + tree.counts[a];
+          count_[a] = tree.counts[a];
+        }
+        if (slot_[n] > indices_.capacity()) release(indices_);
+        indices_.resize(slot_[n]);
       }  // implicit barrier
       for (std::size_t position = begin; position < end; ++position) {
         const std::size_t a = query_order[position];
         const auto first = out.begin() + tree.local_start[a];
-        std::copy(first, first + tree.counts[a], indices_.begin() + offsets_[a]);
+        std::copy(first, first + tree.counts[a], indices_.begin() + slot_[a]);
       }
     }
 
   }
 
+  for (std::size_t a = 0; a < n; ++a) total_pairs_ += count_[a];
+  tree.pairs_hint = total_pairs_;
+  slots_valid_ = true;
   x0_.assign(x.begin(), x.end());
   h0_.assign(h.begin(), h.end());
   n_ = n;

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <limits>
 #include <random>
@@ -125,7 +126,6 @@ template <int D>
 void check_csr_matches(const NeighbourList<D>& list,
                        const std::vector<std::vector<std::uint32_t>>& expected) {
   REQUIRE(list.size() == expected.size());
-  REQUIRE(list.offsets().size() == expected.size() + 1);
   std::size_t total = 0;
   for (std::size_t a = 0; a < expected.size(); ++a) {
     const auto got = list.of(a);
@@ -139,7 +139,6 @@ void check_csr_matches(const NeighbourList<D>& list,
     total += expected[a].size();
   }
   CHECK(list.total_pairs() == total);
-  CHECK(list.offsets().back() == list.indices().size());
 }
 
 template <int D>
@@ -449,15 +448,14 @@ TEST_CASE("NeighbourList: a periodic pair across the faces, and the same pair in
   CHECK(open.of(0).empty());
 }
 
-TEST_CASE("NeighbourList: identical CSR for any thread count") {
+TEST_CASE("NeighbourList: identical lists for any thread count") {
   const Box<3> box = make_box<3>({true, true, true});
   const double h0 = h_for_neighbours<3>(2000, box.volume(), 30.0);
   const Particles p = awkward_particles<3>(box, 2000, h0, 7);
   const int saved = omp_get_max_threads();
-  std::vector<std::size_t> offsets;
-  std::vector<std::uint32_t> indices;
-  // Both searches, each with every thread count, must give the one CSR (the first one,
-  // itself checked against brute force).
+  std::vector<std::vector<std::uint32_t>> lists;
+  // Both searches, each with every thread count, must give the same lists (the first
+  // ones, themselves checked against brute force).
   for (NeighbourSearch search : kSearches)
     for (int threads : {1, 2, 3, 5}) {
       CAPTURE(static_cast<int>(search));
@@ -466,15 +464,92 @@ TEST_CASE("NeighbourList: identical CSR for any thread count") {
       NeighbourList<3> list(box, kSupport, 0.1 * h0);
       list.set_search(search);
       list.build(p.x, p.h);
-      if (offsets.empty()) {
-        offsets = list.offsets();
-        indices.assign(list.indices().begin(), list.indices().end());
-        CHECK(indices.size() > 20 * p.h.size());
+      std::vector<std::vector<std::uint32_t>> got(list.size());
+      for (std::size_t a = 0; a < list.size(); ++a) got[a].assign(list.of(a).begin(), list.of(a).end());
+      if (lists.empty()) {
+        lists = got;
+        CHECK(list.total_pairs() > 20 * p.h.size());
         check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0));
       } else {
-        CHECK(list.offsets() == offsets);
-        CHECK(std::vector<std::uint32_t>(list.indices().begin(), list.indices().end()) == indices);
+        CHECK(got == lists);
       }
+    }
+  omp_set_num_threads(saved);
+}
+
+// Does build() take the AVX-512 search, which sorts each list into its slot? (As
+// simd_dispatch.hpp decides: compiled in, the CPU runs x86-64-v4, SPMODE_PORTABLE_SIMD unset.)
+bool slot_search_expected() {
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
+  const char* portable = std::getenv("SPMODE_PORTABLE_SIMD");
+  return __builtin_cpu_supports("x86-64-v4") && !(portable && *portable && std::string(portable) != "0");
+#else
+  return false;
+#endif
+}
+
+// Rebuilds of one list whose neighbour counts grow a little (lists outgrow their slots and
+// wait in the overflow), a lot (the slots are laid out afresh and searched again), shrink
+// (the slots shrink) and whose particle count changes: every build equals brute force,
+// with one h for all and with h spread, on 1 and 3 threads. Each step's expected path
+// (NeighbourBuildTimings::searches, lists_moved) is checked where the AVX-512 search runs.
+TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search's slots)") {
+  const Box<3> box = make_box<3>({true, true, true});
+  const std::size_t n = 3000;
+  const double h0 = h_for_neighbours<3>(double(n), box.volume(), 25.0);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Particles base;
+  for (std::size_t a = 0; a < n; ++a) {
+    for (int d = 0; d < 3; ++d) base.x.push_back(box.lo[d] + u(rng) * box.length(d));
+    base.h.push_back(h0);
+  }
+  const bool slots = slot_search_expected();
+  const int saved = omp_get_max_threads();
+  for (bool spread : {false, true})
+    for (int threads : {1, 3}) {
+      CAPTURE(spread);
+      CAPTURE(threads);
+      omp_set_num_threads(threads);
+      Particles p = base;
+      if (spread)
+        for (double& h : p.h) h = h0 * (0.7 + 0.6 * u(rng));
+      NeighbourList<3> list(box, kSupport, 0.1 * h0);
+      list.set_search(NeighbourSearch::cells);
+      // Positions squeezed toward the lower corner by s (density up by 1 / s^3).
+      auto squeeze = [&](double s) {
+        Particles q = p;
+        for (std::size_t a = 0; a < q.h.size(); ++a)
+          for (int d = 0; d < 3; ++d) q.x[a * 3 + d] = box.lo[d] + s * (p.x[a * 3 + d] - box.lo[d]);
+        return q;
+      };
+      auto build_and_check = [&](const Particles& q) {
+        list.build(q.x, q.h);
+        check_csr_matches(list, brute_force_neighbours<3>(box, q.x, q.h, kSupport, 0.1 * h0));
+        return list.last_timings();
+      };
+      NeighbourBuildTimings first = build_and_check(p);
+      CHECK(first.searches == (slots ? 2 : 1));  // a first build counts, then sorts into slots
+      // 15 particles moved into a ball of radius h0 around particle 0: the lists near it
+      // outgrow their slots, few enough to wait in the overflow (the lists move up).
+      Particles clump = p;
+      for (std::size_t a = 1; a <= 15; ++a)
+        for (int d = 0; d < 3; ++d) clump.x[a * 3 + d] = p.x[d] + h0 * (u(rng) - 0.5);
+      const NeighbourBuildTimings grown = build_and_check(clump);
+      CAPTURE(grown.searches);
+      if (slots) CHECK((grown.searches == 1 && grown.lists_moved));
+      for (double s = 0.985; s > 0.93; s -= 0.015) build_and_check(squeeze(s));  // +5 % neighbours a step
+      const NeighbourBuildTimings jump = build_and_check(squeeze(0.6));  // 4.6 x the neighbours
+      if (slots) CHECK(jump.searches == 2);
+      const NeighbourBuildTimings back = build_and_check(p);  // the slots shrink
+      if (slots) CHECK((back.searches == 1 && back.lists_moved));
+      const NeighbourBuildTimings same = build_and_check(p);  // unchanged: nothing moves
+      if (slots) CHECK((same.searches == 1 && !same.lists_moved));
+      Particles fewer = p;
+      fewer.x.resize(3 * (n - 100));
+      fewer.h.resize(n - 100);
+      const NeighbourBuildTimings recount = build_and_check(fewer);
+      CHECK(recount.searches == (slots ? 2 : 1));
     }
   omp_set_num_threads(saved);
 }

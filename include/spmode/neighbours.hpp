@@ -69,8 +69,13 @@ enum class NeighbourSearch { automatic, cells, kd_tree };
 // neighbour search + CSR assembly; wall clock, and the process CPU time (all threads,
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
 // list's search (the sorted, symmetric CSR from its half lists, and the copy of the skin
-// state; 0 for the k-d tree).
+// state; 0 for the k-d tree). searches: how often the cell list searched (1, or 2 where the
+// AVX-512 search laid its slots out first: a first build, a new particle count, lists
+// grown past the room of their slots; 0 for the k-d tree); lists_moved: whether lists
+// moved between slots that grew or shrank (neighbours.cpp, "Slots").
 struct NeighbourBuildTimings {
+  int searches = 0;
+  bool lists_moved = false;
   double tree_seconds = 0.0;
   double query_seconds = 0.0;
   double assembly_seconds = 0.0;
@@ -101,13 +106,9 @@ class NeighbourList {
 
   std::size_t size() const { return n_; }
   // Neighbours of a, sorted ascending, a itself excluded.
-  std::span<const std::uint32_t> of(std::size_t a) const {
-    return {indices_.data() + offsets_[a], offsets_[a + 1] - offsets_[a]};
-  }
-  const std::vector<std::size_t>& offsets() const { return offsets_; }   // CSR, n + 1
-  std::span<const std::uint32_t> indices() const { return indices_; }  // CSR
+  std::span<const std::uint32_t> of(std::size_t a) const { return {indices_.data() + slot_[a], count_[a]}; }
   // Directed pairs: each unordered pair {a, b} counts twice (b in of(a), a in of(b)).
-  std::size_t total_pairs() const { return indices_.size(); }
+  std::size_t total_pairs() const { return total_pairs_; }
   // Number of build() calls so far (the first build included), and their wall time.
   std::size_t rebuild_count() const { return rebuild_count_; }
   double total_build_seconds() const { return total_build_seconds_; }
@@ -127,8 +128,16 @@ class NeighbourList {
   std::size_t n_ = 0;
   std::size_t rebuild_count_ = 0;
   double total_build_seconds_ = 0.0;
-  std::vector<std::size_t> offsets_{0};
+  std::size_t total_pairs_ = 0;
+  // The lists, in particle order: a's is indices_[slot_[a], slot_[a] + count_[a]), in its
+  // slot [slot_[a], slot_[a + 1]). The portable cell list and the k-d tree assemble them
+  // packed (a slot is its list); the AVX-512 cell list sorts each list into its slot
+  // where it is found, the slots sized at the last layout with room for a few more
+  // (neighbours.cpp, "Slots").
+  std::vector<std::size_t> slot_{0};
+  std::vector<std::uint32_t> count_;
   detail::IndexBuffer indices_;
+  bool slots_valid_ = false;  // the slots fit this particle count (a build completed)
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
