@@ -42,6 +42,8 @@ if(SPMODE_BUILD_TESTS)
   file(GLOB SPMODE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
   add_executable(spmode_tests ${SPMODE_TEST_SOURCES})
   target_link_libraries(spmode_tests PRIVATE spmode_lib doctest::doctest)
+  # (src/ too: a few private kernels, the AVX-512 list sort, are tested on their own)
+  target_include_directories(spmode_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_compile_definitions(spmode_tests PRIVATE
     SPMODE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SPMODE_BINARY="$<TARGET_FILE:spmode>")
   add_dependencies(spmode_tests spmode)

@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "sort_list_avx512.hpp"
 #include "spmode/box.hpp"
 #include "spmode/neighbours.hpp"
 
@@ -476,6 +477,33 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
     }
   omp_set_num_threads(saved);
 }
+
+#if SPMODE_HAVE_AVX512_PATH
+// The AVX-512 list sort against std::sort: every length from 0 to 300 (the networks up to
+// 128, std::sort beyond), values from narrow ranges (many repeats) and wide ones, the
+// dropped value present once, several times or not at all; nothing stored past the end.
+TEST_CASE("sort_list_avx512 equals std::sort without the dropped entries") {
+  if (!__builtin_cpu_supports("x86-64-v4")) return;  // (the kernel needs the CPU)
+  std::mt19937 rng(5);
+  for (std::size_t m = 0; m <= 300; ++m)
+    for (int trial = 0; trial < 12; ++trial) {
+      CAPTURE(m);
+      CAPTURE(trial);
+      const std::uint32_t range = trial % 3 == 0 ? 40 : trial % 3 == 1 ? 100000 : 0xFFFFFFFEu;
+      std::vector<std::uint32_t> src(m), dst(m + 32, 77u);
+      for (auto& v : src) v = static_cast<std::uint32_t>(rng() % range);
+      const std::uint32_t drop = m > 0 && trial % 4 != 3 ? src[rng() % m] : 0xFFFFFFF0u;
+      std::vector<std::uint32_t> expected;
+      for (auto v : src)
+        if (v != drop) expected.push_back(v);
+      std::sort(expected.begin(), expected.end());
+      const std::size_t kept = neighbour_rows::sort_list_avx512(src.data(), m, drop, dst.data());
+      REQUIRE(kept == expected.size());
+      CHECK(std::equal(expected.begin(), expected.end(), dst.begin()));
+      CHECK(std::all_of(dst.begin() + kept, dst.end(), [](std::uint32_t v) { return v == 77u; }));
+    }
+}
+#endif
 
 // Does build() take the AVX-512 search, which sorts each list into its slot? (As
 // simd_dispatch.hpp decides: compiled in, the CPU runs x86-64-v4, SPMODE_PORTABLE_SIMD unset.)
