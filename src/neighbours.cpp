@@ -114,9 +114,10 @@ void grow(IndexBuffer& buffer, std::size_t size) {
 // lists grown past what the overflow takes) gives each list slot_size(its count) entries:
 // a list changes by a few entries between builds. A list that outgrows its slot waits in
 // its thread's overflow buffer; settle_slots then grows those slots in place. Slots that
-// hold twice the layout's spare room in all are shrunk. The lists cost slot_size per
-// entry count (~1/16 more) plus at most as much again before a shrink.
-constexpr std::size_t slot_size(std::size_t count) { return count + count / 16 + 2; }
+// hold more than the layout's room plus 1/16 of the entries in all are shrunk. So the
+// array holds 1/32 of its entries and 2 per list spare, 1/16 more at most before a shrink
+// (the pulse: 68 entries in slots of 72, +6 %, 16 B per particle).
+constexpr std::size_t slot_size(std::size_t count) { return count + count / 32 + 2; }
 constexpr std::uint32_t kOverflowed = 0x80000000u;  // count_ flag during a build: a's list waits
 
 // The first layout (or a new particle count): a slot of slot_size for each count.

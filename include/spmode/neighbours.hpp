@@ -66,10 +66,11 @@ using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint3
 enum class NeighbourSearch { automatic, cells, kd_tree };
 
 // Split of the last build(): wrapping + binning (cells) or tree construction, and the
-// neighbour search + CSR assembly; wall clock, and the process CPU time (all threads,
+// neighbour search + list assembly; wall clock, and the process CPU time (all threads,
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
-// list's search (the sorted, symmetric CSR from its half lists, and the copy of the skin
-// state; 0 for the k-d tree). searches: how often the cell list searched (1, or 2 where the
+// list's search (the portable search's transposition of its half lists into sorted ones,
+// and the copy of the skin state; the AVX-512 search sorts each list as it finds it, so
+// there it is only that copy; 0 for the k-d tree). searches: how often the cell list searched (1, or 2 where the
 // AVX-512 search laid its slots out first: a first build, a new particle count, lists
 // grown past the room of their slots; 0 for the k-d tree); lists_moved: whether lists
 // moved between slots that grew or shrank (neighbours.cpp, "Slots").
