@@ -323,15 +323,17 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   }
   // The previous lists are rebuilt below (their memory is reused). Until the build
   // completes the list reads as unbuilt (size 0, needs_rebuild), also if it throws. The
-  // skin state goes now (32 B per particle in 3D).
+  // skin state's memory (32 B per particle in 3D) holds the wrapped positions and the
+  // cell list's x_0 until the search, which it then leaves (the build's peak): pages
+  // already touched, where fresh ones would cost a fault each (docs/performance.md, Round 6).
   n_ = 0;
   total_pairs_ = 0;
   const bool slots_known = slots_valid_ && slot_.size() == n + 1;  // else the AVX-512 search counts first
   slots_valid_ = false;
   timings_.searches = 0;
   timings_.lists_moved = false;
-  release(x0_);
-  release(h0_);
+  tree.scratch.swap(x0_);
+  tree.sorted_x0.swap(h0_);
   const bool parallel = n >= kParallelBuildMin;
   const int max_threads = parallel ? std::max(1, omp_get_max_threads()) : 1;
 
@@ -380,8 +382,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   last_search_ = search;
 
   count_.resize(n);
-  tree.counts.assign(n, 0);
-  tree.local_start.resize(n);
   if (tree.thread_lists.size() < static_cast<std::size_t>(max_threads)) {
     tree.thread_lists.resize(max_threads);
     tree.thread_candidates.resize(max_threads);
@@ -629,6 +629,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // keeps the upper halves for the transposition below.
     const bool into_slots = wide;
     if (!into_slots) {
+      tree.counts.assign(n, 0);
+      tree.local_start.resize(n);
       tree.list_thread.resize(n);
       tree.lower.resize(n);
       tree.block_start.resize(std::size_t(max_threads - 1) * n);
@@ -1042,6 +1044,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     release(tree.local_start);
   } else {
     // The k-d tree over the wrapped positions.
+    tree.counts.assign(n, 0);
+    tree.local_start.resize(n);
     tree.cloud.points.assign(tree.scratch.begin(), tree.scratch.end());
     if (n > 0) {
       if (!tree.index)
@@ -1150,6 +1154,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   for (std::size_t a = 0; a < n; ++a) total_pairs_ += count_[a];
   tree.pairs_hint = total_pairs_;
   slots_valid_ = true;
+  if (x0_.capacity() < x.size()) x0_.swap(tree.scratch);  // (the k-d tree kept it)
+  if (h0_.capacity() < h.size()) h0_.swap(tree.sorted_x0);
+  release(tree.scratch);
+  release(tree.sorted_x0);
   x0_.assign(x.begin(), x.end());
   h0_.assign(h.begin(), h.end());
   n_ = n;
@@ -1193,7 +1201,9 @@ double NeighbourList<D>::skin_used(std::span<const double> x, std::span<const do
 
 template <int D>
 bool NeighbourList<D>::needs_rebuild(std::span<const double> x, std::span<const double> h) const {
-  if (rebuild_count_ == 0 || x.size() != x0_.size() || h.size() != h0_.size()) return true;
+  // (n_ is 0 after a build that threw, whose x0_ and h0_ may hold anything)
+  if (rebuild_count_ == 0 || n_ * D != x.size() || x.size() != x0_.size() || h.size() != h0_.size())
+    return true;
   return skin_used(x, h) > skin_;
 }
 
