@@ -137,12 +137,12 @@ void lay_out_slots(std::vector<std::size_t>& slot, const std::vector<std::uint32
 // After a search into the slots: a list that outgrew its slot (count flagged, the list in
 // its thread's overflow buffer, in the order of overflow_who) gets slot_size, every other
 // slot keeps its size, so every slot starts at or after where it did and the lists move
-// up from the last down, in place. Then, if the slots hold more than twice slot_size's
-// spare room in all, each shrinks to min(its size, slot_size), so that they start at or
-// before where they did and the lists move down from the first up. Returns false, and
-// changes nothing, where the grown slots would not fit the array's capacity (the caller
-// then lays them out afresh and searches again: a reallocation would hold two copies).
-// `moved`: set when a list moved.
+// up from the last down, in place. Then, if the slots hold more than slot_size's room
+// plus 1/16 of the entries in all, each shrinks to min(its size, slot_size), so that they
+// start at or before where they did and the lists move down from the first up. Returns
+// false, and changes nothing, where the grown slots would not fit the array's capacity
+// (the caller then lays them out afresh and searches again: a reallocation would hold
+// two copies). `moved`: set when a list moved.
 template <class Threads>
 bool settle_slots(std::vector<std::size_t>& slot, std::vector<std::uint32_t>& count, IndexBuffer& indices,
                   Threads& threads, bool& moved) {

@@ -51,21 +51,6 @@ SPMODE_TARGET_V4 inline V exchange(V v, __mmask16 upper) {
   return _mm512_mask_blend_epi32(upper, min(v, p), max(v, p));
 }
 
-// 16 lanes ascending: stages of width 2, 4, 8, 16.
-SPMODE_TARGET_V4 inline V sort16(V v) {
-  v = exchange<1>(v, takes_max(1, 2));
-  v = exchange<2>(v, takes_max(2, 4));
-  v = exchange<1>(v, takes_max(1, 4));
-  v = exchange<4>(v, takes_max(4, 8));
-  v = exchange<2>(v, takes_max(2, 8));
-  v = exchange<1>(v, takes_max(1, 8));
-  v = exchange<8>(v, takes_max(8, 16));
-  v = exchange<4>(v, takes_max(4, 16));
-  v = exchange<2>(v, takes_max(2, 16));
-  v = exchange<1>(v, takes_max(1, 16));
-  return v;
-}
-
 // A bitonic vector of 16 ascending (the last stage of sort16).
 SPMODE_TARGET_V4 inline V clean16(V v) {
   v = exchange<8>(v, takes_max(8, 16));
@@ -73,6 +58,17 @@ SPMODE_TARGET_V4 inline V clean16(V v) {
   v = exchange<2>(v, takes_max(2, 16));
   v = exchange<1>(v, takes_max(1, 16));
   return v;
+}
+
+// 16 lanes ascending: stages of width 2, 4 and 8 (alternate blocks descending), then 16.
+SPMODE_TARGET_V4 inline V sort16(V v) {
+  v = exchange<1>(v, takes_max(1, 2));
+  v = exchange<2>(v, takes_max(2, 4));
+  v = exchange<1>(v, takes_max(1, 4));
+  v = exchange<4>(v, takes_max(4, 8));
+  v = exchange<2>(v, takes_max(2, 8));
+  v = exchange<1>(v, takes_max(1, 8));
+  return clean16(v);
 }
 
 SPMODE_TARGET_V4 inline V reversed(V v) {
