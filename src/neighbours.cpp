@@ -127,8 +127,8 @@ void lay_out_slots(std::vector<std::size_t>& slot, const std::vector<std::uint32
   slot.resize(n + 1);
   slot[0] = 0;
   for (std::size_t a = 0; a < n; ++a) slot[a + 1] = slot[a] + slot_size(count[a]);
-  if (slot[n] > indices.capacity()) {
-    release(indices);  // (not copied: nothing in it is kept)
+  if (slot[n] > indices.capacity() || indices.capacity() > 2 * slot[n] + 4096) {
+    release(indices);  // (not copied: nothing in it is kept; a much larger one given back)
     indices.reserve(slot[n] + slot[n] / 16);
   }
   indices.resize(slot[n]);
@@ -321,8 +321,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           std::to_string(range) + " (support * h_max + skin = " + std::to_string(support_) +
           " * " + std::to_string(h_max) + " + " + std::to_string(skin_) + ")");
   }
-  // The previous lists are rebuilt below (their memory is reused). Until the build
-  // completes the list reads as unbuilt (size 0, needs_rebuild), also if it throws. The
+  // The previous lists are rebuilt below (their memory is reused). Past the checks of the
+  // arguments above (which leave the last lists as they were), until the build completes
+  // the list reads as unbuilt (size 0, needs_rebuild), also if it throws. The
   // skin state's memory (32 B per particle in 3D) holds the wrapped positions and the
   // cell list's x_0 until the search, which it then leaves (the build's peak): pages
   // already touched, where fresh ones would cost a fault each (docs/performance.md, Round 6).
@@ -330,6 +331,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   total_pairs_ = 0;
   const bool slots_known = slots_valid_ && slot_.size() == n + 1;  // else the AVX-512 search counts first
   slots_valid_ = false;
+  bool sorted_into_slots = false;  // this build: the AVX-512 search, into the slots
   timings_.searches = 0;
   timings_.lists_moved = false;
   tree.scratch.swap(x0_);
@@ -382,11 +384,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   last_search_ = search;
 
   count_.resize(n);
-  if (tree.thread_lists.size() < static_cast<std::size_t>(max_threads)) {
-    tree.thread_lists.resize(max_threads);
-    tree.thread_candidates.resize(max_threads);
-    tree.thread_cells.resize(max_threads);
-  }
+  // (each by its own size: a build that threw between these may have left them unequal)
+  const std::size_t team_max = static_cast<std::size_t>(max_threads);
+  if (tree.thread_lists.size() < team_max) tree.thread_lists.resize(team_max);
+  if (tree.thread_candidates.size() < team_max) tree.thread_candidates.resize(team_max);
+  if (tree.thread_cells.size() < team_max) tree.thread_cells.resize(team_max);
   const Box<D>& box = box_;
   const double support = support_, skin = skin_;
   std::clock_t c1;
@@ -628,6 +630,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // pass that only counts them (0) where the slots are not known; the portable search
     // keeps the upper halves for the transposition below.
     const bool into_slots = wide;
+    sorted_into_slots = into_slots;
     if (!into_slots) {
       tree.counts.assign(n, 0);
       tree.local_start.resize(n);
@@ -641,6 +644,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       if (into_slots && pass == 1 && lay_out) {
         lay_out_slots(slot_, count_, indices_);
         laid_out = true;
+      }
+      // Every thread's overflow empty, also of threads outside this team (settle_slots reads
+      // them all; a build that threw may have left some).
+      for (auto& c : tree.thread_cells) {
+        c.overflow_who.clear();
+        c.overflow.clear();
+        c.overflow_full = false;
       }
       // Each thread's overflow holds at most ~1/32 of the lists' entries (a growth local to
       // one thread's rows fits); beyond, the slots are laid out afresh from the counts (all
@@ -659,9 +669,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         typename Tree::Candidates& cand = tree.thread_cells[t];
         bool failed = false;
         out.clear();
-        cand.overflow_who.clear();
-        cand.overflow.clear();
-        cand.overflow_full = false;
         // Released after every build (they hold the upper half of the lists): reserve this
         // thread's half of the pairs expected (the last build's, or the first build's
         // estimate) with half as much to spare, so that a buffer rarely grows: a growth
@@ -726,9 +733,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               }
             if (!wide && cand.full.size() < total + 8) cand.full.resize(total + 8);  // the portable loop's list
             if (wide) {
-              if (cand.batch_out[0].size() < total + 16)
-                for (int k = 0; k < neighbour_rows::kBatch; ++k)
-                  for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]}) v->resize(total + 16);
+              for (int k = 0; k < neighbour_rows::kBatch; ++k)  // (each: a resize may have thrown)
+                for (auto* v : {&cand.batch_out[k], &cand.band_q[k], &cand.band_window[k]})
+                  if (v->size() < total + 16) v->resize(total + 16);
             } else if (cand.d2.size() < total) {
               cand.d2.resize(total);
               cand.r2.resize(total);
@@ -1083,6 +1090,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const double* xs = tree.x_sorted.data();
     const double* hs = tree.h_sorted.data();
     const auto& index = tree.index;
+    // An exception (bad_alloc) must not leave the parallel region: kept, rethrown after.
+    std::exception_ptr query_failure;
 
 #pragma omp parallel num_threads(max_threads)
     {
@@ -1093,67 +1102,80 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       std::vector<std::uint32_t>& candidates = tree.thread_candidates[t];
       out.clear();
 
-      for (std::size_t position = begin; position < end; ++position) {
-        const std::size_t a = query_order[position];
-        // Shifts per periodic dimension: a query ball crossing the lo face must also look
-        // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
-        // means at most one of the two per dimension, so at most 2^D query images.
-        const double* q = &tree.cloud.points[position * D];
-        double shift[D];
-        int n_shifted = 0;
-        int shifted_dim[D];
-        for (int d = 0; d < D; ++d) {
-          shift[d] = 0.0;
-          if (!box.periodic[d]) continue;
-          if (q[d] - box.lo[d] < radius) shift[d] = box.length(d);
-          else if (box.hi[d] - q[d] < radius) shift[d] = -box.length(d);
-          if (shift[d] != 0.0) shifted_dim[n_shifted++] = d;
+      try {
+        for (std::size_t position = begin; position < end; ++position) {
+          const std::size_t a = query_order[position];
+          // Shifts per periodic dimension: a query ball crossing the lo face must also look
+          // near hi (query at q + L), one crossing hi near lo (query at q - L). L > 2 radius
+          // means at most one of the two per dimension, so at most 2^D query images.
+          const double* q = &tree.cloud.points[position * D];
+          double shift[D];
+          int n_shifted = 0;
+          int shifted_dim[D];
+          for (int d = 0; d < D; ++d) {
+            shift[d] = 0.0;
+            if (!box.periodic[d]) continue;
+            if (q[d] - box.lo[d] < radius) shift[d] = box.length(d);
+            else if (box.hi[d] - q[d] < radius) shift[d] = -box.length(d);
+            if (shift[d] != 0.0) shifted_dim[n_shifted++] = d;
+          }
+          candidates.clear();
+          for (int mask = 0; mask < (1 << n_shifted); ++mask) {
+            double image[D];
+            for (int d = 0; d < D; ++d) image[d] = q[d];
+            for (int k = 0; k < n_shifted; ++k)
+              if (mask & (1 << k)) image[shifted_dim[k]] += shift[shifted_dim[k]];
+            append_points_within(*index, image, radius, candidates);
+          }
+          // Candidates are tree positions c: exact filter on the given (unwrapped) positions,
+          // then back to particle indices, sorted. L > 2 radius: no particle is found twice,
+          // but unique() costs nothing and guards the CSR.
+          const std::size_t before = out.size();
+          for (std::uint32_t c : candidates)
+            if (c != position && is_pair<D>(box, &xs[position * D], &xs[std::size_t(c) * D],
+                                            hs[position], hs[c], support, skin))
+              out.push_back(query_order[c]);
+          std::sort(out.begin() + before, out.end());
+          out.erase(std::unique(out.begin() + before, out.end()), out.end());
+          tree.local_start[a] = before;
+          tree.counts[a] = static_cast<std::uint32_t>(out.size() - before);
         }
-        candidates.clear();
-        for (int mask = 0; mask < (1 << n_shifted); ++mask) {
-          double image[D];
-          for (int d = 0; d < D; ++d) image[d] = q[d];
-          for (int k = 0; k < n_shifted; ++k)
-            if (mask & (1 << k)) image[shifted_dim[k]] += shift[shifted_dim[k]];
-          append_points_within(*index, image, radius, candidates);
-        }
-        // Candidates are tree positions c: exact filter on the given (unwrapped) positions,
-        // then back to particle indices, sorted. L > 2 radius: no particle is found twice,
-        // but unique() costs nothing and guards the CSR.
-        const std::size_t before = out.size();
-        for (std::uint32_t c : candidates)
-          if (c != position && is_pair<D>(box, &xs[position * D], &xs[std::size_t(c) * D],
-                                          hs[position], hs[c], support, skin))
-            out.push_back(query_order[c]);
-        std::sort(out.begin() + before, out.end());
-        out.erase(std::unique(out.begin() + before, out.end()), out.end());
-        tree.local_start[a] = before;
-        tree.counts[a] = static_cast<std::uint32_t>(out.size() - before);
+      } catch (...) {
+#pragma omp critical
+        if (!query_failure) query_failure = std::current_exception();
       }
 
 #pragma omp barrier
 #pragma omp single
       {
-        slot_.assign(n + 1, 0);
-        for (std::size_t a = 0; a < n; ++a) {
-          slot_[a + 1] = slot_[a] + tree.counts[a];
-          count_[a] = tree.counts[a];
-        }
-        if (slot_[n] > indices_.capacity()) release(indices_);
-        indices_.resize(slot_[n]);
+        if (!query_failure) try {
+            slot_.assign(n + 1, 0);
+            for (std::size_t a = 0; a < n; ++a) {
+              slot_[a + 1] = slot_[a] + tree.counts[a];
+              count_[a] = tree.counts[a];
+            }
+            if (slot_[n] > indices_.capacity()) release(indices_);
+            indices_.resize(slot_[n]);
+          } catch (...) {
+            query_failure = std::current_exception();
+          }
       }  // implicit barrier
-      for (std::size_t position = begin; position < end; ++position) {
-        const std::size_t a = query_order[position];
-        const auto first = out.begin() + tree.local_start[a];
-        std::copy(first, first + tree.counts[a], indices_.begin() + slot_[a]);
-      }
+      if (!query_failure)
+        for (std::size_t position = begin; position < end; ++position) {
+          const std::size_t a = query_order[position];
+          const auto first = out.begin() + tree.local_start[a];
+          std::copy(first, first + tree.counts[a], indices_.begin() + slot_[a]);
+        }
     }
+    if (query_failure) std::rethrow_exception(query_failure);
 
   }
 
   for (std::size_t a = 0; a < n; ++a) total_pairs_ += count_[a];
   tree.pairs_hint = total_pairs_;
-  slots_valid_ = true;
+  // (packed lists of the portable search or the k-d tree leave no room: an AVX-512 build
+  // after one lays its slots out afresh)
+  slots_valid_ = sorted_into_slots;
   if (x0_.capacity() < x.size()) x0_.swap(tree.scratch);  // (the k-d tree kept it)
   if (h0_.capacity() < h.size()) h0_.swap(tree.sorted_x0);
   release(tree.scratch);

@@ -578,6 +578,11 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       fewer.h.resize(n - 100);
       const NeighbourBuildTimings recount = build_and_check(fewer);
       CHECK(recount.searches == (slots ? 2 : 1));
+      list.set_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
+      build_and_check(fewer);
+      list.set_search(NeighbourSearch::cells);
+      const NeighbourBuildTimings after_tree = build_and_check(fewer);
+      CHECK(after_tree.searches == (slots ? 2 : 1));
     }
   omp_set_num_threads(saved);
 }
