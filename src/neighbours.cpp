@@ -134,6 +134,21 @@ void lay_out_slots(std::vector<std::size_t>& slot, const std::vector<std::uint32
   indices.resize(slot[n]);
 }
 
+// The packed layout of the portable search and the k-d tree: each slot exactly its list
+// (counts), copied to count. More pairs than the array's memory holds: freed first (a
+// resize would hold the old and the new array at once).
+void lay_out_packed(std::vector<std::size_t>& slot, std::vector<std::uint32_t>& count,
+                    const std::vector<std::uint32_t>& counts, IndexBuffer& indices) {
+  const std::size_t n = counts.size();
+  slot.assign(n + 1, 0);
+  for (std::size_t a = 0; a < n; ++a) {
+    slot[a + 1] = slot[a] + counts[a];
+    count[a] = counts[a];
+  }
+  if (slot[n] > indices.capacity()) release(indices);
+  indices.resize(slot[n]);
+}
+
 // After a search into the slots: a list that outgrew its slot (count flagged, the list in
 // its thread's overflow buffer, in the order of overflow_who) gets slot_size, every other
 // slot keeps its size, so every slot starts at or after where it did and the lists move
@@ -962,13 +977,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       release(tree.pb);
     }
     if (!into_slots) {
-      slot_.assign(n + 1, 0);
-      for (std::size_t a = 0; a < n; ++a) slot_[a + 1] = slot_[a] + tree.counts[a];
+      lay_out_packed(slot_, count_, tree.counts, indices_);
       tree.cursor.resize(std::size_t(n_team) * n);
-      // More pairs than the old lists' memory holds: free it first (a resize would hold
-      // the old and the new array at once).
-      if (slot_[n] > indices_.capacity()) release(indices_);
-      indices_.resize(slot_[n]);
       // Transposition in two passes over the search's blocks [s_u, s_u+1) of particles,
       // s_u = n u / n_team (any team size takes them in turn: nothing is allocated here);
       // every list comes out sorted, lower part (b < a) then upper (b > a).
@@ -1038,7 +1048,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       if (asymmetric >= 0)
         throw std::logic_error("NeighbourList::build: asymmetric pair lists at particle " +
                                std::to_string(asymmetric) + " (a bug: the criterion is symmetric)");
-      for (std::size_t a = 0; a < n; ++a) count_[a] = tree.counts[a];
     }
     // Release the transposition's buffers (the upper halves, the cursors and counts):
     // between builds only the lists and the skin state stay.
@@ -1149,13 +1158,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 #pragma omp single
       {
         if (!query_failure) try {
-            slot_.assign(n + 1, 0);
-            for (std::size_t a = 0; a < n; ++a) {
-              slot_[a + 1] = slot_[a] + tree.counts[a];
-              count_[a] = tree.counts[a];
-            }
-            if (slot_[n] > indices_.capacity()) release(indices_);
-            indices_.resize(slot_[n]);
+            lay_out_packed(slot_, count_, tree.counts, indices_);
           } catch (...) {
             query_failure = std::current_exception();
           }
