@@ -70,10 +70,11 @@ enum class NeighbourSearch { automatic, cells, kd_tree };
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
 // list's search (the portable search's transposition of its half lists into sorted ones,
 // and the copy of the skin state; the AVX-512 search sorts each list as it finds it, so
-// there it is only that copy; 0 for the k-d tree). searches: how often the cell list searched (1, or 2 where the
-// AVX-512 search laid its slots out first: a first build, a new particle count, lists
-// grown past the room of their slots; 0 for the k-d tree); lists_moved: whether lists
-// moved between slots that grew or shrank (neighbours.cpp, "Slots").
+// there it is only that copy; 0 for the k-d tree). searches: how often the cell list
+// searched (1, or 2 where the AVX-512 search laid its slots out first: a first build, a
+// new particle count, lists grown past the room of their slots; 0 for the k-d tree);
+// lists_moved: whether lists moved between slots that grew or shrank (neighbours.cpp,
+// "Slots").
 struct NeighbourBuildTimings {
   int searches = 0;
   bool lists_moved = false;
@@ -138,7 +139,7 @@ class NeighbourList {
   std::vector<std::size_t> slot_{0};
   std::vector<std::uint32_t> count_;
   detail::IndexBuffer indices_;
-  bool slots_valid_ = false;  // the slots fit this particle count (a build completed)
+  bool slots_valid_ = false;  // the last build completed and sorted into slots (AVX-512 cells)
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
