@@ -20,6 +20,7 @@
 #include <string>
 #include <utility>
 
+#include "build_arena.hpp"
 #include "neighbour_rows_avx512.hpp"
 #include "sort_list_avx512.hpp"
 
@@ -258,13 +259,13 @@ struct NeighbourList<D>::Tree {
   // Cell list by rows: particles sorted by (row, bin of x_0) (cell_of, cell_start: keys + 1
   // entries), then by x_0 within a row (sorted_index, sorted_x0). Padded rows (row_start:
   // rows + 1 entries, row_home: first own particle of a row): x_0 with the ghost's image
-  // shift, the other wrapped coordinates, h and particle index.
-  std::vector<std::uint32_t> cell_of, cell_start, sorted_index;
+  // shift, the other wrapped coordinates, h and particle index. The per-particle arrays of
+  // these live in two blocks for the build only (build_arena.hpp): sort_block holds cell_of
+  // and sorted_index, row_block the padded rows (x_0, index; y, z, h or their float twins).
+  detail::BuildArena sort_block, row_block;
+  std::vector<std::uint32_t> cell_start;
   std::vector<double> sorted_x0;
   std::vector<std::size_t> row_start, row_home;
-  std::vector<double> px, py[2], ph;
-  std::vector<float> pxf, pyf[2], phf;  // the same in float, for the single-precision search
-  std::vector<std::uint32_t> pb;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
   std::vector<std::uint32_t> cursor;       // counting sort; per thread, fill position in each list
   std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
@@ -441,7 +442,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const std::size_t n_keys = n_rows * f0;
     // Counting sort by (row, bin of x_0), stable; then insertion sort of each row by x_0
     // (it only reorders within a bin of ~2 particles).
-    tree.cell_of.resize(n);
+    detail::BuildArena& sort_block = tree.sort_block;
+    detail::BuildArena& row_block = tree.row_block;
+    sort_block.reserve(2 * (n * sizeof(std::uint32_t) + 64));
+    std::uint32_t* const cell_of = sort_block.take<std::uint32_t>(n);
+    std::uint32_t* const order = sort_block.take<std::uint32_t>(n);  // sorted_index
     tree.cell_start.assign(n_keys + 1, 0);
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
@@ -450,19 +455,17 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         const std::size_t c = f <= 0.0 ? 0 : std::min(fine[d] - 1, static_cast<std::size_t>(f));
         id = id * fine[d] + c;
       }
-      tree.cell_of[a] = static_cast<std::uint32_t>(id);
+      cell_of[a] = static_cast<std::uint32_t>(id);
       ++tree.cell_start[id + 1];
     }
     for (std::size_t c = 0; c < n_keys; ++c) tree.cell_start[c + 1] += tree.cell_start[c];
     tree.cursor.assign(tree.cell_start.begin(), tree.cell_start.end() - 1);
-    tree.sorted_index.resize(n);
     tree.sorted_x0.resize(n);
     for (std::size_t a = 0; a < n; ++a) {
-      const std::size_t p = tree.cursor[tree.cell_of[a]]++;
-      tree.sorted_index[p] = static_cast<std::uint32_t>(a);
+      const std::size_t p = tree.cursor[cell_of[a]]++;
+      order[p] = static_cast<std::uint32_t>(a);
       tree.sorted_x0[p] = tree.scratch[a * D];
     }
-    std::uint32_t* order = tree.sorted_index.data();
     double* ox = tree.sorted_x0.data();
     const double slack = 1e-12 * radius + 256.0 * eps * (coord_max + length_max);
     const double pad = radius + 4.0 * slack;
@@ -519,28 +522,37 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // The padded rows: x_0 (double: the windows' pointers) and the particle; the other
     // coordinates and h in double, or only in float for the float search (the exact tests
     // then take them from x and h).
-    tree.px.assign(n_padded + 8, std::numeric_limits<double>::infinity());  // + 8: the AVX-512 slide
-    tree.pb.resize(n_padded);
+    // (Each array's own pointer; the arrays a variant does not use stay null.)
+    {
+      const std::size_t per_entry = sizeof(double) + sizeof(std::uint32_t) +
+                                    (single ? (D + 1) * sizeof(float) : D * sizeof(double));
+      row_block.reserve(n_padded * per_entry + 8 * sizeof(double) + (D + 3) * 64);
+    }
+    double* const row_x0 = row_block.take<double>(n_padded + 8);  // + 8: the AVX-512 slide
+    std::fill_n(row_x0, n_padded + 8, std::numeric_limits<double>::infinity());
+    std::uint32_t* const row_index = row_block.take<std::uint32_t>(n_padded);
+    double *row_h = nullptr, *row_y[2] = {nullptr, nullptr};
+    float *row_x0f = nullptr, *row_hf = nullptr, *row_yf[2] = {nullptr, nullptr};
     if (single) {
-      tree.pxf.resize(n_padded);
-      tree.phf.resize(n_padded);
-      for (int d = 1; d < D; ++d) tree.pyf[d - 1].resize(n_padded);
+      row_x0f = row_block.take<float>(n_padded);
+      row_hf = row_block.take<float>(n_padded);
+      for (int d = 1; d < D; ++d) row_yf[d - 1] = row_block.take<float>(n_padded);
     } else {
-      tree.ph.resize(n_padded);
-      for (int d = 1; d < D; ++d) tree.py[d - 1].resize(n_padded);
+      row_h = row_block.take<double>(n_padded);
+      for (int d = 1; d < D; ++d) row_y[d - 1] = row_block.take<double>(n_padded);
     }
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
       const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
-      tree.px[end] = std::numeric_limits<double>::infinity();  // stops the window pointers
-      tree.pb[end] = 0;
+      row_x0[end] = std::numeric_limits<double>::infinity();  // stops the window pointers
+      row_index[end] = 0;
       if (single) {
-        tree.pxf[end] = std::numeric_limits<float>::infinity();
-        tree.phf[end] = 0.0f;
-        for (int d = 1; d < D; ++d) tree.pyf[d - 1][end] = 0.0f;
+        row_x0f[end] = std::numeric_limits<float>::infinity();
+        row_hf[end] = 0.0f;
+        for (int d = 1; d < D; ++d) row_yf[d - 1][end] = 0.0f;
       } else {
-        tree.ph[end] = 0.0;
-        for (int d = 1; d < D; ++d) tree.py[d - 1][end] = 0.0;
+        row_h[end] = 0.0;
+        for (int d = 1; d < D; ++d) row_y[d - 1][end] = 0.0;
       }
       for (std::size_t q = tree.row_start[r]; q < end; ++q) {
         std::size_t p;  // sorted position of the particle at padded position q
@@ -556,22 +568,21 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           xq = ox[p] + length0;
         }
         const std::size_t a = order[p];
-        tree.px[q] = xq;
-        tree.pb[q] = static_cast<std::uint32_t>(a);
+        row_x0[q] = xq;
+        row_index[q] = static_cast<std::uint32_t>(a);
         if (single) {
-          tree.pxf[q] = static_cast<float>(xq);
-          tree.phf[q] = static_cast<float>(h[a]);
-          for (int d = 1; d < D; ++d) tree.pyf[d - 1][q] = static_cast<float>(tree.scratch[a * D + d]);
+          row_x0f[q] = static_cast<float>(xq);
+          row_hf[q] = static_cast<float>(h[a]);
+          for (int d = 1; d < D; ++d) row_yf[d - 1][q] = static_cast<float>(tree.scratch[a * D + d]);
         } else {
-          tree.ph[q] = h[a];
-          for (int d = 1; d < D; ++d) tree.py[d - 1][q] = tree.scratch[a * D + d];
+          row_h[q] = h[a];
+          for (int d = 1; d < D; ++d) row_y[d - 1][q] = tree.scratch[a * D + d];
         }
       }
     }
     // The search reads the padded rows only: the wrapped positions and sorts go first.
     release(tree.scratch);
-    release(tree.cell_of);
-    release(tree.sorted_index);
+    sort_block.release();
     release(tree.sorted_x0);
     t1 = clock::now();
     c1 = std::clock();
@@ -589,13 +600,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const std::uint32_t* cell_start = tree.cell_start.data();
     const std::size_t* row_start = tree.row_start.data();
     const std::size_t* row_home = tree.row_home.data();
-    const double* px = tree.px.data();
-    const std::uint32_t* pb = tree.pb.data();
+    const double* px = row_x0;
+    const std::uint32_t* pb = row_index;
     // The float search has no double rows but x_0 (ph null, py and pz alias px): it reads
     // rows.x0f.., and the exact tests take the rest from x and h.
-    const double* ph = single ? nullptr : tree.ph.data();
-    const double* py = single || D < 2 ? px : tree.py[0].data();
-    const double* pz = single || D < 3 ? px : tree.py[1].data();
+    const double* ph = row_h;
+    const double* py = single || D < 2 ? px : row_y[0];
+    const double* pz = single || D < 3 ? px : row_y[1];
     // The wrapped coordinate d >= 1 of the particle at padded position q.
     auto wrapped = [&](std::size_t q, int d) {
       return single ? box.wrap(x[std::size_t(pb[q]) * D + d], d) : (d == 1 ? py[q] : pz[q]);
@@ -620,10 +631,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 #endif
     neighbour_rows::Rows rows{px, py, pz, ph, pb};
     if (single) {
-      rows.x0f = tree.pxf.data();
-      rows.x1f = D > 1 ? tree.pyf[0].data() : rows.x0f;
-      rows.x2f = D > 2 ? tree.pyf[1].data() : rows.x0f;
-      rows.hf = tree.phf.data();
+      rows.x0f = row_x0f;
+      rows.x1f = D > 1 ? row_yf[0] : rows.x0f;
+      rows.x2f = D > 2 ? row_yf[1] : rows.x0f;
+      rows.hf = row_hf;
     }
     // Directed pairs to expect: the last build's, or for the first one the count of a
     // uniform distribution over the extent (a clumped one has more: the buffers grow).
@@ -968,13 +979,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       release(tree.cell_start);
       release(tree.row_start);
       release(tree.row_home);
-      release(tree.px);
-      for (auto& v : tree.py) release(v);
-      release(tree.ph);
-      release(tree.pxf);
-      for (auto& v : tree.pyf) release(v);
-      release(tree.phf);
-      release(tree.pb);
+      tree.row_block.release();
     }
     if (!into_slots) {
       lay_out_packed(slot_, count_, tree.counts, indices_);

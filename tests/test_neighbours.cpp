@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "build_arena.hpp"
 #include "sort_list_avx512.hpp"
 #include "spmode/box.hpp"
 #include "spmode/neighbours.hpp"
@@ -504,6 +505,42 @@ TEST_CASE("sort_list_avx512 equals std::sort without the dropped entries") {
     }
 }
 #endif
+
+// The build's block of short-lived arrays: below kArenaMapMin from malloc, above mapped (on
+// a 2 MiB boundary on Linux, so that huge pages can back it). Every piece is 64-byte
+// aligned, inside the block, disjoint from the others and writable; asking past the room
+// throws and leaves the block usable; a new reserve replaces the block.
+TEST_CASE("BuildArena: aligned disjoint pieces within the room asked for") {
+  using detail::BuildArena;
+  BuildArena arena;
+  for (std::size_t room : {std::size_t{0}, std::size_t{1000}, BuildArena::kArenaMapMin - 64,
+                           BuildArena::kArenaMapMin, std::size_t{5} << 20}) {
+    CAPTURE(room);
+    const std::size_t pieces = 3, each = room / pieces / sizeof(double);
+    arena.reserve(room + pieces * 64);
+    std::vector<double*> got;
+    for (std::size_t k = 0; k < pieces; ++k) {
+      double* p = arena.take<double>(each);
+      CHECK(reinterpret_cast<std::uintptr_t>(p) % 64 == 0);
+      for (std::size_t i = 0; i < each; ++i) p[i] = double(k * each + i);
+      got.push_back(p);
+    }
+#if defined(__linux__)
+    if (room + pieces * 64 >= BuildArena::kArenaMapMin)
+      CHECK(reinterpret_cast<std::uintptr_t>(got[0]) % (std::size_t{2} << 20) == 0);
+#endif
+    bool intact = true;  // (a piece overlapping another would have been overwritten)
+    for (std::size_t k = 0; k < pieces; ++k)
+      for (std::size_t i = 0; i < each; ++i) intact &= got[k][i] == double(k * each + i);
+    CHECK(intact);
+    CHECK_THROWS_AS(arena.take<char>(room + pieces * 64 + 1), std::logic_error);
+    CHECK_NOTHROW(arena.take<char>(0));
+  }
+  arena.release();
+  arena.release();  // (twice is fine)
+  arena.reserve(100);
+  CHECK(arena.take<char>(100) != nullptr);
+}
 
 // Does build() take the AVX-512 search, which sorts each list into its slot? (As
 // simd_dispatch.hpp decides: compiled in, the CPU runs x86-64-v4, SPMODE_PORTABLE_SIMD unset.)

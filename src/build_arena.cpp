@@ -1,0 +1,68 @@
+// One block of memory for a neighbour build's short-lived arrays (see the header).
+#include "build_arena.hpp"
+
+#include <cstdint>
+#include <cstdlib>
+#include <new>
+#include <stdexcept>
+#include <string>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
+
+namespace spmode::detail {
+
+namespace {
+constexpr std::size_t kHuge = std::size_t{2} << 20;
+constexpr std::size_t round_up(std::size_t v, std::size_t to) { return (v + to - 1) / to * to; }
+}  // namespace
+
+void BuildArena::reserve(std::size_t bytes) {
+  release();
+  const std::size_t room = round_up(bytes == 0 ? 64 : bytes, 64);
+#if defined(__linux__)
+  if (room >= kArenaMapMin) {
+    // Map 2 MiB more than the rounded room and use its first 2 MiB boundary.
+    const std::size_t length = round_up(room, kHuge) + kHuge;
+    void* map = mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+    if (map == MAP_FAILED) throw std::bad_alloc();
+    char* aligned = reinterpret_cast<char*>(round_up(reinterpret_cast<std::uintptr_t>(map), kHuge));
+    madvise(aligned, round_up(room, kHuge), MADV_HUGEPAGE);  // (refused where huge pages are off)
+    mapping_ = map;
+    mapped_ = length;
+    block_ = aligned;
+    room_ = room;
+    used_ = 0;
+    return;
+  }
+#endif
+  void* p = std::aligned_alloc(64, room);
+  if (!p) throw std::bad_alloc();
+  block_ = static_cast<char*>(p);
+  room_ = room;
+  used_ = 0;
+}
+
+void* BuildArena::take_bytes(std::size_t bytes) {
+  const std::size_t size = round_up(bytes, 64);
+  if (size > room_ - used_)
+    throw std::logic_error("BuildArena: " + std::to_string(bytes) + " bytes asked, " +
+                           std::to_string(room_ - used_) + " left (reserve() too small)");
+  char* p = block_ + used_;
+  used_ += size;
+  return p;
+}
+
+void BuildArena::release() noexcept {
+#if defined(__linux__)
+  if (mapping_) munmap(mapping_, mapped_);
+  else
+#endif
+    std::free(block_);
+  block_ = nullptr;
+  mapping_ = nullptr;
+  room_ = used_ = mapped_ = 0;
+}
+
+}  // namespace spmode::detail

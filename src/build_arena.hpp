@@ -1,0 +1,47 @@
+#pragma once
+// Memory for arrays that live only within one neighbour build (the cell list's sorted and
+// padded rows), handed out from one block. On the VM of docs/performance.md (Round 7) a
+// 4 KiB page costs 8-12 us at its first touch (bench_first_touch), mapped or populated
+// alike, and glibc hands those arrays out as fresh pages at every build (it maps arrays of
+// 1 MiB and more under the spmode program's setting, configure_allocator_for_runs, and
+// trims the freed top of its heap). A transparent huge page costs ~0.33 us per 4 KiB. So a
+// block of kArenaMapMin or more is mapped on a 2 MiB boundary, rounded up to 2 MiB, and
+// marked for huge pages (madvise MADV_HUGEPAGE; where the system refuses them, 4 KiB pages
+// as before). Resident memory: the 2 MiB blocks touched, so up to 2 MiB above what is used
+// while the arena lives; none once it is released. Smaller blocks come from malloc.
+// Private to src/neighbours.cpp.
+#include <cstddef>
+
+namespace spmode::detail {
+
+class BuildArena {
+ public:
+  // Below this many bytes a block comes from malloc (a huge page costs as much as ~16
+  // fresh 4 KiB pages).
+  static constexpr std::size_t kArenaMapMin = std::size_t{64} << 10;
+
+  BuildArena() = default;
+  ~BuildArena() { release(); }
+  BuildArena(const BuildArena&) = delete;
+  BuildArena& operator=(const BuildArena&) = delete;
+
+  // A fresh block with room for `bytes` of take() (each piece aligned to 64 bytes: count
+  // 64 more per piece); the previous block is released. Throws std::bad_alloc.
+  void reserve(std::size_t bytes);
+  // `count` uninitialised T from the block; throws std::logic_error past its room.
+  template <class T>
+  T* take(std::size_t count) {
+    return static_cast<T*>(take_bytes(count * sizeof(T)));
+  }
+  // Gives the block back (the pointers from take() are then invalid).
+  void release() noexcept;
+
+ private:
+  void* take_bytes(std::size_t bytes);
+  char* block_ = nullptr;      // what take() hands out from
+  std::size_t room_ = 0, used_ = 0;
+  void* mapping_ = nullptr;    // the whole mapping (mapped blocks), or null (malloc)
+  std::size_t mapped_ = 0;
+};
+
+}  // namespace spmode::detail
