@@ -18,11 +18,11 @@ constexpr std::size_t kHuge = std::size_t{2} << 20;
 constexpr std::size_t round_up(std::size_t v, std::size_t to) { return (v + to - 1) / to * to; }
 }  // namespace
 
-void BuildArena::reserve(std::size_t bytes) {
+void BuildArena::reserve(std::size_t bytes, std::size_t likely) {
   release();
   const std::size_t room = round_up(bytes == 0 ? 64 : bytes, 64);
 #if defined(__linux__)
-  if (room >= kArenaMapMin) {
+  if (likely >= kArenaMapMin) {
     // Map 2 MiB more than the rounded room and use its first 2 MiB boundary.
     const std::size_t length = round_up(room, kHuge) + kHuge;
     void* map = mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
@@ -33,7 +33,7 @@ void BuildArena::reserve(std::size_t bytes) {
     mapped_ = length;
     block_ = aligned;
     room_ = room;
-    used_ = 0;
+    used_ = front_ = 0;
     return;
   }
 #endif
@@ -41,7 +41,7 @@ void BuildArena::reserve(std::size_t bytes) {
   if (!p) throw std::bad_alloc();
   block_ = static_cast<char*>(p);
   room_ = room;
-  used_ = 0;
+  used_ = front_ = 0;
 }
 
 void* BuildArena::take_bytes(std::size_t bytes) {
@@ -54,6 +54,20 @@ void* BuildArena::take_bytes(std::size_t bytes) {
   return p;
 }
 
+void BuildArena::page_break() {
+  if (!mapping_ || used_ < kHuge) return;
+  const std::size_t next = round_up(used_, kHuge);
+  if (next > room_)
+    throw std::logic_error("BuildArena: no room for a page break (reserve() too small)");
+  used_ = front_ = next;
+}
+
+void BuildArena::discard_front() noexcept {
+#if defined(__linux__)
+  if (mapping_ && front_ > 0) madvise(block_, front_, MADV_DONTNEED);
+#endif
+}
+
 void BuildArena::release() noexcept {
 #if defined(__linux__)
   if (mapping_) munmap(mapping_, mapped_);
@@ -62,7 +76,7 @@ void BuildArena::release() noexcept {
     std::free(block_);
   block_ = nullptr;
   mapping_ = nullptr;
-  room_ = used_ = mapped_ = 0;
+  room_ = used_ = mapped_ = front_ = 0;
 }
 
 }  // namespace spmode::detail

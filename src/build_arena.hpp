@@ -7,8 +7,9 @@
 // trims the freed top of its heap). A transparent huge page costs ~0.33 us per 4 KiB. So a
 // block of kArenaMapMin or more is mapped on a 2 MiB boundary, rounded up to 2 MiB, and
 // marked for huge pages (madvise MADV_HUGEPAGE; where the system refuses them, 4 KiB pages
-// as before). Resident memory: the 2 MiB blocks touched, so up to 2 MiB above what is used
-// while the arena lives; none once it is released. Smaller blocks come from malloc.
+// as before). Resident memory: the 2 MiB pages touched, so up to 2 MiB above what is used
+// while the arena lives; none once it is released. Pieces that go out of use first can sit
+// before a page break and give their pages back early. Smaller blocks come from malloc.
 // Private to src/neighbours.cpp.
 #include <cstddef>
 
@@ -26,13 +27,24 @@ class BuildArena {
   BuildArena& operator=(const BuildArena&) = delete;
 
   // A fresh block with room for `bytes` of take() (each piece aligned to 64 bytes: count
-  // 64 more per piece); the previous block is released. Throws std::bad_alloc.
-  void reserve(std::size_t bytes);
+  // 64 more per piece); the previous block is released. `likely` (<= bytes: what will
+  // probably be used, where `bytes` is a bound) decides between malloc and a mapping.
+  // Throws std::bad_alloc.
+  void reserve(std::size_t bytes, std::size_t likely);
+  void reserve(std::size_t bytes) { reserve(bytes, bytes); }
   // `count` uninitialised T from the block; throws std::logic_error past its room.
   template <class T>
   T* take(std::size_t count) {
     return static_cast<T*>(take_bytes(count * sizeof(T)));
   }
+  // The next piece starts on a 2 MiB boundary where the pieces so far fill at least one
+  // 2 MiB page of a mapped block (reserve 2 MiB more for this), so that discard_front()
+  // can give all their pages back; otherwise nothing changes.
+  void page_break();
+  // The pieces taken before the last page_break() are not used again: the pages only they
+  // occupy go back to the system (resident memory drops; where nothing was mapped, or no
+  // page break was made, nothing happens). Later pieces are unaffected.
+  void discard_front() noexcept;
   // Gives the block back (the pointers from take() are then invalid).
   void release() noexcept;
 
@@ -40,6 +52,7 @@ class BuildArena {
   void* take_bytes(std::size_t bytes);
   char* block_ = nullptr;      // what take() hands out from
   std::size_t room_ = 0, used_ = 0;
+  std::size_t front_ = 0;      // bytes before the last page break (a multiple of 2 MiB)
   void* mapping_ = nullptr;    // the whole mapping (mapped blocks), or null (malloc)
   std::size_t mapped_ = 0;
 };

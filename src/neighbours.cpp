@@ -260,9 +260,9 @@ struct NeighbourList<D>::Tree {
   // entries), then by x_0 within a row (sorted_index, sorted_x0). Padded rows (row_start:
   // rows + 1 entries, row_home: first own particle of a row): x_0 with the ghost's image
   // shift, the other wrapped coordinates, h and particle index. The per-particle arrays of
-  // these live in two blocks for the build only (build_arena.hpp): sort_block holds cell_of
-  // and sorted_index, row_block the padded rows (x_0, index; y, z, h or their float twins).
-  detail::BuildArena sort_block, row_block;
+  // these live in one block for the build only (build_arena.hpp): cell_of and
+  // sorted_index, a page break, the padded rows (x_0, index; y, z, h or their float twins).
+  detail::BuildArena block;
   std::vector<std::uint32_t> cell_start;
   std::vector<double> sorted_x0;
   std::vector<std::size_t> row_start, row_home;
@@ -442,11 +442,21 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const std::size_t n_keys = n_rows * f0;
     // Counting sort by (row, bin of x_0), stable; then insertion sort of each row by x_0
     // (it only reorders within a bin of ~2 particles).
-    detail::BuildArena& sort_block = tree.sort_block;
-    detail::BuildArena& row_block = tree.row_block;
-    sort_block.reserve(2 * (n * sizeof(std::uint32_t) + 64));
-    std::uint32_t* const cell_of = sort_block.take<std::uint32_t>(n);
-    std::uint32_t* const order = sort_block.take<std::uint32_t>(n);  // sorted_index
+    // One block for the sort's arrays and the padded rows (their size is known only once the
+    // ghosts are counted: room for the most, 2 per particle in a periodic dimension 0; the
+    // room never touched costs no memory). The sort's pages go back before the search.
+    const bool wrap0 = box.periodic[0];
+    detail::BuildArena& block = tree.block;
+    {
+      const std::size_t sort_bytes = 2 * (n * sizeof(std::uint32_t) + 64);
+      const std::size_t row_entry = sizeof(double) + sizeof(std::uint32_t) + D * sizeof(double);  // the most
+      const std::size_t row_pieces = (n_rows + 8) * row_entry + (D + 3) * 64;
+      block.reserve(sort_bytes + (std::size_t{2} << 20) + (wrap0 ? 3 * n : n) * row_entry + row_pieces,
+                    sort_bytes + n * row_entry + row_pieces);
+    }
+    std::uint32_t* const cell_of = block.take<std::uint32_t>(n);
+    std::uint32_t* const order = block.take<std::uint32_t>(n);  // sorted_index
+    block.page_break();
     tree.cell_start.assign(n_keys + 1, 0);
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
@@ -469,7 +479,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     double* ox = tree.sorted_x0.data();
     const double slack = 1e-12 * radius + 256.0 * eps * (coord_max + length_max);
     const double pad = radius + 4.0 * slack;
-    const bool wrap0 = box.periodic[0];
     const double lo0 = box.lo[0], hi0 = box.hi[0], length0 = box.length(0);
     tree.row_start.resize(n_rows + 1);
     tree.row_home.resize(n_rows);
@@ -523,23 +532,18 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // coordinates and h in double, or only in float for the float search (the exact tests
     // then take them from x and h).
     // (Each array's own pointer; the arrays a variant does not use stay null.)
-    {
-      const std::size_t per_entry = sizeof(double) + sizeof(std::uint32_t) +
-                                    (single ? (D + 1) * sizeof(float) : D * sizeof(double));
-      row_block.reserve(n_padded * per_entry + 8 * sizeof(double) + (D + 3) * 64);
-    }
-    double* const row_x0 = row_block.take<double>(n_padded + 8);  // + 8: the AVX-512 slide
+    double* const row_x0 = block.take<double>(n_padded + 8);  // + 8: the AVX-512 slide
     std::fill_n(row_x0, n_padded + 8, std::numeric_limits<double>::infinity());
-    std::uint32_t* const row_index = row_block.take<std::uint32_t>(n_padded);
+    std::uint32_t* const row_index = block.take<std::uint32_t>(n_padded);
     double *row_h = nullptr, *row_y[2] = {nullptr, nullptr};
     float *row_x0f = nullptr, *row_hf = nullptr, *row_yf[2] = {nullptr, nullptr};
     if (single) {
-      row_x0f = row_block.take<float>(n_padded);
-      row_hf = row_block.take<float>(n_padded);
-      for (int d = 1; d < D; ++d) row_yf[d - 1] = row_block.take<float>(n_padded);
+      row_x0f = block.take<float>(n_padded);
+      row_hf = block.take<float>(n_padded);
+      for (int d = 1; d < D; ++d) row_yf[d - 1] = block.take<float>(n_padded);
     } else {
-      row_h = row_block.take<double>(n_padded);
-      for (int d = 1; d < D; ++d) row_y[d - 1] = row_block.take<double>(n_padded);
+      row_h = block.take<double>(n_padded);
+      for (int d = 1; d < D; ++d) row_y[d - 1] = block.take<double>(n_padded);
     }
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
@@ -582,7 +586,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     }
     // The search reads the padded rows only: the wrapped positions and sorts go first.
     release(tree.scratch);
-    sort_block.release();
+    block.discard_front();
     release(tree.sorted_x0);
     t1 = clock::now();
     c1 = std::clock();
@@ -979,7 +983,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       release(tree.cell_start);
       release(tree.row_start);
       release(tree.row_home);
-      tree.row_block.release();
+      tree.block.release();
     }
     if (!into_slots) {
       lay_out_packed(slot_, count_, tree.counts, indices_);

@@ -542,6 +542,40 @@ TEST_CASE("BuildArena: aligned disjoint pieces within the room asked for") {
   CHECK(arena.take<char>(100) != nullptr);
 }
 
+// A page break after 2 MiB or more of pieces: the next piece starts on a 2 MiB boundary of
+// the mapped block, and discard_front() gives the earlier pieces' pages back (on Linux they
+// then read as fresh zero pages) while the later ones keep their contents. Before 2 MiB, or
+// from malloc, a page break changes nothing and discard_front() keeps everything.
+TEST_CASE("BuildArena: a page break, and the pages before it given back") {
+  using detail::BuildArena;
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  BuildArena arena;
+  arena.reserve(3 * kHuge + 4096 + 3 * 64);
+  auto* front = arena.take<std::uint32_t>(kHuge / 4 + 100);  // a little over one 2 MiB page
+  std::fill_n(front, kHuge / 4 + 100, 7u);
+  arena.page_break();
+  auto* back = arena.take<std::uint32_t>(1000);
+  std::fill_n(back, 1000, 9u);
+#if defined(__linux__)
+  CHECK(reinterpret_cast<std::uintptr_t>(back) % kHuge == 0);
+  CHECK(reinterpret_cast<char*>(back) - reinterpret_cast<char*>(front) == std::ptrdiff_t(2 * kHuge));
+#endif
+  arena.discard_front();
+  CHECK(std::all_of(back, back + 1000, [](std::uint32_t v) { return v == 9u; }));
+#if defined(__linux__)
+  CHECK(std::all_of(front, front + kHuge / 4 + 100, [](std::uint32_t v) { return v == 0u; }));
+#endif
+
+  arena.reserve(kHuge + 4 * 64);  // the pieces before the break fill no page: nothing moves
+  auto* small = arena.take<std::uint32_t>(1000);
+  std::fill_n(small, 1000, 5u);
+  arena.page_break();
+  auto* next = arena.take<std::uint32_t>(10);
+  CHECK(reinterpret_cast<char*>(next) - reinterpret_cast<char*>(small) == 4032);  // 4000 rounded to 64
+  arena.discard_front();
+  CHECK(std::all_of(small, small + 1000, [](std::uint32_t v) { return v == 5u; }));
+}
+
 // Does build() take the AVX-512 search, which sorts each list into its slot? (As
 // simd_dispatch.hpp decides: compiled in, the CPU runs x86-64-v4, SPMODE_PORTABLE_SIMD unset.)
 bool slot_search_expected() {
