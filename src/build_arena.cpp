@@ -19,8 +19,14 @@ constexpr std::size_t round_up(std::size_t v, std::size_t to) { return (v + to -
 }  // namespace
 
 void BuildArena::reserve(std::size_t bytes, std::size_t likely) {
-  release();
   const std::size_t room = round_up(bytes == 0 ? 64 : bytes, 64);
+  if (kept_ && likely >= kArenaMapMin && room <= mapped_ - kHuge) {
+    room_ = room;  // (within the rounded mapping, marked for huge pages in full)
+    used_ = front_ = reached_ = 0;
+    kept_ = false;
+    return;
+  }
+  release();
 #if defined(__linux__)
   if (likely >= kArenaMapMin) {
     // Map 2 MiB more than the rounded room and use its first 2 MiB boundary.
@@ -28,12 +34,12 @@ void BuildArena::reserve(std::size_t bytes, std::size_t likely) {
     void* map = mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
     if (map == MAP_FAILED) throw std::bad_alloc();
     char* aligned = reinterpret_cast<char*>(round_up(reinterpret_cast<std::uintptr_t>(map), kHuge));
-    madvise(aligned, round_up(room, kHuge), MADV_HUGEPAGE);  // (refused where huge pages are off)
+    madvise(aligned, length - kHuge, MADV_HUGEPAGE);  // (refused where huge pages are off)
     mapping_ = map;
     mapped_ = length;
     block_ = aligned;
     room_ = room;
-    used_ = front_ = 0;
+    used_ = front_ = reached_ = 0;
     return;
   }
 #endif
@@ -51,6 +57,7 @@ void* BuildArena::take_bytes(std::size_t bytes) {
                            std::to_string(room_ - used_) + " left (reserve() too small)");
   char* p = block_ + used_;
   used_ += size;
+  if (used_ > reached_) reached_ = used_;
   return p;
 }
 
@@ -68,6 +75,13 @@ void BuildArena::discard_front() noexcept {
 #endif
 }
 
+void BuildArena::finish() noexcept {
+  if (mapping_ && reached_ <= kKeepBytes && front_ == 0)
+    kept_ = true;
+  else
+    release();
+}
+
 void BuildArena::release() noexcept {
 #if defined(__linux__)
   if (mapping_) munmap(mapping_, mapped_);
@@ -76,7 +90,8 @@ void BuildArena::release() noexcept {
     std::free(block_);
   block_ = nullptr;
   mapping_ = nullptr;
-  room_ = used_ = mapped_ = front_ = 0;
+  room_ = used_ = mapped_ = front_ = reached_ = 0;
+  kept_ = false;
 }
 
 }  // namespace spmode::detail

@@ -9,7 +9,9 @@
 // marked for huge pages (madvise MADV_HUGEPAGE; where the system refuses them, 4 KiB pages
 // as before). Resident memory: the 2 MiB pages touched, so up to 2 MiB above what is used
 // while the arena lives; none once it is released. Pieces that go out of use first can sit
-// before a page break and give their pages back early. Smaller blocks come from malloc.
+// before a page break and give their pages back early. A block that used one huge page at
+// most is kept for the next build (finish()): zeroing a fresh one costs ~170 us there, a
+// third of the binning of the 13 600-particle pulse. Smaller blocks come from malloc.
 // Private to src/neighbours.cpp.
 #include <cstddef>
 
@@ -20,6 +22,8 @@ class BuildArena {
   // Below this many bytes a block comes from malloc (a huge page costs as much as ~16
   // fresh 4 KiB pages).
   static constexpr std::size_t kArenaMapMin = std::size_t{64} << 10;
+  // A mapped block whose pieces reached no further than this is kept by finish().
+  static constexpr std::size_t kKeepBytes = std::size_t{2} << 20;
 
   BuildArena() = default;
   ~BuildArena() { release(); }
@@ -27,9 +31,10 @@ class BuildArena {
   BuildArena& operator=(const BuildArena&) = delete;
 
   // A fresh block with room for `bytes` of take() (each piece aligned to 64 bytes: count
-  // 64 more per piece); the previous block is released. `likely` (<= bytes: what will
-  // probably be used, where `bytes` is a bound) decides between malloc and a mapping.
-  // Throws std::bad_alloc.
+  // 64 more per piece); the previous block is released, unless finish() kept it and it
+  // has that room and `likely` asks for a mapping: then it is reused. `likely` (<= bytes:
+  // what will probably be used, where `bytes` is a bound) decides between malloc and a
+  // mapping. Throws std::bad_alloc.
   void reserve(std::size_t bytes, std::size_t likely);
   void reserve(std::size_t bytes) { reserve(bytes, bytes); }
   // `count` uninitialised T from the block; throws std::logic_error past its room.
@@ -45,6 +50,10 @@ class BuildArena {
   // occupy go back to the system (resident memory drops; where nothing was mapped, or no
   // page break was made, nothing happens). Later pieces are unaffected.
   void discard_front() noexcept;
+  // The pieces are no longer used (the pointers from take() are then invalid): the block
+  // is kept where it is mapped and its pieces reached no further than kKeepBytes (its
+  // touched pages stay resident until the next reserve() or release()), else released.
+  void finish() noexcept;
   // Gives the block back (the pointers from take() are then invalid).
   void release() noexcept;
 
@@ -53,6 +62,8 @@ class BuildArena {
   char* block_ = nullptr;      // what take() hands out from
   std::size_t room_ = 0, used_ = 0;
   std::size_t front_ = 0;      // bytes before the last page break (a multiple of 2 MiB)
+  std::size_t reached_ = 0;    // the most bytes in use since the block was mapped
+  bool kept_ = false;          // finish() kept it: reserve() may reuse it
   void* mapping_ = nullptr;    // the whole mapping (mapped blocks), or null (malloc)
   std::size_t mapped_ = 0;
 };

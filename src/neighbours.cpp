@@ -983,7 +983,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       release(tree.cell_start);
       release(tree.row_start);
       release(tree.row_home);
-      tree.block.release();
+      tree.block.finish();
     }
     if (!into_slots) {
       lay_out_packed(slot_, count_, tree.counts, indices_);

@@ -576,6 +576,33 @@ TEST_CASE("BuildArena: a page break, and the pages before it given back") {
   CHECK(std::all_of(small, small + 1000, [](std::uint32_t v) { return v == 5u; }));
 }
 
+// finish() keeps a mapped block that used one huge page at most, and the next reserve()
+// that fits reuses it (the old contents show through: nothing was mapped or zeroed afresh);
+// a block that used more, or one from malloc, is given back (a new mapping reads zero).
+TEST_CASE("BuildArena: finish() keeps a block of one huge page for the next build") {
+#if defined(__linux__)
+  using detail::BuildArena;
+  constexpr std::size_t kHuge = std::size_t{2} << 20;
+  BuildArena arena;
+  arena.reserve(8 * kHuge, kHuge / 2);  // a large bound, half a huge page likely
+  auto* used = arena.take<std::uint32_t>(kHuge / 8);
+  std::fill_n(used, kHuge / 8, 42u);
+  arena.finish();
+  arena.reserve(8 * kHuge, kHuge / 2);
+  auto* again = arena.take<std::uint32_t>(kHuge / 8);
+  CHECK(again == used);
+  CHECK(std::all_of(again, again + kHuge / 8, [](std::uint32_t v) { return v == 42u; }));
+
+  auto* more = arena.take<std::uint32_t>(kHuge / 2);  // now past one huge page
+  std::fill_n(more, kHuge / 2, 43u);
+  arena.finish();
+  arena.reserve(8 * kHuge, kHuge / 2);
+  auto* fresh = arena.take<std::uint32_t>(kHuge / 8 + kHuge / 2);
+  CHECK(std::all_of(fresh, fresh + kHuge / 8 + kHuge / 2, [](std::uint32_t v) { return v == 0u; }));
+  arena.release();
+#endif
+}
+
 // Does build() take the AVX-512 search, which sorts each list into its slot? (As
 // simd_dispatch.hpp decides: compiled in, the CPU runs x86-64-v4, SPMODE_PORTABLE_SIMD unset.)
 bool slot_search_expected() {
