@@ -1,13 +1,18 @@
 #pragma once
 // Sorting one neighbour list (32-bit particle indices) with AVX-512, for the cell list's
-// search: a list of up to 128 entries is sorted in registers by a bitonic network (Batcher,
-// 1968): each vector of 16 sorted in place, then sorted runs merged (a run reversed against
-// the other, min/max, then the bitonic clean-up). A list of k vectors, k not a power of two,
+// search: a list of up to 256 entries is sorted in registers by a bitonic network (Batcher,
+// 1968): each vector sorted in place, then sorted runs merged (a run reversed against the
+// other, min/max, then the bitonic clean-up). A list of k vectors, k not a power of two,
 // is a run of 2^p vectors merged with the sorted rest, that rest padded with all-ones
-// vectors only where its clean-up needs a power of two. Longer lists go to std::sort.
-// Padding lanes hold 0xFFFFFFFF, which is never a particle index (build() rejects
-// 2^32 - 1 particles or more), so they sort last and are not stored. Private to
-// src/neighbours.cpp.
+// vectors only where its clean-up needs a power of two.
+//
+// Two widths of lane. Where the list's indices span less than 2^16 - 1 (the rule: its
+// neighbours lie close in index as they do in space; the pulse's lists span ~1300), they are
+// sorted as 16-bit offsets from the smallest, 32 to a vector: a 73-entry list is then 3
+// vectors instead of 5, ~0.6x the network's instructions. Otherwise 16 32-bit indices to a
+// vector, up to 128 entries, std::sort beyond. Padding lanes hold all ones (0xFFFF or
+// 0xFFFFFFFF), which no entry takes (an offset is at most 2^16 - 2; build() rejects 2^32 - 1
+// particles or more), so they sort last and are not stored. Private to src/neighbours.cpp.
 #include <algorithm>
 #include <bit>
 #include <cstddef>
@@ -22,61 +27,96 @@ namespace sort_detail {
 
 using V = __m512i;
 
-// The lanes that take the larger of the pair (l, l ^ j) in a step of a bitonic stage of
-// width s: ascending blocks (l & s == 0) put the larger value at the upper lane.
-constexpr __mmask16 takes_max(int j, int s) {
-  unsigned m = 0;
-  for (int l = 0; l < 16; ++l)
-    if (((l & j) != 0) != ((l & s) != 0)) m |= 1u << l;
-  return static_cast<__mmask16>(m);
+// The lanes (of N) that take the larger of the pair (l, l ^ j) in a step of a bitonic
+// stage of width s: ascending blocks (l & s == 0) put the larger value at the upper lane.
+template <int N>
+constexpr unsigned long long takes_max(int j, int s) {
+  unsigned long long m = 0;
+  for (int l = 0; l < N; ++l)
+    if (((l & j) != 0) != ((l & s) != 0)) m |= 1ull << l;
+  return m;
 }
 
-// (maskz with all lanes: GCC 12 warns of the plain intrinsics' undefined pass-through.)
-SPMODE_TARGET_V4 inline V min(V a, V b) { return _mm512_maskz_min_epu32(0xFFFF, a, b); }
-SPMODE_TARGET_V4 inline V max(V a, V b) { return _mm512_maskz_max_epu32(0xFFFF, a, b); }
+// The two lane widths. partner<J>(v): v with lane l replaced by lane l ^ J. (maskz with
+// all lanes: GCC 12 warns of the plain intrinsics' undefined pass-through.)
+struct Lanes32 {
+  static constexpr int kLanes = 16;
+  using Mask = __mmask16;
+  SPMODE_TARGET_V4 static V min(V a, V b) { return _mm512_maskz_min_epu32(0xFFFF, a, b); }
+  SPMODE_TARGET_V4 static V max(V a, V b) { return _mm512_maskz_max_epu32(0xFFFF, a, b); }
+  SPMODE_TARGET_V4 static V blend(Mask m, V a, V b) { return _mm512_mask_blend_epi32(m, a, b); }
+  template <int J>
+  SPMODE_TARGET_V4 static V partner(V v) {
+    if constexpr (J == 1) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_CDAB);
+    else if constexpr (J == 2) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_BADC);
+    else if constexpr (J == 4) return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0xB1);
+    else return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0x4E);
+  }
+  SPMODE_TARGET_V4 static V reversed(V v) {
+    return _mm512_maskz_permutexvar_epi32(
+        0xFFFF, _mm512_setr_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0), v);
+  }
+};
 
-// v with lane l replaced by lane l ^ J.
-template <int J>
-SPMODE_TARGET_V4 inline V partner(V v) {
-  if constexpr (J == 1) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_CDAB);
-  else if constexpr (J == 2) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_BADC);
-  else if constexpr (J == 4) return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0xB1);
-  else return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0x4E);
-}
+struct Lanes16 {
+  static constexpr int kLanes = 32;
+  using Mask = __mmask32;
+  SPMODE_TARGET_V4 static V min(V a, V b) { return _mm512_maskz_min_epu16(0xFFFFFFFFu, a, b); }
+  SPMODE_TARGET_V4 static V max(V a, V b) { return _mm512_maskz_max_epu16(0xFFFFFFFFu, a, b); }
+  SPMODE_TARGET_V4 static V blend(Mask m, V a, V b) { return _mm512_mask_blend_epi16(m, a, b); }
+  template <int J>
+  SPMODE_TARGET_V4 static V partner(V v) {
+    if constexpr (J == 1) return _mm512_maskz_rol_epi32(0xFFFF, v, 16);  // the halves of each dword
+    else if constexpr (J == 2) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_CDAB);
+    else if constexpr (J == 4) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_BADC);
+    else if constexpr (J == 8) return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0xB1);
+    else return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0x4E);
+  }
+  SPMODE_TARGET_V4 static V reversed(V v) {
+    return _mm512_maskz_permutexvar_epi16(
+        0xFFFFFFFFu,
+        _mm512_set_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
+                         24, 25, 26, 27, 28, 29, 30, 31),
+        v);
+  }
+};
 
 // One compare-exchange step between lanes l and l ^ J, the larger to the lanes in `upper`.
-template <int J>
-SPMODE_TARGET_V4 inline V exchange(V v, __mmask16 upper) {
-  const V p = partner<J>(v);
-  return _mm512_mask_blend_epi32(upper, min(v, p), max(v, p));
+template <class L, int J>
+SPMODE_TARGET_V4 inline V exchange(V v, typename L::Mask upper) {
+  const V p = L::template partner<J>(v);
+  return L::blend(upper, L::min(v, p), L::max(v, p));
 }
 
-// A bitonic vector of 16 ascending (the last stage of sort16).
-SPMODE_TARGET_V4 inline V clean16(V v) {
-  v = exchange<8>(v, takes_max(8, 16));
-  v = exchange<4>(v, takes_max(4, 16));
-  v = exchange<2>(v, takes_max(2, 16));
-  v = exchange<1>(v, takes_max(1, 16));
-  return v;
+// The steps J, J/2, .., 1 of a bitonic stage of width S.
+template <class L, int S, int J>
+SPMODE_TARGET_V4 inline V stage(V v) {
+  v = exchange<L, J>(v, static_cast<typename L::Mask>(takes_max<L::kLanes>(J, S)));
+  if constexpr (J > 1) return stage<L, S, J / 2>(v);
+  else return v;
 }
 
-// 16 lanes ascending: stages of width 2, 4 and 8 (alternate blocks descending), then 16.
-SPMODE_TARGET_V4 inline V sort16(V v) {
-  v = exchange<1>(v, takes_max(1, 2));
-  v = exchange<2>(v, takes_max(2, 4));
-  v = exchange<1>(v, takes_max(1, 4));
-  v = exchange<4>(v, takes_max(4, 8));
-  v = exchange<2>(v, takes_max(2, 8));
-  v = exchange<1>(v, takes_max(1, 8));
-  return clean16(v);
+// A bitonic vector ascending (the last stage of sort_vector).
+template <class L>
+SPMODE_TARGET_V4 inline V clean_vector(V v) {
+  return stage<L, L::kLanes, L::kLanes / 2>(v);
 }
 
-SPMODE_TARGET_V4 inline V reversed(V v) {
-  return _mm512_maskz_permutexvar_epi32(0xFFFF, _mm512_setr_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0), v);
+// The stages of width 2, 4, .., S (below the whole vector, alternate blocks descending).
+template <class L, int S>
+SPMODE_TARGET_V4 inline V stages_up_to(V v) {
+  if constexpr (S > 2) v = stages_up_to<L, S / 2>(v);
+  return stage<L, S, S / 2>(v);
 }
 
-// w[0, Q), Q a power of two, bitonic as one sequence of 16 Q -> ascending.
-template <int Q>
+// All lanes ascending.
+template <class L>
+SPMODE_TARGET_V4 inline V sort_vector(V v) {
+  return stages_up_to<L, L::kLanes>(v);
+}
+
+// w[0, Q), Q a power of two, bitonic as one sequence of Q vectors -> ascending.
+template <class L, int Q>
 SPMODE_TARGET_V4 inline void clean(V* w) {
 #pragma GCC unroll 8
   for (int j = Q / 2; j >= 1; j /= 2)
@@ -84,18 +124,18 @@ SPMODE_TARGET_V4 inline void clean(V* w) {
     for (int i = 0; i < Q; ++i)
       if ((i & j) == 0) {
         const V a = w[i], b = w[i + j];
-        w[i] = min(a, b);
-        w[i + j] = max(a, b);
+        w[i] = L::min(a, b);
+        w[i + j] = L::max(a, b);
       }
 #pragma GCC unroll 8
-  for (int i = 0; i < Q; ++i) w[i] = clean16(w[i]);
+  for (int i = 0; i < Q; ++i) w[i] = clean_vector<L>(w[i]);
 }
 
 // v[0, P) and v[P, P + R) ascending runs, P a power of two, 1 <= R <= P -> v[0, P + R)
 // ascending. The second run is read as padded with all-ones vectors to P; reversed against
 // the first, min/max give the lower P vectors (bitonic) and the upper ones, which are the
 // padding but for the last R; the last Q (a power of two >= R) of those are cleaned.
-template <int P, int R>
+template <class L, int P, int R>
 SPMODE_TARGET_V4 inline void merge_runs(V* v) {
   constexpr int Q = static_cast<int>(std::bit_ceil(static_cast<unsigned>(R)));
   V upper[Q];
@@ -103,34 +143,34 @@ SPMODE_TARGET_V4 inline void merge_runs(V* v) {
   for (int i = 0; i < Q - R; ++i) upper[i] = _mm512_set1_epi32(-1);
   V back[R];
 #pragma GCC unroll 8
-  for (int k = 0; k < R; ++k) back[k] = reversed(v[P + R - 1 - k]);
+  for (int k = 0; k < R; ++k) back[k] = L::reversed(v[P + R - 1 - k]);
 #pragma GCC unroll 8
   for (int k = 0; k < R; ++k) {
     const V a = v[P - R + k];
-    v[P - R + k] = min(a, back[k]);
-    upper[Q - R + k] = max(a, back[k]);
+    v[P - R + k] = L::min(a, back[k]);
+    upper[Q - R + k] = L::max(a, back[k]);
   }
-  clean<P>(v);
-  clean<Q>(upper);
+  clean<L, P>(v);
+  clean<L, Q>(upper);
 #pragma GCC unroll 8
   for (int k = 0; k < R; ++k) v[P + k] = upper[k];
 }
 
 // v[0, K) ascending, K >= 1 vectors.
-template <int K>
+template <class L, int K>
 SPMODE_TARGET_V4 inline void sort_vectors(V* v) {
   if constexpr (K == 1) {
-    v[0] = sort16(v[0]);
+    v[0] = sort_vector<L>(v[0]);
   } else {
     constexpr int P = static_cast<int>(std::bit_floor(static_cast<unsigned>(K)));
     if constexpr (P == K) {
-      sort_vectors<K / 2>(v);
-      sort_vectors<K / 2>(v + K / 2);
-      merge_runs<K / 2, K / 2>(v);
+      sort_vectors<L, K / 2>(v);
+      sort_vectors<L, K / 2>(v + K / 2);
+      merge_runs<L, K / 2, K / 2>(v);
     } else {
-      sort_vectors<P>(v);
-      sort_vectors<K - P>(v + P);
-      merge_runs<P, K - P>(v);
+      sort_vectors<L, P>(v);
+      sort_vectors<L, K - P>(v + P);
+      merge_runs<L, P, K - P>(v);
     }
   }
 }
@@ -139,11 +179,11 @@ SPMODE_TARGET_V4 inline __mmask16 first_lanes(std::size_t left) {
   return left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
 }
 
-// K vectors: load src[0, m) with the entries equal to `drop` and the lanes past m as
-// all-ones, sort, store the m - dropped smallest to dst.
+// K vectors of 32-bit lanes: load src[0, m) with the entries equal to `drop` and the lanes
+// past m as all-ones, sort, store the m - dropped smallest to dst.
 template <int K>
-SPMODE_TARGET_V4 inline std::size_t sort_small(const std::uint32_t* src, std::size_t m, std::uint32_t drop,
-                                               std::uint32_t* dst) {
+SPMODE_TARGET_V4 inline std::size_t sort_small32(const std::uint32_t* src, std::size_t m, std::uint32_t drop,
+                                                 std::uint32_t* dst) {
   const V ones = _mm512_set1_epi32(-1), vdrop = _mm512_set1_epi32(static_cast<int>(drop));
   V v[K];
   std::size_t kept = m;
@@ -156,7 +196,7 @@ SPMODE_TARGET_V4 inline std::size_t sort_small(const std::uint32_t* src, std::si
     kept -= static_cast<std::size_t>(__builtin_popcount(dropped));
     v[i] = _mm512_mask_mov_epi32(x, dropped, ones);
   }
-  sort_vectors<K>(v);
+  sort_vectors<Lanes32, K>(v);
 #pragma GCC unroll 8
   for (int i = 0; i < K; ++i) {
     const std::size_t at = 16 * std::size_t(i);
@@ -165,23 +205,103 @@ SPMODE_TARGET_V4 inline std::size_t sort_small(const std::uint32_t* src, std::si
   return kept;
 }
 
+// K vectors of 16-bit lanes: src[0, m) as offsets from `base` (each entry other than `drop`
+// in [base, base + 2^16 - 2]), the dropped entries and the lanes past m as 0xFFFF; sorted,
+// the m - dropped smallest stored to dst as base + offset.
+template <int K>
+SPMODE_TARGET_V4 inline std::size_t sort_small16(const std::uint32_t* src, std::size_t m, std::uint32_t drop,
+                                                 std::uint32_t base, std::uint32_t* dst) {
+  const V pad = _mm512_set1_epi32(0xFFFF), vdrop = _mm512_set1_epi32(static_cast<int>(drop));
+  const V vbase = _mm512_set1_epi32(static_cast<int>(base));
+  // Packing: the low words of two vectors of dwords, in order (word 2 k of each); unpacking
+  // half j of 32 words to dwords: word 16 j + k to the low word of dword k, the high ones zero.
+  const V pack = _mm512_set_epi16(62, 60, 58, 56, 54, 52, 50, 48, 46, 44, 42, 40, 38, 36, 34, 32, 30, 28, 26,
+                                  24, 22, 20, 18, 16, 14, 12, 10, 8, 6, 4, 2, 0);
+  const V unpack[2] = {_mm512_set_epi16(0, 15, 0, 14, 0, 13, 0, 12, 0, 11, 0, 10, 0, 9, 0, 8, 0, 7, 0, 6, 0, 5,
+                                        0, 4, 0, 3, 0, 2, 0, 1, 0, 0),
+                       _mm512_set_epi16(0, 31, 0, 30, 0, 29, 0, 28, 0, 27, 0, 26, 0, 25, 0, 24, 0, 23, 0, 22,
+                                        0, 21, 0, 20, 0, 19, 0, 18, 0, 17, 0, 16)};
+  V v[K];
+  std::size_t kept = m;
+#pragma GCC unroll 8
+  for (int i = 0; i < K; ++i) {
+    V half[2];
+    for (int j = 0; j < 2; ++j) {
+      const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
+      const __mmask16 live = first_lanes(m > at ? m - at : 0);
+      const V x = _mm512_maskz_loadu_epi32(live, src + at);
+      const __mmask16 dropped = _mm512_mask_cmpeq_epi32_mask(live, x, vdrop);
+      kept -= static_cast<std::size_t>(__builtin_popcount(dropped));
+      half[j] = _mm512_mask_sub_epi32(pad, live & static_cast<__mmask16>(~dropped), x, vbase);
+    }
+    v[i] = _mm512_permutex2var_epi16(half[0], pack, half[1]);
+  }
+  sort_vectors<Lanes16, K>(v);
+#pragma GCC unroll 8
+  for (int i = 0; i < K; ++i)
+    for (int j = 0; j < 2; ++j) {
+      const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
+      const V index = _mm512_add_epi32(_mm512_maskz_permutexvar_epi16(0x55555555u, unpack[j], v[i]), vbase);
+      _mm512_mask_storeu_epi32(dst + at, first_lanes(kept > at ? kept - at : 0), index);
+    }
+  return kept;
+}
+
+// The smallest and largest of src[0, m), m >= 1.
+SPMODE_TARGET_V4 inline void index_range(const std::uint32_t* src, std::size_t m, std::uint32_t& lo,
+                                         std::uint32_t& hi) {
+  V vlo = _mm512_set1_epi32(-1), vhi = _mm512_setzero_si512();
+  for (std::size_t at = 0; at < m; at += 16) {
+    const __mmask16 live = first_lanes(m - at);
+    const V x = _mm512_maskz_loadu_epi32(live, src + at);
+    vlo = _mm512_mask_min_epu32(vlo, live, vlo, x);
+    vhi = _mm512_mask_max_epu32(vhi, live, vhi, x);
+  }
+  // (lane l against l ^ 8, 4, 2, 1: every lane then holds the whole minimum or maximum)
+  vlo = Lanes32::min(vlo, Lanes32::partner<8>(vlo));
+  vhi = Lanes32::max(vhi, Lanes32::partner<8>(vhi));
+  vlo = Lanes32::min(vlo, Lanes32::partner<4>(vlo));
+  vhi = Lanes32::max(vhi, Lanes32::partner<4>(vhi));
+  vlo = Lanes32::min(vlo, Lanes32::partner<2>(vlo));
+  vhi = Lanes32::max(vhi, Lanes32::partner<2>(vhi));
+  vlo = Lanes32::min(vlo, Lanes32::partner<1>(vlo));
+  vhi = Lanes32::max(vhi, Lanes32::partner<1>(vhi));
+  lo = static_cast<std::uint32_t>(_mm512_cvtsi512_si32(vlo));
+  hi = static_cast<std::uint32_t>(_mm512_cvtsi512_si32(vhi));
+}
+
 }  // namespace sort_detail
 
 // The entries of src[0, m) other than `drop`, ascending, to dst (which must not overlap
-// src); returns how many. Up to 128 entries in registers, more by std::sort.
+// src); returns how many. Up to 256 entries in registers where they span less than
+// 2^16 - 1 (16-bit lanes), else up to 128 (32-bit lanes); more by std::sort.
 SPMODE_TARGET_V4 inline std::size_t sort_list_avx512(const std::uint32_t* src, std::size_t m, std::uint32_t drop,
                                                      std::uint32_t* dst) {
   using namespace sort_detail;
+  if (m > 16 && m <= 256) {  // (up to 16, one vector of 32-bit lanes is as cheap)
+    std::uint32_t lo, hi;
+    index_range(src, m, lo, hi);
+    if (hi - lo <= 0xFFFEu) switch ((m + 31) / 32) {
+        case 1: return sort_small16<1>(src, m, drop, lo, dst);
+        case 2: return sort_small16<2>(src, m, drop, lo, dst);
+        case 3: return sort_small16<3>(src, m, drop, lo, dst);
+        case 4: return sort_small16<4>(src, m, drop, lo, dst);
+        case 5: return sort_small16<5>(src, m, drop, lo, dst);
+        case 6: return sort_small16<6>(src, m, drop, lo, dst);
+        case 7: return sort_small16<7>(src, m, drop, lo, dst);
+        default: return sort_small16<8>(src, m, drop, lo, dst);
+      }
+  }
   switch ((m + 15) / 16) {
     case 0: return 0;
-    case 1: return sort_small<1>(src, m, drop, dst);
-    case 2: return sort_small<2>(src, m, drop, dst);
-    case 3: return sort_small<3>(src, m, drop, dst);
-    case 4: return sort_small<4>(src, m, drop, dst);
-    case 5: return sort_small<5>(src, m, drop, dst);
-    case 6: return sort_small<6>(src, m, drop, dst);
-    case 7: return sort_small<7>(src, m, drop, dst);
-    case 8: return sort_small<8>(src, m, drop, dst);
+    case 1: return sort_small32<1>(src, m, drop, dst);
+    case 2: return sort_small32<2>(src, m, drop, dst);
+    case 3: return sort_small32<3>(src, m, drop, dst);
+    case 4: return sort_small32<4>(src, m, drop, dst);
+    case 5: return sort_small32<5>(src, m, drop, dst);
+    case 6: return sort_small32<6>(src, m, drop, dst);
+    case 7: return sort_small32<7>(src, m, drop, dst);
+    case 8: return sort_small32<8>(src, m, drop, dst);
     default: {
       const std::size_t kept = static_cast<std::size_t>(std::remove_copy(src, src + m, dst, drop) - dst);
       std::sort(dst, dst + kept);

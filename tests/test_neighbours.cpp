@@ -481,19 +481,33 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
 
 #if SPMODE_HAVE_AVX512_PATH
 // The AVX-512 list sort against std::sort: every length from 0 to 300 (the networks up to
-// 128, std::sort beyond), values from narrow ranges (many repeats) and wide ones, the
-// dropped value present once, several times or not at all; nothing stored past the end.
+// 256, std::sort beyond), values from narrow ranges (many repeats), ranges just inside and
+// just outside the 16-bit lanes' span (2^16 - 1 values: 16-bit; 2^16: 32-bit), offset from
+// 0 or from near 2^32, and wide ones; the dropped value present once, several times or not
+// at all, and also outside the others' span; nothing stored past the end.
 TEST_CASE("sort_list_avx512 equals std::sort without the dropped entries") {
   if (!__builtin_cpu_supports("x86-64-v4")) return;  // (the kernel needs the CPU)
   std::mt19937 rng(5);
+  const std::uint32_t spans[] = {40, 0xFFFF, 0x10000, 100000, 0xFFFFFFFEu};
   for (std::size_t m = 0; m <= 300; ++m)
-    for (int trial = 0; trial < 12; ++trial) {
+    for (int trial = 0; trial < 20; ++trial) {
       CAPTURE(m);
       CAPTURE(trial);
-      const std::uint32_t range = trial % 3 == 0 ? 40 : trial % 3 == 1 ? 100000 : 0xFFFFFFFEu;
+      const std::uint32_t span = spans[trial % 5];
+      const std::uint32_t base = span == 0xFFFFFFFEu ? 0u : trial % 2 == 0 ? 0u : 0xFFFFFFFEu - span;
       std::vector<std::uint32_t> src(m), dst(m + 32, 77u);
-      for (auto& v : src) v = static_cast<std::uint32_t>(rng() % range);
-      const std::uint32_t drop = m > 0 && trial % 4 != 3 ? src[rng() % m] : 0xFFFFFFF0u;
+      for (auto& v : src) v = base + static_cast<std::uint32_t>(rng() % span);
+      if (m >= 2 && trial % 3 == 0) {  // the span's both ends present: exactly span values
+        src[0] = base;
+        src[m - 1] = base + span - 1;
+      }
+      const int how = trial / 5 % 4;  // the dropped value: one of them, none, or a far one
+      std::uint32_t drop = 0xFFFFFFF0u;
+      if (m > 0 && how < 2) drop = src[rng() % m];
+      if (m > 0 && how == 3) {
+        drop = base > 0 ? 1u : 0xFFFFFFF0u;  // outside the span: widens it when listed
+        src[rng() % m] = drop;
+      }
       std::vector<std::uint32_t> expected;
       for (auto v : src)
         if (v != drop) expected.push_back(v);
