@@ -263,7 +263,6 @@ struct NeighbourList<D>::Tree {
   // these live in one block for the build only (build_arena.hpp): cell_of and
   // sorted_index, a page break, the padded rows (x_0, index; y, z, h or their float twins).
   detail::BuildArena block;
-  std::vector<std::uint32_t> cell_start;
   std::vector<double> sorted_x0;
   std::vector<std::size_t> row_start, row_home;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
@@ -425,6 +424,19 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       width[d] = extent[d] / double(fine[d]);
       inv_width[d] = extent[d] > 0.0 ? double(fine[d]) / extent[d] : 0.0;
     }
+    // Dimension 0, continuous within a row, is binned for the sort only: bins of ~2 particles
+    // where the particles spread evenly leave the insertion sort below little to reorder (in
+    // bins a radius wide it moved ~4 entries per particle, a third of the binning's time).
+    if (extent[0] > 0.0) {
+      double rows = 1.0;
+      for (int d = 1; d < D; ++d) rows *= double(fine[d]);
+      const double m0 = std::min(std::floor(0.5 * double(n) / rows), 2e9);
+      if (m0 > double(fine[0])) {
+        fine[0] = static_cast<std::size_t>(m0);
+        width[0] = extent[0] / double(fine[0]);
+        inv_width[0] = double(fine[0]) / extent[0];
+      }
+    }
     auto key_count = [&] {
       double k = 1.0;
       for (int d = 0; d < D; ++d) k *= double(fine[d]);
@@ -442,13 +454,14 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     const std::size_t n_keys = n_rows * f0;
     // Counting sort by (row, bin of x_0), stable; then insertion sort of each row by x_0
     // (it only reorders within a bin of ~2 particles).
-    // One block for the sort's arrays and the padded rows (their size is known only once the
-    // ghosts are counted: room for the most, 2 per particle in a periodic dimension 0; the
-    // room never touched costs no memory). The sort's pages go back before the search.
+    // One block for the sort's arrays, the keys' starts and the padded rows (their size is
+    // known only once the ghosts are counted: room for the most, 2 per particle in a periodic
+    // dimension 0; the room never touched costs no memory). The sort's pages go back before
+    // the search.
     const bool wrap0 = box.periodic[0];
     detail::BuildArena& block = tree.block;
     {
-      const std::size_t sort_bytes = 2 * (n * sizeof(std::uint32_t) + 64);
+      const std::size_t sort_bytes = 2 * (n + n_keys) * sizeof(std::uint32_t) + 4 * 64;
       const std::size_t row_entry = sizeof(double) + sizeof(std::uint32_t) + D * sizeof(double);  // the most
       const std::size_t row_pieces = (n_rows + 8) * row_entry + (D + 3) * 64;
       block.reserve(sort_bytes + (std::size_t{2} << 20) + (wrap0 ? 3 * n : n) * row_entry + row_pieces,
@@ -456,8 +469,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     }
     std::uint32_t* const cell_of = block.take<std::uint32_t>(n);
     std::uint32_t* const order = block.take<std::uint32_t>(n);  // sorted_index
+    std::uint32_t* const key_cursor = block.take<std::uint32_t>(n_keys);
     block.page_break();
-    tree.cell_start.assign(n_keys + 1, 0);
+    std::uint32_t* const cell_start = block.take<std::uint32_t>(n_keys + 1);  // (read by the search)
+    std::fill_n(cell_start, n_keys + 1, 0u);
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
       for (int d = D - 1; d >= 0; --d) {
@@ -466,13 +481,13 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         id = id * fine[d] + c;
       }
       cell_of[a] = static_cast<std::uint32_t>(id);
-      ++tree.cell_start[id + 1];
+      ++cell_start[id + 1];
     }
-    for (std::size_t c = 0; c < n_keys; ++c) tree.cell_start[c + 1] += tree.cell_start[c];
-    tree.cursor.assign(tree.cell_start.begin(), tree.cell_start.end() - 1);
+    for (std::size_t c = 0; c < n_keys; ++c) cell_start[c + 1] += cell_start[c];
+    std::copy_n(cell_start, n_keys, key_cursor);
     tree.sorted_x0.resize(n);
     for (std::size_t a = 0; a < n; ++a) {
-      const std::size_t p = tree.cursor[cell_of[a]]++;
+      const std::size_t p = key_cursor[cell_of[a]]++;
       order[p] = static_cast<std::uint32_t>(a);
       tree.sorted_x0[p] = tree.scratch[a * D];
     }
@@ -484,7 +499,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     tree.row_home.resize(n_rows);
     tree.row_start[0] = 0;
     for (std::size_t r = 0; r < n_rows; ++r) {
-      const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
+      const std::size_t first = cell_start[r * f0], last = cell_start[(r + 1) * f0];
       for (std::size_t p = first + 1; p < last; ++p) {
         const double xp = ox[p];
         const std::uint32_t ip = order[p];
@@ -546,7 +561,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       for (int d = 1; d < D; ++d) row_y[d - 1] = block.take<double>(n_padded);
     }
     for (std::size_t r = 0; r < n_rows; ++r) {
-      const std::size_t first = tree.cell_start[r * f0], last = tree.cell_start[(r + 1) * f0];
+      const std::size_t first = cell_start[r * f0], last = cell_start[(r + 1) * f0];
       const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
       row_x0[end] = std::numeric_limits<double>::infinity();  // stops the window pointers
       row_index[end] = 0;
@@ -601,7 +616,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // dmin away (bin to bin in dimensions >= 1) is searched in x_0 within
     // sqrt(radius^2 - dmin^2) of x_a, both with `slack` to spare for the binning round-off.
     const double reach2 = (radius + slack) * (radius + slack);
-    const std::uint32_t* cell_start = tree.cell_start.data();
     const std::size_t* row_start = tree.row_start.data();
     const std::size_t* row_home = tree.row_home.data();
     const double* px = row_x0;
@@ -980,7 +994,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           release(c.band_window[k]);
         }
       }
-      release(tree.cell_start);
       release(tree.row_start);
       release(tree.row_home);
       tree.block.finish();

@@ -27,6 +27,12 @@ namespace sort_detail {
 
 using V = __m512i;
 
+// The network's parts are always inlined: GCC 12 passes and returns a struct of vectors
+// (Interleaved::Vec) between out-of-line functions of this target attribute by the ABI of
+// the file's own target, which loses all but the lowest 128 bits (found by the sort test
+// built with -fno-inline, and under the address sanitizer).
+#define SPMODE_SORT_INLINE SPMODE_TARGET_V4 __attribute__((always_inline)) inline
+
 // The lanes (of N) that take the larger of the pair (l, l ^ j) in a step of a bitonic
 // stage of width s: ascending blocks (l & s == 0) put the larger value at the upper lane.
 template <int N>
@@ -42,17 +48,20 @@ constexpr unsigned long long takes_max(int j, int s) {
 struct Lanes32 {
   static constexpr int kLanes = 16;
   using Mask = __mmask16;
-  SPMODE_TARGET_V4 static V min(V a, V b) { return _mm512_maskz_min_epu32(0xFFFF, a, b); }
-  SPMODE_TARGET_V4 static V max(V a, V b) { return _mm512_maskz_max_epu32(0xFFFF, a, b); }
-  SPMODE_TARGET_V4 static V blend(Mask m, V a, V b) { return _mm512_mask_blend_epi32(m, a, b); }
+  using Vec = V;
+  SPMODE_SORT_INLINE static V ones() { return _mm512_set1_epi32(-1); }
+  SPMODE_SORT_INLINE static V min(V a, V b) { return _mm512_maskz_min_epu32(0xFFFF, a, b); }
+  SPMODE_SORT_INLINE static V max(V a, V b) { return _mm512_maskz_max_epu32(0xFFFF, a, b); }
+  // max(a, b) in the lanes of m, src elsewhere
+  SPMODE_SORT_INLINE static V max_into(V src, Mask m, V a, V b) { return _mm512_mask_max_epu32(src, m, a, b); }
   template <int J>
-  SPMODE_TARGET_V4 static V partner(V v) {
+  SPMODE_SORT_INLINE static V partner(V v) {
     if constexpr (J == 1) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_CDAB);
     else if constexpr (J == 2) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_BADC);
     else if constexpr (J == 4) return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0xB1);
     else return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0x4E);
   }
-  SPMODE_TARGET_V4 static V reversed(V v) {
+  SPMODE_SORT_INLINE static V reversed(V v) {
     return _mm512_maskz_permutexvar_epi32(
         0xFFFF, _mm512_setr_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0), v);
   }
@@ -61,18 +70,20 @@ struct Lanes32 {
 struct Lanes16 {
   static constexpr int kLanes = 32;
   using Mask = __mmask32;
-  SPMODE_TARGET_V4 static V min(V a, V b) { return _mm512_maskz_min_epu16(0xFFFFFFFFu, a, b); }
-  SPMODE_TARGET_V4 static V max(V a, V b) { return _mm512_maskz_max_epu16(0xFFFFFFFFu, a, b); }
-  SPMODE_TARGET_V4 static V blend(Mask m, V a, V b) { return _mm512_mask_blend_epi16(m, a, b); }
+  using Vec = V;
+  SPMODE_SORT_INLINE static V ones() { return _mm512_set1_epi32(-1); }
+  SPMODE_SORT_INLINE static V min(V a, V b) { return _mm512_maskz_min_epu16(0xFFFFFFFFu, a, b); }
+  SPMODE_SORT_INLINE static V max(V a, V b) { return _mm512_maskz_max_epu16(0xFFFFFFFFu, a, b); }
+  SPMODE_SORT_INLINE static V max_into(V src, Mask m, V a, V b) { return _mm512_mask_max_epu16(src, m, a, b); }
   template <int J>
-  SPMODE_TARGET_V4 static V partner(V v) {
+  SPMODE_SORT_INLINE static V partner(V v) {
     if constexpr (J == 1) return _mm512_maskz_rol_epi32(0xFFFF, v, 16);  // the halves of each dword
     else if constexpr (J == 2) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_CDAB);
     else if constexpr (J == 4) return _mm512_maskz_shuffle_epi32(0xFFFF, v, _MM_PERM_BADC);
     else if constexpr (J == 8) return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0xB1);
     else return _mm512_maskz_shuffle_i32x4(0xFFFF, v, v, 0x4E);
   }
-  SPMODE_TARGET_V4 static V reversed(V v) {
+  SPMODE_SORT_INLINE static V reversed(V v) {
     return _mm512_maskz_permutexvar_epi16(
         0xFFFFFFFFu,
         _mm512_set_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23,
@@ -81,16 +92,60 @@ struct Lanes16 {
   }
 };
 
-// One compare-exchange step between lanes l and l ^ J, the larger to the lanes in `upper`.
+// N lists' vectors side by side: each operation of the network applied to all N, so that
+// N independent chains of dependent instructions interleave (the network is bound by its
+// chain's latency: one list at a time leaves most of the core idle).
+template <class L, int N>
+struct Interleaved {
+  static constexpr int kLanes = L::kLanes;
+  using Mask = typename L::Mask;
+  struct Vec {
+    V v[N];
+  };
+  SPMODE_SORT_INLINE static Vec ones() {
+    Vec r;
+    for (int i = 0; i < N; ++i) r.v[i] = _mm512_set1_epi32(-1);
+    return r;
+  }
+  SPMODE_SORT_INLINE static Vec min(const Vec& a, const Vec& b) {
+    Vec r;
+    for (int i = 0; i < N; ++i) r.v[i] = L::min(a.v[i], b.v[i]);
+    return r;
+  }
+  SPMODE_SORT_INLINE static Vec max(const Vec& a, const Vec& b) {
+    Vec r;
+    for (int i = 0; i < N; ++i) r.v[i] = L::max(a.v[i], b.v[i]);
+    return r;
+  }
+  SPMODE_SORT_INLINE static Vec max_into(const Vec& src, Mask m, const Vec& a, const Vec& b) {
+    Vec r;
+    for (int i = 0; i < N; ++i) r.v[i] = L::max_into(src.v[i], m, a.v[i], b.v[i]);
+    return r;
+  }
+  template <int J>
+  SPMODE_SORT_INLINE static Vec partner(const Vec& a) {
+    Vec r;
+    for (int i = 0; i < N; ++i) r.v[i] = L::template partner<J>(a.v[i]);
+    return r;
+  }
+  SPMODE_SORT_INLINE static Vec reversed(const Vec& a) {
+    Vec r;
+    for (int i = 0; i < N; ++i) r.v[i] = L::reversed(a.v[i]);
+    return r;
+  }
+};
+
+// One compare-exchange step between lanes l and l ^ J, the larger to the lanes in `upper`
+// (the smaller everywhere, then the larger over it in those lanes: three instructions).
 template <class L, int J>
-SPMODE_TARGET_V4 inline V exchange(V v, typename L::Mask upper) {
-  const V p = L::template partner<J>(v);
-  return L::blend(upper, L::min(v, p), L::max(v, p));
+SPMODE_SORT_INLINE typename L::Vec exchange(const typename L::Vec& v, typename L::Mask upper) {
+  const typename L::Vec p = L::template partner<J>(v);
+  return L::max_into(L::min(v, p), upper, v, p);
 }
 
 // The steps J, J/2, .., 1 of a bitonic stage of width S.
 template <class L, int S, int J>
-SPMODE_TARGET_V4 inline V stage(V v) {
+SPMODE_SORT_INLINE typename L::Vec stage(typename L::Vec v) {
   v = exchange<L, J>(v, static_cast<typename L::Mask>(takes_max<L::kLanes>(J, S)));
   if constexpr (J > 1) return stage<L, S, J / 2>(v);
   else return v;
@@ -98,32 +153,32 @@ SPMODE_TARGET_V4 inline V stage(V v) {
 
 // A bitonic vector ascending (the last stage of sort_vector).
 template <class L>
-SPMODE_TARGET_V4 inline V clean_vector(V v) {
+SPMODE_SORT_INLINE typename L::Vec clean_vector(const typename L::Vec& v) {
   return stage<L, L::kLanes, L::kLanes / 2>(v);
 }
 
 // The stages of width 2, 4, .., S (below the whole vector, alternate blocks descending).
 template <class L, int S>
-SPMODE_TARGET_V4 inline V stages_up_to(V v) {
+SPMODE_SORT_INLINE typename L::Vec stages_up_to(typename L::Vec v) {
   if constexpr (S > 2) v = stages_up_to<L, S / 2>(v);
   return stage<L, S, S / 2>(v);
 }
 
 // All lanes ascending.
 template <class L>
-SPMODE_TARGET_V4 inline V sort_vector(V v) {
+SPMODE_SORT_INLINE typename L::Vec sort_vector(const typename L::Vec& v) {
   return stages_up_to<L, L::kLanes>(v);
 }
 
 // w[0, Q), Q a power of two, bitonic as one sequence of Q vectors -> ascending.
 template <class L, int Q>
-SPMODE_TARGET_V4 inline void clean(V* w) {
+SPMODE_SORT_INLINE void clean(typename L::Vec* w) {
 #pragma GCC unroll 8
   for (int j = Q / 2; j >= 1; j /= 2)
 #pragma GCC unroll 8
     for (int i = 0; i < Q; ++i)
       if ((i & j) == 0) {
-        const V a = w[i], b = w[i + j];
+        const typename L::Vec a = w[i], b = w[i + j];
         w[i] = L::min(a, b);
         w[i + j] = L::max(a, b);
       }
@@ -136,17 +191,17 @@ SPMODE_TARGET_V4 inline void clean(V* w) {
 // the first, min/max give the lower P vectors (bitonic) and the upper ones, which are the
 // padding but for the last R; the last Q (a power of two >= R) of those are cleaned.
 template <class L, int P, int R>
-SPMODE_TARGET_V4 inline void merge_runs(V* v) {
+SPMODE_SORT_INLINE void merge_runs(typename L::Vec* v) {
   constexpr int Q = static_cast<int>(std::bit_ceil(static_cast<unsigned>(R)));
-  V upper[Q];
+  typename L::Vec upper[Q];
 #pragma GCC unroll 8
-  for (int i = 0; i < Q - R; ++i) upper[i] = _mm512_set1_epi32(-1);
-  V back[R];
+  for (int i = 0; i < Q - R; ++i) upper[i] = L::ones();
+  typename L::Vec back[R];
 #pragma GCC unroll 8
   for (int k = 0; k < R; ++k) back[k] = L::reversed(v[P + R - 1 - k]);
 #pragma GCC unroll 8
   for (int k = 0; k < R; ++k) {
-    const V a = v[P - R + k];
+    const typename L::Vec a = v[P - R + k];
     v[P - R + k] = L::min(a, back[k]);
     upper[Q - R + k] = L::max(a, back[k]);
   }
@@ -158,7 +213,7 @@ SPMODE_TARGET_V4 inline void merge_runs(V* v) {
 
 // v[0, K) ascending, K >= 1 vectors.
 template <class L, int K>
-SPMODE_TARGET_V4 inline void sort_vectors(V* v) {
+SPMODE_SORT_INLINE void sort_vectors(typename L::Vec* v) {
   if constexpr (K == 1) {
     v[0] = sort_vector<L>(v[0]);
   } else {
@@ -205,14 +260,28 @@ SPMODE_TARGET_V4 inline std::size_t sort_small32(const std::uint32_t* src, std::
   return kept;
 }
 
-// K vectors of 16-bit lanes: src[0, m) as offsets from `base` (each entry other than `drop`
-// in [base, base + 2^16 - 2]), the dropped entries and the lanes past m as 0xFFFF; sorted,
-// the m - dropped smallest stored to dst as base + offset.
-template <int K>
-SPMODE_TARGET_V4 inline std::size_t sort_small16(const std::uint32_t* src, std::size_t m, std::uint32_t drop,
-                                                 std::uint32_t base, std::uint32_t* dst) {
-  const V pad = _mm512_set1_epi32(0xFFFF), vdrop = _mm512_set1_epi32(static_cast<int>(drop));
-  const V vbase = _mm512_set1_epi32(static_cast<int>(base));
+}  // namespace sort_detail
+
+// One list for sort_lists_avx512: its entries src[0, m), the value to drop, where the sorted
+// rest goes (dst, not overlapping src), and (out) how many that is.
+struct SortJob {
+  const std::uint32_t* src;
+  std::size_t m;
+  std::uint32_t drop;
+  std::uint32_t* dst;
+  std::size_t kept = 0;
+};
+
+namespace sort_detail {
+
+// N lists of K vectors of 16-bit lanes, interleaved: each list's src[0, m) as offsets from
+// its `base` (each entry other than `drop` in [base, base + 2^16 - 2]), the dropped entries
+// and the lanes past m as 0xFFFF; sorted, the m - dropped smallest stored to dst as base +
+// offset.
+template <int K, int N>
+SPMODE_TARGET_V4 inline void sort_small16(SortJob* const* job, const std::uint32_t* base) {
+  using I = Interleaved<Lanes16, N>;
+  const V pad = _mm512_set1_epi32(0xFFFF);
   // Packing: the low words of two vectors of dwords, in order (word 2 k of each); unpacking
   // half j of 32 words to dwords: word 16 j + k to the low word of dword k, the high ones zero.
   const V pack = _mm512_set_epi16(62, 60, 58, 56, 54, 52, 50, 48, 46, 44, 42, 40, 38, 36, 34, 32, 30, 28, 26,
@@ -221,30 +290,52 @@ SPMODE_TARGET_V4 inline std::size_t sort_small16(const std::uint32_t* src, std::
                                         0, 4, 0, 3, 0, 2, 0, 1, 0, 0),
                        _mm512_set_epi16(0, 31, 0, 30, 0, 29, 0, 28, 0, 27, 0, 26, 0, 25, 0, 24, 0, 23, 0, 22,
                                         0, 21, 0, 20, 0, 19, 0, 18, 0, 17, 0, 16)};
-  V v[K];
-  std::size_t kept = m;
+  typename I::Vec v[K];
+#pragma GCC unroll 4
+  for (int n = 0; n < N; ++n) {
+    const std::size_t m = job[n]->m;
+    const V vdrop = _mm512_set1_epi32(static_cast<int>(job[n]->drop));
+    const V vbase = _mm512_set1_epi32(static_cast<int>(base[n]));
+    std::size_t kept = m;
 #pragma GCC unroll 8
-  for (int i = 0; i < K; ++i) {
-    V half[2];
-    for (int j = 0; j < 2; ++j) {
-      const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
-      const __mmask16 live = first_lanes(m > at ? m - at : 0);
-      const V x = _mm512_maskz_loadu_epi32(live, src + at);
-      const __mmask16 dropped = _mm512_mask_cmpeq_epi32_mask(live, x, vdrop);
-      kept -= static_cast<std::size_t>(__builtin_popcount(dropped));
-      half[j] = _mm512_mask_sub_epi32(pad, live & static_cast<__mmask16>(~dropped), x, vbase);
+    for (int i = 0; i < K; ++i) {
+      V half[2];
+      for (int j = 0; j < 2; ++j) {
+        const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
+        const __mmask16 live = first_lanes(m > at ? m - at : 0);
+        const V x = _mm512_maskz_loadu_epi32(live, job[n]->src + at);
+        const __mmask16 dropped = _mm512_mask_cmpeq_epi32_mask(live, x, vdrop);
+        kept -= static_cast<std::size_t>(__builtin_popcount(dropped));
+        half[j] = _mm512_mask_sub_epi32(pad, live & static_cast<__mmask16>(~dropped), x, vbase);
+      }
+      v[i].v[n] = _mm512_permutex2var_epi16(half[0], pack, half[1]);
     }
-    v[i] = _mm512_permutex2var_epi16(half[0], pack, half[1]);
+    job[n]->kept = kept;
   }
-  sort_vectors<Lanes16, K>(v);
+  sort_vectors<I, K>(v);
+#pragma GCC unroll 4
+  for (int n = 0; n < N; ++n) {
+    const V vbase = _mm512_set1_epi32(static_cast<int>(base[n]));
+    const std::size_t kept = job[n]->kept;
 #pragma GCC unroll 8
-  for (int i = 0; i < K; ++i)
-    for (int j = 0; j < 2; ++j) {
-      const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
-      const V index = _mm512_add_epi32(_mm512_maskz_permutexvar_epi16(0x55555555u, unpack[j], v[i]), vbase);
-      _mm512_mask_storeu_epi32(dst + at, first_lanes(kept > at ? kept - at : 0), index);
-    }
-  return kept;
+    for (int i = 0; i < K; ++i)
+      for (int j = 0; j < 2; ++j) {
+        const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
+        const V index = _mm512_add_epi32(_mm512_maskz_permutexvar_epi16(0x55555555u, unpack[j], v[i].v[n]), vbase);
+        _mm512_mask_storeu_epi32(job[n]->dst + at, first_lanes(kept > at ? kept - at : 0), index);
+      }
+  }
+}
+
+// sort_small16 for 1 to 4 lists of K vectors.
+template <int K>
+SPMODE_TARGET_V4 inline void sort_group16(SortJob* const* job, const std::uint32_t* base, int n) {
+  switch (n) {
+    case 4: return sort_small16<K, 4>(job, base);
+    case 3: return sort_small16<K, 3>(job, base);
+    case 2: return sort_small16<K, 2>(job, base);
+    default: return sort_small16<K, 1>(job, base);
+  }
 }
 
 // The smallest and largest of src[0, m), m >= 1.
@@ -281,16 +372,21 @@ SPMODE_TARGET_V4 inline std::size_t sort_list_avx512(const std::uint32_t* src, s
   if (m > 16 && m <= 256) {  // (up to 16, one vector of 32-bit lanes is as cheap)
     std::uint32_t lo, hi;
     index_range(src, m, lo, hi);
-    if (hi - lo <= 0xFFFEu) switch ((m + 31) / 32) {
-        case 1: return sort_small16<1>(src, m, drop, lo, dst);
-        case 2: return sort_small16<2>(src, m, drop, lo, dst);
-        case 3: return sort_small16<3>(src, m, drop, lo, dst);
-        case 4: return sort_small16<4>(src, m, drop, lo, dst);
-        case 5: return sort_small16<5>(src, m, drop, lo, dst);
-        case 6: return sort_small16<6>(src, m, drop, lo, dst);
-        case 7: return sort_small16<7>(src, m, drop, lo, dst);
-        default: return sort_small16<8>(src, m, drop, lo, dst);
+    if (hi - lo <= 0xFFFEu) {
+      SortJob job{src, m, drop, dst};
+      SortJob* const one[1] = {&job};
+      switch ((m + 31) / 32) {
+        case 1: sort_small16<1, 1>(one, &lo); break;
+        case 2: sort_small16<2, 1>(one, &lo); break;
+        case 3: sort_small16<3, 1>(one, &lo); break;
+        case 4: sort_small16<4, 1>(one, &lo); break;
+        case 5: sort_small16<5, 1>(one, &lo); break;
+        case 6: sort_small16<6, 1>(one, &lo); break;
+        case 7: sort_small16<7, 1>(one, &lo); break;
+        default: sort_small16<8, 1>(one, &lo); break;
       }
+      return job.kept;
+    }
   }
   switch ((m + 15) / 16) {
     case 0: return 0;
@@ -309,6 +405,44 @@ SPMODE_TARGET_V4 inline std::size_t sort_list_avx512(const std::uint32_t* src, s
     }
   }
 }
+
+// The lists of jobs[0, count), count <= 4, each sorted as sort_list_avx512 sorts it (the
+// same result); those in 16-bit lanes of 1 to 4 vectors (17 to 128 entries) that need the
+// same number of vectors are sorted together, interleaved (the pulse's four lists of a
+// search batch: 3 vectors each), the others one by one.
+SPMODE_TARGET_V4 inline void sort_lists_avx512(SortJob* jobs, int count) {
+  using namespace sort_detail;
+  int vectors[4];
+  std::uint32_t base[4];
+  for (int k = 0; k < count; ++k) {
+    vectors[k] = 0;  // 0: on its own
+    if (jobs[k].m > 16 && jobs[k].m <= 128) {
+      std::uint32_t lo, hi;
+      index_range(jobs[k].src, jobs[k].m, lo, hi);
+      if (hi - lo <= 0xFFFEu) vectors[k] = static_cast<int>((jobs[k].m + 31) / 32);
+      base[k] = lo;
+    }
+    if (vectors[k] == 0) jobs[k].kept = sort_list_avx512(jobs[k].src, jobs[k].m, jobs[k].drop, jobs[k].dst);
+  }
+  for (int K = 1; K <= 4; ++K) {
+    SortJob* group[4];
+    std::uint32_t group_base[4];
+    int n = 0;
+    for (int k = 0; k < count; ++k)
+      if (vectors[k] == K) {
+        group[n] = &jobs[k];
+        group_base[n++] = base[k];
+      }
+    if (n == 0) continue;
+    switch (K) {
+      case 1: sort_group16<1>(group, group_base, n); break;
+      case 2: sort_group16<2>(group, group_base, n); break;
+      case 3: sort_group16<3>(group, group_base, n); break;
+      default: sort_group16<4>(group, group_base, n); break;
+    }
+  }
+}
+#undef SPMODE_SORT_INLINE
 #endif
 
 }  // namespace spmode::neighbour_rows

@@ -518,6 +518,42 @@ TEST_CASE("sort_list_avx512 equals std::sort without the dropped entries") {
       CHECK(std::all_of(dst.begin() + kept, dst.end(), [](std::uint32_t v) { return v == 77u; }));
     }
 }
+
+// Up to four lists sorted together (the search's batch): lengths drawn so that a batch has
+// lists of the same and of different vector counts, in 16-bit lanes or not (a wide span),
+// long ones (std::sort) among them; each must come out as std::sort puts it, and nothing is
+// stored past its end.
+TEST_CASE("sort_lists_avx512 sorts each of up to four lists as std::sort does") {
+  if (!__builtin_cpu_supports("x86-64-v4")) return;
+  std::mt19937 rng(9);
+  for (int trial = 0; trial < 4000; ++trial) {
+    CAPTURE(trial);
+    const int count = 1 + trial % 4;
+    std::vector<std::uint32_t> src[4], dst[4], expected[4];
+    neighbour_rows::SortJob jobs[4];
+    for (int k = 0; k < count; ++k) {
+      const std::size_t m = trial % 7 == 0 ? rng() % 300 : 60 + rng() % 40;  // mostly 3 vectors
+      const std::uint32_t span = rng() % 5 == 0 ? 0xFFFFFFFEu : rng() % 2 == 0 ? 0xFFFF : 2000;
+      const std::uint32_t base = span == 0xFFFFFFFEu ? 0u : rng() % (0xFFFFFFFEu - span);
+      src[k].resize(m);
+      for (auto& v : src[k]) v = base + static_cast<std::uint32_t>(rng() % span);
+      const std::uint32_t drop = m > 0 && rng() % 4 != 0 ? src[k][rng() % m] : 0xFFFFFFF0u;
+      for (auto v : src[k])
+        if (v != drop) expected[k].push_back(v);
+      std::sort(expected[k].begin(), expected[k].end());
+      dst[k].assign(m + 32, 77u);
+      jobs[k] = {src[k].data(), m, drop, dst[k].data()};
+    }
+    neighbour_rows::sort_lists_avx512(jobs, count);
+    for (int k = 0; k < count; ++k) {
+      CAPTURE(k);
+      REQUIRE(jobs[k].kept == expected[k].size());
+      CHECK(std::equal(expected[k].begin(), expected[k].end(), dst[k].begin()));
+      CHECK(std::all_of(dst[k].begin() + std::ptrdiff_t(jobs[k].kept), dst[k].end(),
+                        [](std::uint32_t v) { return v == 77u; }));
+    }
+  }
+}
 #endif
 
 // The build's block of short-lived arrays: below kArenaMapMin from malloc, above mapped (on
