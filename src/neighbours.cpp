@@ -805,6 +805,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 #if SPMODE_HAVE_AVX512_PATH
             neighbour_rows::Home batch[neighbour_rows::kBatch];
             std::size_t batch_size = 0, batch_next = 0;
+            // The batch's lists that fit their slots, sorted together once its last one is
+            // complete (sort_lists_avx512 interleaves them); the particle is each job's `drop`.
+            neighbour_rows::SortJob pending[neighbour_rows::kBatch];
+            std::size_t n_pending = 0;
 #endif
             for (std::size_t p = first; p < home_end; ++p) {
               const std::size_t a = pb[p];
@@ -907,8 +911,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   continue;
                 }
                 if (count <= slot_[a + 1] - slot_[a]) {
-                  count_[a] = static_cast<std::uint32_t>(
-                      neighbour_rows::sort_list_avx512(full, count, a32, indices_.data() + slot_[a]));
+                  pending[n_pending++] = {full, count, a32, indices_.data() + slot_[a]};
                 } else if (cand.overflow_full || cand.overflow.size() + count > overflow_budget) {
                   cand.overflow_full = true;  // counted only: this pass is repeated
                   count_[a] = static_cast<std::uint32_t>(count - self_listed) | kOverflowed;
@@ -921,6 +924,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   wait.resize(at + kept);
                   cand.overflow_who.push_back(a32);
                   count_[a] = static_cast<std::uint32_t>(kept) | kOverflowed;
+                }
+                if (n_pending > 0 && batch_next == batch_size) {  // (the batch's lists are in `full` until the next search)
+                  neighbour_rows::sort_lists_avx512(pending, static_cast<int>(n_pending));
+                  for (std::size_t k = 0; k < n_pending; ++k) count_[pending[k].drop] = static_cast<std::uint32_t>(pending[k].kept);
+                  n_pending = 0;
                 }
                 continue;
               }
