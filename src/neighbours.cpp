@@ -356,7 +356,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 
   // Wrapped positions.
   tree.scratch.resize(n * D);
-#pragma omp parallel for if (n >= kParallelSkinMin)
+#pragma omp parallel for if (parallel)
   for (std::size_t a = 0; a < n; ++a)
     for (int d = 0; d < D; ++d) tree.scratch[a * D + d] = box_.wrap(x[a * D + d], d);
 
@@ -473,6 +473,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     block.page_break();
     std::uint32_t* const cell_start = block.take<std::uint32_t>(n_keys + 1);  // (read by the search)
     std::fill_n(cell_start, n_keys + 1, 0u);
+#pragma omp parallel for if (parallel)
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
       for (int d = D - 1; d >= 0; --d) {
@@ -481,8 +482,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         id = id * fine[d] + c;
       }
       cell_of[a] = static_cast<std::uint32_t>(id);
-      ++cell_start[id + 1];
     }
+    for (std::size_t a = 0; a < n; ++a) ++cell_start[cell_of[a] + 1];
     for (std::size_t c = 0; c < n_keys; ++c) cell_start[c + 1] += cell_start[c];
     std::copy_n(cell_start, n_keys, key_cursor);
     tree.sorted_x0.resize(n);
@@ -498,6 +499,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     tree.row_start.resize(n_rows + 1);
     tree.row_home.resize(n_rows);
     tree.row_start[0] = 0;
+    // Rows in parallel: each sorted and its ghosts counted (row_home: the left ones, row_start
+    // [r + 1]: the padded size), then the sizes summed to starts.
+#pragma omp parallel for schedule(static) if (parallel && n_rows > 1)
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = cell_start[r * f0], last = cell_start[(r + 1) * f0];
       for (std::size_t p = first + 1; p < last; ++p) {
@@ -516,8 +520,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         while (left < last - first && ox[last - 1 - left] >= hi0 - pad) ++left;
         while (right < last - first && ox[first + right] < lo0 + pad) ++right;
       }
-      tree.row_home[r] = tree.row_start[r] + left;
-      tree.row_start[r + 1] = tree.row_start[r] + left + (last - first) + right + 1;  // + sentinel
+      tree.row_home[r] = left;
+      tree.row_start[r + 1] = left + (last - first) + right + 1;  // + sentinel
+    }
+    for (std::size_t r = 0; r < n_rows; ++r) {
+      tree.row_home[r] += tree.row_start[r];
+      tree.row_start[r + 1] += tree.row_start[r];
     }
     const std::size_t n_padded = tree.row_start[n_rows];
 
@@ -560,6 +568,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       row_h = block.take<double>(n_padded);
       for (int d = 1; d < D; ++d) row_y[d - 1] = block.take<double>(n_padded);
     }
+#pragma omp parallel for schedule(static) if (parallel && n_rows > 1)
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = cell_start[r * f0], last = cell_start[(r + 1) * f0];
       const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
