@@ -354,11 +354,22 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   const bool parallel = n >= kParallelBuildMin;
   const int max_threads = parallel ? std::max(1, omp_get_max_threads()) : 1;
 
-  // Wrapped positions.
+  // Wrapped positions (with AVX-512 in blocks of 1024 particles, the same bits).
   tree.scratch.resize(n * D);
+#if SPMODE_HAVE_AVX512_PATH
+  if (simd::cpu_has_avx512()) {
+    constexpr std::size_t kWrapBlock = 1024;
 #pragma omp parallel for if (parallel)
-  for (std::size_t a = 0; a < n; ++a)
-    for (int d = 0; d < D; ++d) tree.scratch[a * D + d] = box_.wrap(x[a * D + d], d);
+    for (std::size_t a0 = 0; a0 < n; a0 += kWrapBlock)
+      neighbour_rows::wrap_avx512<D>(box_, x.data() + a0 * D, std::min(kWrapBlock, n - a0) * D,
+                                     tree.scratch.data() + a0 * D);
+  } else
+#endif
+  {
+#pragma omp parallel for if (parallel)
+    for (std::size_t a = 0; a < n; ++a)
+      for (int d = 0; d < D; ++d) tree.scratch[a * D + d] = box_.wrap(x[a * D + d], d);
+  }
 
   // The cell grid: in each dimension floor(extent / radius) cells (at least 1), so a cell
   // is at least one search radius wide and every neighbour lies in the 3^D cells around a

@@ -12,12 +12,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <stdexcept>
 #include <vector>
 
 #include "build_arena.hpp"
+#include "neighbour_rows_avx512.hpp"
 #include "sort_list_avx512.hpp"
 #include "spmode/box.hpp"
 #include "spmode/neighbours.hpp"
@@ -517,6 +519,47 @@ TEST_CASE("sort_list_avx512 equals std::sort without the dropped entries") {
       CHECK(std::equal(expected.begin(), expected.end(), dst.begin()));
       CHECK(std::all_of(dst.begin() + kept, dst.end(), [](std::uint32_t v) { return v == 77u; }));
     }
+}
+
+// The AVX-512 wrap against Box::wrap, bit for bit (the exact band test wraps again with
+// Box::wrap and must see the same coordinate): 1 to 3 dimensions, periodic and open ones
+// mixed, lengths that are not exact in binary, values at and next to the faces, far images
+// and random ones; counts that leave a scalar tail.
+template <int D>
+void check_wrap_avx512_bits() {
+  std::mt19937 rng(3 + D);
+  std::uniform_real_distribution<double> u(-50.0, 50.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    Box<D> box;
+    for (int d = 0; d < D; ++d) {
+      box.lo[d] = -1.0 - 0.1 * d + 1e-3 * trial;
+      box.hi[d] = box.lo[d] + 0.3 + 0.7 * double(trial % 5) / 3.0;
+      box.periodic[d] = (trial >> d) % 4 != 3;
+    }
+    const std::size_t n = 1 + rng() % 200;
+    std::vector<double> x(n * D), got(n * D), expected(n * D);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const int d = static_cast<int>(i % D);
+      const double L = box.length(d);
+      switch (rng() % 6) {
+        case 0: x[i] = box.lo[d]; break;
+        case 1: x[i] = std::nextafter(box.hi[d], -1e300); break;
+        case 2: x[i] = box.hi[d] + L * double(rng() % 7) - 3.0 * L; break;
+        case 3: x[i] = std::nextafter(box.lo[d] + L * double(rng() % 5), -1e300); break;
+        default: x[i] = u(rng);
+      }
+    }
+    for (std::size_t i = 0; i < x.size(); ++i) expected[i] = box.wrap(x[i], static_cast<int>(i % D));
+    neighbour_rows::wrap_avx512<D>(box, x.data(), x.size(), got.data());
+    CHECK(std::memcmp(got.data(), expected.data(), x.size() * sizeof(double)) == 0);
+  }
+}
+
+TEST_CASE("wrap_avx512 equals Box::wrap bit for bit") {
+  if (!__builtin_cpu_supports("x86-64-v4")) return;
+  check_wrap_avx512_bits<1>();
+  check_wrap_avx512_bits<2>();
+  check_wrap_avx512_bits<3>();
 }
 
 // Up to four lists sorted together (the search's batch): lengths drawn so that a batch has
