@@ -318,11 +318,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   // The search sees wrapped positions, the filter the given ones, so widen the radius by a
   // few round-offs of the coordinates; the exact filter removes the extra candidates.
   double h_max = 0.0, h_min = std::numeric_limits<double>::infinity(), coord_max = 0.0;
+#pragma omp parallel for reduction(max : h_max, coord_max) reduction(min : h_min) if (n >= kParallelBuildMin)
   for (std::size_t a = 0; a < n; ++a) {
     h_max = std::max(h_max, h[a]);
     h_min = std::min(h_min, h[a]);
+    for (int d = 0; d < D; ++d) coord_max = std::max(coord_max, std::abs(x[a * D + d]));
   }
-  for (double xi : x) coord_max = std::max(coord_max, std::abs(xi));
   double length_max = 0.0;
   for (int d = 0; d < D; ++d) length_max = std::max(length_max, box_.length(d));
   const double range = support_ * h_max + skin_;
@@ -553,8 +554,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // the sums and the range itself add a few u R. single_band = 32 u M is that with a
     // margin of five. The sure and near tests take band + single_band, and the candidates
     // between are decided exactly, as before.
+    // P from the grid's bounds: a periodic dimension's faces, an open one's extent of the
+    // particles (its far end lo + (hi - lo) within an ulp of theirs, inside the margin).
     double padded_max = 0.0;
-    for (double v : tree.scratch) padded_max = std::max(padded_max, std::abs(v));
+    for (int d = 0; d < D; ++d)
+      padded_max = std::max({padded_max, std::abs(origin[d]),
+                             box.periodic[d] ? std::abs(box.hi[d]) : std::abs(origin[d] + extent[d])});
     if (wrap0) padded_max += length0;
     // (The bound takes float's relative rounding, so the squares of the distances must stay
     // normal floats: lengths between 1e-15 and 1e15, or the double search runs.)
