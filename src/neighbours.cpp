@@ -624,10 +624,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         }
       }
     }
-    // The search reads the padded rows only: the wrapped positions and sorts go first.
-    release(tree.scratch);
+    // The search reads the padded rows only: the sort's arrays go first. The wrapped
+    // positions and the rows' x_0 stay: their memory (the skin state's) then takes the new
+    // skin state without fresh pages (as spmode runs, a third of the pulse's build else).
     block.discard_front();
-    release(tree.sorted_x0);
     t1 = clock::now();
     c1 = std::clock();
 
