@@ -341,8 +341,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   // arguments above (which leave the last lists as they were), until the build completes
   // the list reads as unbuilt (size 0, needs_rebuild), also if it throws. The
   // skin state's memory (32 B per particle in 3D) holds the wrapped positions and the
-  // cell list's x_0 until the search, which it then leaves (the build's peak): pages
-  // already touched, where fresh ones would cost a fault each (docs/performance.md, Round 6).
+  // cell list's x_0 through the search and then the new skin state: pages already
+  // touched, where fresh ones would cost a fault each (docs/performance.md, Rounds 6-7).
   n_ = 0;
   total_pairs_ = 0;
   const bool slots_known = slots_valid_ && slot_.size() == n + 1;  // else the AVX-512 search counts first
