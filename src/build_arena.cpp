@@ -20,8 +20,8 @@ constexpr std::size_t round_up(std::size_t v, std::size_t to) { return (v + to -
 
 void BuildArena::reserve(std::size_t bytes, std::size_t likely) {
   const std::size_t room = round_up(bytes == 0 ? 64 : bytes, 64);
-  if (kept_ && likely >= kArenaMapMin && room <= mapped_ - kHuge) {
-    room_ = room;  // (within the rounded mapping, marked for huge pages in full)
+  if (kept_ && likely >= kArenaMapMin && room + kHuge <= mapped_ - kHuge) {
+    room_ = room + kHuge;  // (within the rounded mapping, marked for huge pages in full)
     used_ = front_ = reached_ = 0;
     kept_ = false;
     return;
@@ -29,8 +29,9 @@ void BuildArena::reserve(std::size_t bytes, std::size_t likely) {
   release();
 #if defined(__linux__)
   if (likely >= kArenaMapMin) {
-    // Map 2 MiB more than the rounded room and use its first 2 MiB boundary.
-    const std::size_t length = round_up(room, kHuge) + kHuge;
+    // Room for a page break; map 2 MiB more than that, rounded, and start at its first 2 MiB
+    // boundary.
+    const std::size_t length = round_up(room + kHuge, kHuge) + kHuge;
     void* map = mmap(nullptr, length, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
     if (map == MAP_FAILED) throw std::bad_alloc();
     char* aligned = reinterpret_cast<char*>(round_up(reinterpret_cast<std::uintptr_t>(map), kHuge));
@@ -38,7 +39,7 @@ void BuildArena::reserve(std::size_t bytes, std::size_t likely) {
     mapping_ = map;
     mapped_ = length;
     block_ = aligned;
-    room_ = room;
+    room_ = room + kHuge;
     used_ = front_ = reached_ = 0;
     return;
   }

@@ -34,7 +34,7 @@ class BuildArena {
   // 64 more per piece); the previous block is released, unless finish() kept it and it
   // has that room and `likely` asks for a mapping: then it is reused. `likely` (<= bytes:
   // what will probably be used, where `bytes` is a bound) decides between malloc and a
-  // mapping. Throws std::bad_alloc.
+  // mapping; a mapping has 2 MiB more room, for one page_break(). Throws std::bad_alloc.
   void reserve(std::size_t bytes, std::size_t likely);
   void reserve(std::size_t bytes) { reserve(bytes, bytes); }
   // `count` uninitialised T from the block; throws std::logic_error past its room.
@@ -43,8 +43,9 @@ class BuildArena {
     return static_cast<T*>(take_bytes(count * sizeof(T)));
   }
   // The next piece starts on a 2 MiB boundary where the pieces so far fill at least one
-  // 2 MiB page of a mapped block (reserve 2 MiB more for this), so that discard_front()
-  // can give all their pages back; otherwise nothing changes.
+  // 2 MiB page of a mapped block (in the room reserve() adds for it), so that
+  // discard_front() can give all their pages back; otherwise nothing changes. Once per
+  // reserve().
   void page_break();
   // The pieces taken before the last page_break() are not used again: the pages only they
   // occupy go back to the system (resident memory drops; where nothing was mapped, or no

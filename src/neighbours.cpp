@@ -476,7 +476,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       const std::size_t sort_bytes = 2 * (n + n_keys) * sizeof(std::uint32_t) + 4 * 64;
       const std::size_t row_entry = sizeof(double) + sizeof(std::uint32_t) + D * sizeof(double);  // the most
       const std::size_t row_pieces = (n_rows + 8) * row_entry + (D + 3) * 64;
-      block.reserve(sort_bytes + (std::size_t{2} << 20) + (wrap0 ? 3 * n : n) * row_entry + row_pieces,
+      block.reserve(sort_bytes + (wrap0 ? 3 * n : n) * row_entry + row_pieces,
                     sort_bytes + n * row_entry + row_pieces);
     }
     std::uint32_t* const cell_of = block.take<std::uint32_t>(n);

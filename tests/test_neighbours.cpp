@@ -618,15 +618,18 @@ TEST_CASE("BuildArena: aligned disjoint pieces within the room asked for") {
       for (std::size_t i = 0; i < each; ++i) p[i] = double(k * each + i);
       got.push_back(p);
     }
+    std::size_t page_break_room = 0;  // (a mapped block has 2 MiB more, for a page break)
 #if defined(__linux__)
-    if (room + pieces * 64 >= BuildArena::kArenaMapMin)
+    if (room + pieces * 64 >= BuildArena::kArenaMapMin) {
       CHECK(reinterpret_cast<std::uintptr_t>(got[0]) % (std::size_t{2} << 20) == 0);
+      page_break_room = std::size_t{2} << 20;
+    }
 #endif
     bool intact = true;  // (a piece overlapping another would have been overwritten)
     for (std::size_t k = 0; k < pieces; ++k)
       for (std::size_t i = 0; i < each; ++i) intact &= got[k][i] == double(k * each + i);
     CHECK(intact);
-    CHECK_THROWS_AS(arena.take<char>(room + pieces * 64 + 1), std::logic_error);
+    CHECK_THROWS_AS(arena.take<char>(room + pieces * 64 + page_break_room + 1), std::logic_error);
     CHECK_NOTHROW(arena.take<char>(0));
   }
   arena.release();
@@ -643,7 +646,7 @@ TEST_CASE("BuildArena: a page break, and the pages before it given back") {
   using detail::BuildArena;
   constexpr std::size_t kHuge = std::size_t{2} << 20;
   BuildArena arena;
-  arena.reserve(3 * kHuge + 4096 + 3 * 64);
+  arena.reserve(kHuge + 4096 + 3 * 64);  // (+ the 2 MiB a mapping adds for the break)
   auto* front = arena.take<std::uint32_t>(kHuge / 4 + 100);  // a little over one 2 MiB page
   std::fill_n(front, kHuge / 4 + 100, 7u);
   arena.page_break();
