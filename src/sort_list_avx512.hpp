@@ -230,8 +230,9 @@ SPMODE_SORT_INLINE void sort_vectors(typename L::Vec* v) {
   }
 }
 
-SPMODE_TARGET_V4 inline __mmask16 first_lanes(std::size_t left) {
-  return left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
+// The first min(left, 16) lanes, without a branch (BMI2's bzhi, part of x86-64-v4).
+SPMODE_SORT_INLINE __mmask16 first_lanes(std::size_t left) {
+  return static_cast<__mmask16>(_bzhi_u32(0xFFFFu, static_cast<unsigned>(left < 16 ? left : 16)));
 }
 
 // K vectors of 32-bit lanes: load src[0, m) with the entries equal to `drop` and the lanes
