@@ -1,17 +1,17 @@
 #pragma once
-// Memory for arrays that live only within one neighbour build (the cell list's sorted and
+// Memory for arrays that live only within one neighbour build (the cell list's sort and
 // padded rows), handed out from one block. On the VM of docs/performance.md (Round 7) a
-// 4 KiB page costs 8-12 us at its first touch (bench_first_touch), mapped or populated
-// alike, and glibc hands those arrays out as fresh pages at every build (it maps arrays of
-// 1 MiB and more under the spmode program's setting, configure_allocator_for_runs, and
-// trims the freed top of its heap). A transparent huge page costs ~0.33 us per 4 KiB. So a
+// fresh 4 KiB page costs 10-12 us at its first touch (bench_first_touch), and glibc hands
+// those arrays out as fresh pages at every build (it maps arrays of 1 MiB and more under
+// the spmode program's setting, configure_allocator_for_runs, and trims the freed top of
+// its heap). A transparent huge page costs ~0.16 us per 4 KiB, 75-80 us per 2 MiB. So a
 // block of kArenaMapMin or more is mapped on a 2 MiB boundary, rounded up to 2 MiB, and
 // marked for huge pages (madvise MADV_HUGEPAGE; where the system refuses them, 4 KiB pages
 // as before). Resident memory: the 2 MiB pages touched, so up to 2 MiB above what is used
 // while the arena lives; none once it is released. Pieces that go out of use first can sit
 // before a page break and give their pages back early. A block that used one huge page at
-// most is kept for the next build (finish()): zeroing a fresh one costs ~170 us there, a
-// third of the binning of the 13 600-particle pulse. Smaller blocks come from malloc.
+// most is kept for the next build (finish()), which then zeroes no page (the pulse's
+// binning: 0.55 -> 0.43 ms). Smaller blocks come from malloc.
 // Private to src/neighbours.cpp.
 #include <cstddef>
 
@@ -19,8 +19,8 @@ namespace spmode::detail {
 
 class BuildArena {
  public:
-  // Below this many bytes a block comes from malloc (a huge page costs as much as ~16
-  // fresh 4 KiB pages).
+  // Below this many bytes a block comes from malloc (a huge page costs as much as ~8
+  // fresh 4 KiB pages, and malloc's small blocks are often pages touched before).
   static constexpr std::size_t kArenaMapMin = std::size_t{64} << 10;
   // A mapped block whose pieces reached no further than this is kept by finish().
   static constexpr std::size_t kKeepBytes = std::size_t{2} << 20;
