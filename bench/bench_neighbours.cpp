@@ -8,8 +8,9 @@
 //   bench_neighbours [max_n=1e6] [repeats=3]
 //
 // The search is the automatic one (the cell list here). "build" is wrapping + binning
-// (serial), "query" the neighbour search, exact pair filter and CSR assembly ("of which
-// assembly": the sorted, symmetric CSR from the search's half lists). Each timing is the minimum over
+// (parallel from 2000 particles), "query" the neighbour search, exact pair filter and the
+// lists' assembly ("of which assembly": after the search, the copy of the skin state and,
+// on the portable path, the sorted CSR from the search's half lists). Each timing is the minimum over
 // `repeats` builds after one warm-up, thread counts interleaved so that load from other
 // processes affects both alike; "speedup" is query(1 thread) / query(2 threads) of this run.
 // "whole" is the wall time of build() itself: binning, query, the release of the build's
@@ -18,7 +19,10 @@
 // run.hpp: run this with MALLOC_MMAP_THRESHOLD_=1048576 for the same allocator).
 // "query CPU" is the process CPU time of the query phase (all threads): unlike the wall time
 // it does not grow when other processes take the cores, so it shows the work itself.
+// "page faults / build": the process's minor faults during the timed builds, per build
+// (each first touch of a fresh page, or of a fresh huge page, is one).
 #include <omp.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
@@ -122,7 +126,16 @@ struct Timing {
   double assembly = std::numeric_limits<double>::infinity();
   double whole = std::numeric_limits<double>::infinity();
   double mean_neighbours = 0.0;
+  long faults = 0;  // minor page faults in all the timed builds
+  int builds = 0;
 };
+
+// Minor page faults of the process so far (a fresh page touched is one).
+long minor_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
 
 void run(const char* name, const Particles& p, int repeats) {
   const std::size_t n = p.h.size();
@@ -133,8 +146,11 @@ void run(const char* name, const Particles& p, int repeats) {
   for (int r = 0; r < repeats; ++r)
     for (int t = 0; t < 2; ++t) {
       omp_set_num_threads(thread_counts[t]);
+      const long f0 = minor_faults();
       const auto w0 = std::chrono::steady_clock::now();
       list.build(p.x, p.h);
+      timing[t].faults += minor_faults() - f0;
+      ++timing[t].builds;
       timing[t].whole = std::min(timing[t].whole,
                                  std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count());
       timing[t].build = std::min(timing[t].build, list.last_timings().tree_seconds);
@@ -144,10 +160,11 @@ void run(const char* name, const Particles& p, int repeats) {
       timing[t].mean_neighbours = double(list.total_pairs()) / n;
     }
   for (int t = 0; t < 2; ++t)
-    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %8.0f | %5.2f | %8.0f |\n", name, n,
-                thread_counts[t], timing[t].mean_neighbours, 1e9 * timing[t].build / n,
+    std::printf("| %-7s | %8zu | %d | %5.1f | %8.0f | %8.0f | %8.0f | %8.0f | %5.2f | %8.0f | %8.1f |\n", name,
+                n, thread_counts[t], timing[t].mean_neighbours, 1e9 * timing[t].build / n,
                 1e9 * timing[t].query / n, 1e9 * timing[t].assembly / n, 1e9 * timing[t].query_cpu / n,
-                timing[0].query / timing[t].query, 1e9 * timing[t].whole / n);
+                timing[0].query / timing[t].query, 1e9 * timing[t].whole / n,
+                double(timing[t].faults) / timing[t].builds);
   std::fflush(stdout);
 }
 
@@ -157,8 +174,9 @@ int main(int argc, char** argv) {
   const double max_n = argc > 1 ? std::atof(argv[1]) : 1e6;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 3;
   std::printf("| particles | N | threads | neighbours | build ns/particle | query ns/particle |"
-              " of which assembly | query CPU ns/particle | query speedup | whole ns/particle |\n");
-  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+              " of which assembly | query CPU ns/particle | query speedup | whole ns/particle |"
+              " page faults / build |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   const Particles pulse = pulse_particles();
   run("pulse", pulse, 5 * repeats);
   run("pulse~", jittered(pulse, 0.05 * 4.0 / 34.0, 7), 5 * repeats);

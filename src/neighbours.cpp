@@ -1012,23 +1012,29 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     }
     t_assembly = clock::now();
     {
-      // The search's buffers go before the CSR is allocated: the sorted and padded
-      // particles, the windows and candidates.
-      for (auto& c : tree.thread_cells) {
-        release(c.slots);
-        release(c.d2);
-        release(c.r2);
-        release(c.pos);
-        release(c.kept);
-        release(c.full);
-        for (int k = 0; k < neighbour_rows::kBatch; ++k) {
-          release(c.batch_out[k]);
-          release(c.band_q[k]);
-          release(c.band_window[k]);
+      // The search's buffers go before the CSR is allocated (the portable search's
+      // transposition): the sorted and padded particles, the windows and candidates. The
+      // AVX-512 search allocates nothing after them, so it keeps the per-thread ones (their
+      // size grows with a row's length, ~N^(1/3), not with N) and the rows' starts: a
+      // thread's freed memory is trimmed from its own heap, fresh pages again at the next
+      // build (10 faults per build on the pulse's second thread).
+      if (!into_slots) {
+        for (auto& c : tree.thread_cells) {
+          release(c.slots);
+          release(c.d2);
+          release(c.r2);
+          release(c.pos);
+          release(c.kept);
+          release(c.full);
+          for (int k = 0; k < neighbour_rows::kBatch; ++k) {
+            release(c.batch_out[k]);
+            release(c.band_q[k]);
+            release(c.band_window[k]);
+          }
         }
+        release(tree.row_start);
+        release(tree.row_home);
       }
-      release(tree.row_start);
-      release(tree.row_home);
       tree.block.finish();
     }
     if (!into_slots) {
