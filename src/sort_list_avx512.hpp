@@ -6,10 +6,11 @@
 // is a run of 2^p vectors merged with the sorted rest, that rest padded with all-ones
 // vectors only where its clean-up needs a power of two.
 //
-// Two widths of lane. Where the list's indices span less than 2^16 - 1 (the rule: its
-// neighbours lie close in index as they do in space; the pulse's lists span ~1300), they are
-// sorted as 16-bit offsets from the smallest, 32 to a vector: a 73-entry list is then 3
-// vectors instead of 5, ~0.6x the network's instructions. Otherwise 16 32-bit indices to a
+// Two widths of lane. Where the list's indices span less than 2^16 - 1 (every list below
+// 65 535 particles; above, where particles are stored in a spatial order such as a
+// lattice's rows, all but those across a periodic face), they are sorted as 16-bit
+// offsets from the smallest, 32 to a vector: a 73-entry list is then 3 vectors instead
+// of 5. Otherwise 16 32-bit indices to a
 // vector, up to 128 entries, std::sort beyond. Padding lanes hold all ones (0xFFFF or
 // 0xFFFFFFFF), which no entry takes (an offset is at most 2^16 - 2; build() rejects 2^32 - 1
 // particles or more), so they sort last and are not stored. Private to src/neighbours.cpp.
