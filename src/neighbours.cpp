@@ -437,8 +437,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       inv_width[d] = extent[d] > 0.0 ? double(fine[d]) / extent[d] : 0.0;
     }
     // Dimension 0, continuous within a row, is binned for the sort only: bins of ~2 particles
-    // where the particles spread evenly leave the insertion sort below little to reorder (in
-    // bins a radius wide it moved ~4 entries per particle, a third of the binning's time).
+    // where the particles spread evenly (a radius wide, they held ~16) leave the insertion
+    // sort below little to reorder.
     if (extent[0] > 0.0) {
       double rows = 1.0;
       for (int d = 1; d < D; ++d) rows *= double(fine[d]);
