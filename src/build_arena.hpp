@@ -10,8 +10,8 @@
 // as before). Resident memory: the 2 MiB pages touched, so up to 2 MiB above what is used
 // while the arena lives; none once it is released. Pieces that go out of use first can sit
 // before a page break and give their pages back early. A block that used one huge page at
-// most is kept for the next build (finish()), which then zeroes no page (the pulse's
-// binning: 0.55 -> 0.43 ms). Smaller blocks come from malloc.
+// most is kept for the next build (finish()), which then maps and zeroes no page.
+// Smaller blocks come from malloc.
 // Private to src/neighbours.cpp.
 #include <cstddef>
 

@@ -185,9 +185,7 @@ struct LanesF32 {
   static const T* x1(const Rows& r) { return r.x1f; }
   static const T* x2(const Rows& r) { return r.x2f; }
   static const T* h(const Rows& r) { return r.hf; }
-  SPMODE_TARGET_V4 static M live(std::size_t left) {
-    return left >= 16 ? M(0xFFFF) : M((1u << left) - 1u);
-  }
+  SPMODE_TARGET_V4 static M live(std::size_t left) { return simd::lanes_left16(left); }
   SPMODE_TARGET_V4 static V set1(double v) { return _mm512_set1_ps(static_cast<float>(v)); }
   SPMODE_TARGET_V4 static V load(M m, const T* p) { return _mm512_maskz_loadu_ps(m, p); }
   SPMODE_TARGET_V4 static V add(V a, V b) { return _mm512_add_ps(a, b); }

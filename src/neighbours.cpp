@@ -266,7 +266,7 @@ struct NeighbourList<D>::Tree {
   std::vector<double> sorted_x0;
   std::vector<std::size_t> row_start, row_home;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
-  std::vector<std::uint32_t> cursor;       // counting sort; per thread, fill position in each list
+  std::vector<std::uint32_t> cursor;       // the transposition: per thread, fill position in each list
   std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
   using Slot = neighbour_rows::Window;
   // Per thread: the rows around the current one; for the current particle, the coarse test

@@ -35,6 +35,10 @@ inline bool cpu_has_avx512() {
 inline __mmask8 lanes_left(std::size_t left) {
   return left >= 8 ? __mmask8(0xFF) : __mmask8((1u << left) - 1u);
 }
+// The same for a block of 16, without a branch (BMI2's bzhi, part of x86-64-v4).
+SPMODE_TARGET_V4 __attribute__((always_inline)) inline __mmask16 lanes_left16(std::size_t left) {
+  return static_cast<__mmask16>(_bzhi_u32(0xFFFFu, static_cast<unsigned>(left < 16 ? left : 16)));
+}
 #else
 inline bool cpu_has_avx512() { return false; }
 #endif

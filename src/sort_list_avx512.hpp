@@ -231,10 +231,7 @@ SPMODE_SORT_INLINE void sort_vectors(typename L::Vec* v) {
   }
 }
 
-// The first min(left, 16) lanes, without a branch (BMI2's bzhi, part of x86-64-v4).
-SPMODE_SORT_INLINE __mmask16 first_lanes(std::size_t left) {
-  return static_cast<__mmask16>(_bzhi_u32(0xFFFFu, static_cast<unsigned>(left < 16 ? left : 16)));
-}
+using simd::lanes_left16;
 
 // K vectors of 32-bit lanes: load src[0, m) with the entries equal to `drop` and the lanes
 // past m as all-ones, sort, store the m - dropped smallest to dst.
@@ -247,7 +244,7 @@ SPMODE_TARGET_V4 inline std::size_t sort_small32(const std::uint32_t* src, std::
 #pragma GCC unroll 8
   for (int i = 0; i < K; ++i) {
     const std::size_t at = 16 * std::size_t(i);
-    const __mmask16 live = first_lanes(m > at ? m - at : 0);
+    const __mmask16 live = lanes_left16(m > at ? m - at : 0);
     const V x = _mm512_mask_loadu_epi32(ones, live, src + at);
     const __mmask16 dropped = _mm512_mask_cmpeq_epi32_mask(live, x, vdrop);
     kept -= static_cast<std::size_t>(__builtin_popcount(dropped));
@@ -257,7 +254,7 @@ SPMODE_TARGET_V4 inline std::size_t sort_small32(const std::uint32_t* src, std::
 #pragma GCC unroll 8
   for (int i = 0; i < K; ++i) {
     const std::size_t at = 16 * std::size_t(i);
-    _mm512_mask_storeu_epi32(dst + at, first_lanes(kept > at ? kept - at : 0), v[i]);
+    _mm512_mask_storeu_epi32(dst + at, lanes_left16(kept > at ? kept - at : 0), v[i]);
   }
   return kept;
 }
@@ -304,7 +301,7 @@ SPMODE_TARGET_V4 inline void sort_small16(SortJob* const* job, const std::uint32
       V half[2];
       for (int j = 0; j < 2; ++j) {
         const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
-        const __mmask16 live = first_lanes(m > at ? m - at : 0);
+        const __mmask16 live = lanes_left16(m > at ? m - at : 0);
         const V x = _mm512_maskz_loadu_epi32(live, job[n]->src + at);
         const __mmask16 dropped = _mm512_mask_cmpeq_epi32_mask(live, x, vdrop);
         kept -= static_cast<std::size_t>(__builtin_popcount(dropped));
@@ -324,7 +321,7 @@ SPMODE_TARGET_V4 inline void sort_small16(SortJob* const* job, const std::uint32
       for (int j = 0; j < 2; ++j) {
         const std::size_t at = 32 * std::size_t(i) + 16 * std::size_t(j);
         const V index = _mm512_add_epi32(_mm512_maskz_permutexvar_epi16(0x55555555u, unpack[j], v[i].v[n]), vbase);
-        _mm512_mask_storeu_epi32(job[n]->dst + at, first_lanes(kept > at ? kept - at : 0), index);
+        _mm512_mask_storeu_epi32(job[n]->dst + at, lanes_left16(kept > at ? kept - at : 0), index);
       }
   }
 }
@@ -345,7 +342,7 @@ SPMODE_TARGET_V4 inline void index_range(const std::uint32_t* src, std::size_t m
                                          std::uint32_t& hi) {
   V vlo = _mm512_set1_epi32(-1), vhi = _mm512_setzero_si512();
   for (std::size_t at = 0; at < m; at += 16) {
-    const __mmask16 live = first_lanes(m - at);
+    const __mmask16 live = lanes_left16(m - at);
     const V x = _mm512_maskz_loadu_epi32(live, src + at);
     vlo = _mm512_mask_min_epu32(vlo, live, vlo, x);
     vhi = _mm512_mask_max_epu32(vhi, live, vhi, x);
