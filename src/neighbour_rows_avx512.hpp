@@ -57,19 +57,21 @@ constexpr int kBatch = 4;
 
 #if SPMODE_HAVE_AVX512_PATH
 // slide() to [x_lo - half, x_hi + half] with the pointer steps counted 8 at a time (the
-// leading lanes below the bound), so a step costs no mispredicted loop exit. Reads up to
+// leading lanes below the bound), so a step costs no mispredicted loop exit. The upper
+// pointer starts from where it was, not from the new lower one: every entry it passes
+// below the lower bound is also below the upper one, so it still ends at or above lo, and
+// the two pointer chains are independent (the core runs them side by side). Reads up to
 // 8 entries past a row's sentinel: the next row's, or the padding of 8 (+inf) after the
 // last row.
 SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x_lo, double x_hi) {
   const __m512d wlo = _mm512_set1_pd(x_lo - s.half), whi = _mm512_set1_pd(x_hi + s.half);
-  std::size_t lo = s.lo;
+  std::size_t lo = s.lo, hi = s.hi;
   for (;;) {
     const unsigned below = _mm512_cmp_pd_mask(_mm512_loadu_pd(px + lo), wlo, _CMP_LT_OQ);
     const unsigned step = static_cast<unsigned>(__builtin_ctz(~below));  // leading lanes below
     lo += step;
     if (step < 8) break;
   }
-  std::size_t hi = s.hi < lo ? lo : s.hi;
   for (;;) {
     const unsigned inside = _mm512_cmp_pd_mask(_mm512_loadu_pd(px + hi), whi, _CMP_LE_OQ);
     const unsigned step = static_cast<unsigned>(__builtin_ctz(~inside));
@@ -228,33 +230,38 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
   const V zero = L::set1(0.0);
   const double outer_u = support * uniform_h + skin + band, inner_u = support * uniform_h + skin - band;
   const V outer2_u = L::set1(outer_u * outer_u), inner2_u = L::set1(inner_u * inner_u);
-  const typename L::T* cx0 = L::x0(rows);
-  const typename L::T* cx1 = L::x1(rows);
-  const typename L::T* cx2 = L::x2(rows);
-  const typename L::T* ch0 = L::h(rows);
-  // The particles' constants and running counts in locals (registers), written back at the end.
+  const typename L::T* const cx0 = L::x0(rows);
+  const typename L::T* const cx1 = L::x1(rows);
+  const typename L::T* const cx2 = L::x2(rows);
+  const typename L::T* const ch0 = L::h(rows);
+  const std::uint32_t* const cindex = rows.index;
+  // Every window slid first: each is one short chain of dependent loads, and apart they
+  // overlap (in the block loop below, each waited for the blocks before it).
+  for (std::size_t i = 0; i < n_windows; ++i) slide_avx512(windows[i], rows.x0, home[0].x[0], home[K - 1].x[0]);
+  // The particles' constants in locals (registers); each list's end moves up as it fills.
   V hx[K][3], hh[K];
   I hi_index[K];
-  std::uint32_t* out[K];
-  std::size_t count[K], n_band[K];
+  std::uint32_t* end[K];
   for (int k = 0; k < K; ++k) {
     for (int d = 0; d < 3; ++d) hx[k][d] = L::set1(d < D ? home[k].x[d] : 0.0);
     hh[k] = L::set1(home[k].h);
     hi_index[k] = L::set1_index(home[k].index);
-    out[k] = home[k].out;
-    count[k] = n_band[k] = 0;
+    end[k] = home[k].out;
+    home[k].n_band = 0;
   }
   for (std::size_t i = 0; i < n_windows; ++i) {
-    Window& s = windows[i];
-    slide_avx512(s, rows.x0, home[0].x[0], home[K - 1].x[0]);
-    const V sy = L::set1(s.shift[1]), sz = L::set1(s.shift[2]);
-    for (std::size_t j = s.lo; j < s.hi; j += W) {
-      const M live = L::live(s.hi - j);
+    // (the window's bounds in locals: the list stores could alias the Window)
+    const std::size_t lo = windows[i].lo, hi = windows[i].hi;
+    const V sy = L::set1(windows[i].shift[1]), sz = L::set1(windows[i].shift[2]);
+    for (std::size_t j = lo; j < hi; j += W) {
+      const M live = L::live(hi - j);
       const V cx = L::load(live, cx0 + j);
       const V cy = D > 1 ? L::add(L::load(live, cx1 + j), sy) : zero;
       const V cz = D > 2 ? L::add(L::load(live, cx2 + j), sz) : zero;
       const V ch = Uniform ? zero : L::load(live, ch0 + j);
-      const I idx = L::load_index(live, rows.index + j);
+      const I idx = L::load_index(live, cindex + j);
+      M in_band[K];
+      M any_band = 0;
 #pragma GCC unroll 4
       for (int k = 0; k < K; ++k) {
         V d = L::sub(hx[k][0], cx);
@@ -269,9 +276,9 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
         }
         // (No early exit for a block without candidates: its branch would be unpredictable.)
         M near, sure;
-        if constexpr (Uniform) {
+        if constexpr (Uniform) {  // (both from live: sure implies near, inner < outer)
           near = L::less(live, d2, outer2_u);
-          sure = L::less(near, d2, inner2_u);
+          sure = L::less(live, d2, inner2_u);
         } else {
           const V hmax = L::max(hh[k], ch);
           const V outer = L::fmadd(vsupport, hmax, outer_add);
@@ -281,23 +288,28 @@ SPMODE_TARGET_V4 void search_avx512(const Rows& rows, Window* windows, std::size
           sure = L::less(near, zero, inner);
           sure = L::less(sure, d2, L::mul(inner, inner));
         }
-        L::store_packed(out[k] + count[k], sure, idx);
-        count[k] += static_cast<std::size_t>(__builtin_popcount(sure));
-        const M in_band = near & static_cast<M>(~sure);
-        if (in_band) {  // rare: the exact test decides these
+        L::store_packed(end[k], sure, idx);
+        end[k] += __builtin_popcount(sure);
+        // (kept in a general register: GCC 12 else packs the K ends into one vector, which
+        // it spills and reloads at every block)
+        asm("" : "+r"(end[k]));
+        in_band[k] = near & static_cast<M>(~sure);
+        any_band |= in_band[k];
+      }
+      if (any_band) {  // rare (one block in thousands): the exact test decides these
+#pragma GCC unroll 4
+        for (int k = 0; k < K; ++k) {
+          if (!in_band[k]) continue;
           Home& p = home[k];
-          L::store_packed(p.band_q + n_band[k], in_band, L::iota_from(j));
-          const std::size_t m = static_cast<std::size_t>(__builtin_popcount(in_band));
-          for (std::size_t b = 0; b < m; ++b) p.band_window[n_band[k] + b] = static_cast<std::uint32_t>(i);
-          n_band[k] += m;
+          L::store_packed(p.band_q + p.n_band, in_band[k], L::iota_from(j));
+          const std::size_t m = static_cast<std::size_t>(__builtin_popcount(in_band[k]));
+          for (std::size_t b = 0; b < m; ++b) p.band_window[p.n_band + b] = static_cast<std::uint32_t>(i);
+          p.n_band += m;
         }
       }
     }
   }
-  for (int k = 0; k < K; ++k) {
-    home[k].count = count[k];
-    home[k].n_band = n_band[k];
-  }
+  for (int k = 0; k < K; ++k) home[k].count = static_cast<std::size_t>(end[k] - home[k].out);
 }
 // search_avx512 for a batch of 1 to kBatch particles.
 template <class L, int D, bool Uniform>
