@@ -30,6 +30,12 @@ namespace {
 
 // Particle counts from which the build searches and the skin check run in parallel.
 constexpr std::size_t kParallelBuildMin = 2000;
+// ... and from which the binning's loops do (wrap, keys, row sorts, padded rows): they take
+// ~15-25 ns per particle, and with OMP_WAIT_POLICY=passive each parallel region wakes the
+// other thread (20-60 us on the Zen 5 VM), so that at 10^4 particles two threads took
+// longer than one; at 10^5 the two were even, at 10^6 two faster (docs/performance.md,
+// Round 8).
+constexpr std::size_t kParallelBinningMin = 65536;
 constexpr std::size_t kParallelSkinMin = 20000;
 // Bins per search radius in the dimensions >= 1 of the cell list (its rows). 1: 3^(D-1)
 // windows per particle; 2 (Round 3) gave 5^(D-1) shorter windows, fewer candidates, but
@@ -56,10 +62,9 @@ inline bool is_pair(const Box<D>& box, const double* xa, const double* xb, doubl
   return separation_sq<D>(box, xa, xb) < range * range;
 }
 
+// The sizes of the arrays: n particles, each with D coordinates and one h.
 template <int D>
-std::size_t check_particles(std::span<const double> x, std::span<const double> h,
-                            const char* where) {
-  const std::string w(where);
+std::size_t check_sizes(std::span<const double> x, std::span<const double> h, const std::string& w) {
   if (x.size() % D != 0)
     throw std::invalid_argument(w + ": positions have " + std::to_string(x.size()) +
                                 " entries, not a multiple of the dimension " + std::to_string(D));
@@ -70,7 +75,13 @@ std::size_t check_particles(std::span<const double> x, std::span<const double> h
   if (n > std::numeric_limits<std::uint32_t>::max())
     throw std::invalid_argument(w + ": " + std::to_string(n) +
                                 " particles exceed the 32-bit neighbour index");
-  for (std::size_t a = 0; a < n; ++a) {
+  return n;
+}
+
+// Every h finite and > 0, every coordinate finite; else throws, naming the first particle.
+template <int D>
+void check_values(std::span<const double> x, std::span<const double> h, const std::string& w) {
+  for (std::size_t a = 0; a < h.size(); ++a) {
     if (!(std::isfinite(h[a]) && h[a] > 0.0))
       throw std::invalid_argument(w + ": particle " + std::to_string(a) +
                                   " has smoothing length h = " + std::to_string(h[a]) +
@@ -81,6 +92,13 @@ std::size_t check_particles(std::span<const double> x, std::span<const double> h
                                     " has a non-finite position component x[" +
                                     std::to_string(d) + "]");
   }
+}
+
+template <int D>
+std::size_t check_particles(std::span<const double> x, std::span<const double> h,
+                            const char* where) {
+  const std::size_t n = check_sizes<D>(x, h, where);
+  check_values<D>(x, h, where);
   return n;
 }
 
@@ -311,19 +329,32 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   const std::clock_t c0 = std::clock();
-  const std::size_t n = check_particles<D>(x, h, "NeighbourList::build");
+  const char* const where = "NeighbourList::build";
+  const std::size_t n = check_sizes<D>(x, h, where);
   Tree& tree = *tree_;
+  // The binning's loops in parallel from kParallelBinningMin particles, the search from
+  // kParallelBuildMin.
+  const bool parallel_binning = n >= kParallelBinningMin;
 
   // Search radius: every pair has |r_ab| < support*max(h_a,h_b) + skin <= support*h_max + skin.
   // The search sees wrapped positions, the filter the given ones, so widen the radius by a
   // few round-offs of the coordinates; the exact filter removes the extra candidates.
+  // The same pass checks the values (check_values names the first bad one).
   double h_max = 0.0, h_min = std::numeric_limits<double>::infinity(), coord_max = 0.0;
-#pragma omp parallel for reduction(max : h_max, coord_max) reduction(min : h_min) if (n >= kParallelBuildMin)
+  int bad = 0;
+  constexpr double kFiniteMax = std::numeric_limits<double>::max();
+#pragma omp parallel for reduction(max : h_max, coord_max) reduction(min : h_min) reduction(| : bad) if (parallel_binning)
   for (std::size_t a = 0; a < n; ++a) {
+    bad |= !(h[a] > 0.0 && h[a] <= kFiniteMax);
     h_max = std::max(h_max, h[a]);
     h_min = std::min(h_min, h[a]);
-    for (int d = 0; d < D; ++d) coord_max = std::max(coord_max, std::abs(x[a * D + d]));
+    for (int d = 0; d < D; ++d) {
+      const double c = std::abs(x[a * D + d]);
+      bad |= !(c <= kFiniteMax);
+      coord_max = std::max(coord_max, c);
+    }
   }
+  if (bad) check_values<D>(x, h, where);  // (throws)
   double length_max = 0.0;
   for (int d = 0; d < D; ++d) length_max = std::max(length_max, box_.length(d));
   const double range = support_ * h_max + skin_;
@@ -360,14 +391,14 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
 #if SPMODE_HAVE_AVX512_PATH
   if (simd::cpu_has_avx512()) {
     constexpr std::size_t kWrapBlock = 1024;
-#pragma omp parallel for if (parallel)
+#pragma omp parallel for if (parallel_binning)
     for (std::size_t a0 = 0; a0 < n; a0 += kWrapBlock)
       neighbour_rows::wrap_avx512<D>(box_, x.data() + a0 * D, std::min(kWrapBlock, n - a0) * D,
                                      tree.scratch.data() + a0 * D);
   } else
 #endif
   {
-#pragma omp parallel for if (parallel)
+#pragma omp parallel for if (parallel_binning)
     for (std::size_t a = 0; a < n; ++a)
       for (int d = 0; d < D; ++d) tree.scratch[a * D + d] = box_.wrap(x[a * D + d], d);
   }
@@ -485,7 +516,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     block.page_break();
     std::uint32_t* const cell_start = block.take<std::uint32_t>(n_keys + 1);  // (read by the search)
     std::fill_n(cell_start, n_keys + 1, 0u);
-#pragma omp parallel for if (parallel)
+#pragma omp parallel for if (parallel_binning)
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
       for (int d = D - 1; d >= 0; --d) {
@@ -513,7 +544,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     tree.row_start[0] = 0;
     // Rows in parallel: each sorted and its ghosts counted (row_home: the left ones, row_start
     // [r + 1]: the padded size), then the sizes summed to starts.
-#pragma omp parallel for schedule(static) if (parallel && n_rows > 1)
+#pragma omp parallel for schedule(static) if (parallel_binning && n_rows > 1)
     for (std::size_t r = 0; r < n_rows; ++r) {
       const std::size_t first = cell_start[r * f0], last = cell_start[(r + 1) * f0];
       for (std::size_t p = first + 1; p < last; ++p) {
@@ -572,7 +603,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // then take them from x and h).
     // (Each array's own pointer; the arrays a variant does not use stay null.)
     double* const row_x0 = block.take<double>(n_padded + 8);  // + 8: the AVX-512 slide
-    std::fill_n(row_x0, n_padded + 8, std::numeric_limits<double>::infinity());
+    std::fill_n(row_x0 + n_padded, 8, std::numeric_limits<double>::infinity());  // (the rest is written below)
     std::uint32_t* const row_index = block.take<std::uint32_t>(n_padded);
     double *row_h = nullptr, *row_y[2] = {nullptr, nullptr};
     float *row_x0f = nullptr, *row_hf = nullptr, *row_yf[2] = {nullptr, nullptr};
@@ -584,10 +615,34 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       row_h = block.take<double>(n_padded);
       for (int d = 1; d < D; ++d) row_y[d - 1] = block.take<double>(n_padded);
     }
-#pragma omp parallel for schedule(static) if (parallel && n_rows > 1)
-    for (std::size_t r = 0; r < n_rows; ++r) {
+    // Padded position q takes the particle at sorted position p, its x_0 shifted by `shift`
+    // (the ghosts: -+L).
+    auto put_single = [&](std::size_t q, std::size_t p, double shift) {
+      const std::size_t a = order[p];
+      const double xq = ox[p] + shift;
+      row_x0[q] = xq;
+      row_index[q] = static_cast<std::uint32_t>(a);
+      row_x0f[q] = static_cast<float>(xq);
+      row_hf[q] = static_cast<float>(h[a]);
+      for (int d = 1; d < D; ++d) row_yf[d - 1][q] = static_cast<float>(tree.scratch[a * D + d]);
+    };
+    auto put_double = [&](std::size_t q, std::size_t p, double shift) {
+      const std::size_t a = order[p];
+      const double xq = ox[p] + shift;
+      row_x0[q] = xq;
+      row_index[q] = static_cast<std::uint32_t>(a);
+      row_h[q] = h[a];
+      for (int d = 1; d < D; ++d) row_y[d - 1][q] = tree.scratch[a * D + d];
+    };
+    // A row: its left ghosts (the row's end shifted by -L), its particles, its right ghosts
+    // (its start shifted by +L), then the sentinel.
+    auto fill_row = [&](std::size_t r, auto put) {
       const std::size_t first = cell_start[r * f0], last = cell_start[(r + 1) * f0];
-      const std::size_t home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
+      const std::size_t start = tree.row_start[r], home = tree.row_home[r], end = tree.row_start[r + 1] - 1;
+      const std::size_t len = last - first, after = home + len;
+      for (std::size_t q = start; q < home; ++q) put(q, last - (home - q), -length0);
+      for (std::size_t q = home; q < after; ++q) put(q, first + (q - home), 0.0);
+      for (std::size_t q = after; q < end; ++q) put(q, first + (q - after), length0);
       row_x0[end] = std::numeric_limits<double>::infinity();  // stops the window pointers
       row_index[end] = 0;
       if (single) {
@@ -598,31 +653,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         row_h[end] = 0.0;
         for (int d = 1; d < D; ++d) row_y[d - 1][end] = 0.0;
       }
-      for (std::size_t q = tree.row_start[r]; q < end; ++q) {
-        std::size_t p;  // sorted position of the particle at padded position q
-        double xq;
-        if (q < home) {
-          p = last - (home - q);
-          xq = ox[p] - length0;
-        } else if (q < home + (last - first)) {
-          p = first + (q - home);
-          xq = ox[p];
-        } else {
-          p = first + (q - home - (last - first));
-          xq = ox[p] + length0;
-        }
-        const std::size_t a = order[p];
-        row_x0[q] = xq;
-        row_index[q] = static_cast<std::uint32_t>(a);
-        if (single) {
-          row_x0f[q] = static_cast<float>(xq);
-          row_hf[q] = static_cast<float>(h[a]);
-          for (int d = 1; d < D; ++d) row_yf[d - 1][q] = static_cast<float>(tree.scratch[a * D + d]);
-        } else {
-          row_h[q] = h[a];
-          for (int d = 1; d < D; ++d) row_y[d - 1][q] = tree.scratch[a * D + d];
-        }
-      }
+    };
+#pragma omp parallel for schedule(static) if (parallel_binning && n_rows > 1)
+    for (std::size_t r = 0; r < n_rows; ++r) {
+      if (single) fill_row(r, put_single);
+      else fill_row(r, put_double);
     }
     // The search reads the padded rows only: the sort's arrays go first. The wrapped
     // positions and the rows' x_0 stay: their memory (the skin state's) then takes the new
@@ -750,7 +785,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           if (!search_failure) search_failure = std::current_exception();
           failed = true;
         }
-#pragma omp for schedule(static)
+        // Rows two at a time, as each thread is free: a core that another process slows
+        // takes fewer (which thread searched a row changes no list).
+#pragma omp for schedule(dynamic, 2)
         for (std::size_t r = 0; r < n_rows; ++r) {
           if (failed) continue;
           try {
