@@ -481,6 +481,37 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
   omp_set_num_threads(saved);
 }
 
+// Above 65 536 particles (kParallelBinningMin in src/neighbours.cpp) the binning's loops
+// run in parallel too: the cell lists of 1 and 2 threads, periodic and open, equal the k-d
+// tree's (the k-d tree is checked against brute force above; brute force is too slow here).
+TEST_CASE("NeighbourList: identical lists for any thread count where the binning is parallel") {
+  const int saved = omp_get_max_threads();
+  for (bool periodic : {true, false}) {
+    CAPTURE(periodic);
+    const Box<3> box = make_box<3>({periodic, periodic, periodic});
+    const std::size_t n = 70000;
+    const double h0 = h_for_neighbours<3>(n, box.volume(), 12.0);
+    const Particles p = awkward_particles<3>(box, n, h0, 11);
+    NeighbourList<3> tree(box, kSupport, 0.1 * h0);
+    tree.set_search(NeighbourSearch::kd_tree);
+    tree.build(p.x, p.h);
+    std::vector<std::vector<std::uint32_t>> expected(tree.size());
+    for (std::size_t a = 0; a < tree.size(); ++a) expected[a].assign(tree.of(a).begin(), tree.of(a).end());
+    CHECK(tree.total_pairs() > 8 * p.h.size());
+    for (int threads : {1, 2}) {
+      CAPTURE(threads);
+      omp_set_num_threads(threads);
+      NeighbourList<3> list(box, kSupport, 0.1 * h0);
+      list.set_search(NeighbourSearch::cells);
+      list.build(p.x, p.h);
+      check_csr_matches(list, expected);
+      list.build(p.x, p.h);  // again: into the slots of the first build
+      check_csr_matches(list, expected);
+    }
+  }
+  omp_set_num_threads(saved);
+}
+
 #if SPMODE_HAVE_AVX512_PATH
 // The AVX-512 list sort against std::sort: every length from 0 to 300 (the networks up to
 // 256, std::sort beyond), values from narrow ranges (many repeats), ranges just inside and
