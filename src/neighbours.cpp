@@ -988,7 +988,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   count_[a] = static_cast<std::uint32_t>(kept) | kOverflowed;
                 }
                 if (n_pending > 0 && batch_next == batch_size) {  // (the batch's lists are in `full` until the next search)
-                  neighbour_rows::sort_lists_avx512(pending, static_cast<int>(n_pending));
+                  neighbour_rows::sort_lists_avx512(pending, static_cast<int>(n_pending), n);
                   for (std::size_t k = 0; k < n_pending; ++k) count_[pending[k].drop] = static_cast<std::uint32_t>(pending[k].kept);
                   n_pending = 0;
                 }

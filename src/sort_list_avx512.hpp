@@ -408,16 +408,19 @@ SPMODE_TARGET_V4 inline std::size_t sort_list_avx512(const std::uint32_t* src, s
 // The lists of jobs[0, count), count <= 4, each sorted as sort_list_avx512 sorts it (the
 // same result); those in 16-bit lanes of 1 to 4 vectors (17 to 128 entries) that need the
 // same number of vectors are sorted together, interleaved (the pulse's four lists of a
-// search batch: 3 vectors each), the others one by one.
-SPMODE_TARGET_V4 inline void sort_lists_avx512(SortJob* jobs, int count) {
+// search batch: 3 vectors each), the others one by one. index_end: every entry, `drop`
+// included, is below it; at most 0xFFFF (fewer particles than that), every list's offsets
+// are its entries themselves, and no pass over a list looks for its span.
+SPMODE_TARGET_V4 inline void sort_lists_avx512(SortJob* jobs, int count, std::uint64_t index_end) {
   using namespace sort_detail;
   int vectors[4];
   std::uint32_t base[4];
+  const bool narrow = index_end <= 0xFFFFu;
   for (int k = 0; k < count; ++k) {
     vectors[k] = 0;  // 0: on its own
     if (jobs[k].m > 16 && jobs[k].m <= 128) {
-      std::uint32_t lo, hi;
-      index_range(jobs[k].src, jobs[k].m, lo, hi);
+      std::uint32_t lo = 0, hi = 0;
+      if (!narrow) index_range(jobs[k].src, jobs[k].m, lo, hi);
       if (hi - lo <= 0xFFFEu) vectors[k] = static_cast<int>((jobs[k].m + 31) / 32);
       base[k] = lo;
     }

@@ -596,29 +596,39 @@ TEST_CASE("wrap_avx512 equals Box::wrap bit for bit") {
 // Up to four lists sorted together (the search's batch): lengths drawn so that a batch has
 // lists of the same and of different vector counts, in 16-bit lanes or not (a wide span),
 // long ones (std::sort) among them; each must come out as std::sort puts it, and nothing is
-// stored past its end.
+// stored past its end. Every third batch has all its entries below 0xFFFF (a set of fewer
+// particles: no pass for the lists' spans), up to 0xFFFE itself.
 TEST_CASE("sort_lists_avx512 sorts each of up to four lists as std::sort does") {
   if (!__builtin_cpu_supports("x86-64-v4")) return;
   std::mt19937 rng(9);
   for (int trial = 0; trial < 4000; ++trial) {
     CAPTURE(trial);
     const int count = 1 + trial % 4;
+    const bool narrow = trial % 3 == 0;
     std::vector<std::uint32_t> src[4], dst[4], expected[4];
     neighbour_rows::SortJob jobs[4];
+    std::uint64_t index_end = 0;
     for (int k = 0; k < count; ++k) {
       const std::size_t m = trial % 7 == 0 ? rng() % 300 : 60 + rng() % 40;  // mostly 3 vectors
-      const std::uint32_t span = rng() % 5 == 0 ? 0xFFFFFFFEu : rng() % 2 == 0 ? 0xFFFF : 2000;
-      const std::uint32_t base = span == 0xFFFFFFFEu ? 0u : rng() % (0xFFFFFFFEu - span);
+      const std::uint32_t span = narrow ? (rng() % 2 == 0 ? 0xFFFF : 2000)
+                                        : rng() % 5 == 0 ? 0xFFFFFFFEu : rng() % 2 == 0 ? 0xFFFF : 2000;
+      const std::uint32_t base = narrow ? (span == 0xFFFF ? 0u : rng() % (0xFFFF - span))
+                                 : span == 0xFFFFFFFEu ? 0u : rng() % (0xFFFFFFFEu - span);
       src[k].resize(m);
       for (auto& v : src[k]) v = base + static_cast<std::uint32_t>(rng() % span);
-      const std::uint32_t drop = m > 0 && rng() % 4 != 0 ? src[k][rng() % m] : 0xFFFFFFF0u;
-      for (auto v : src[k])
+      const std::uint32_t absent = narrow ? 0xFFFEu : 0xFFFFFFF0u;  // (may be present when narrow)
+      const std::uint32_t drop = m > 0 && rng() % 4 != 0 ? src[k][rng() % m] : absent;
+      for (auto v : src[k]) {
         if (v != drop) expected[k].push_back(v);
+        index_end = std::max<std::uint64_t>(index_end, std::uint64_t{v} + 1);
+      }
+      index_end = std::max<std::uint64_t>(index_end, std::uint64_t{drop} + 1);
       std::sort(expected[k].begin(), expected[k].end());
       dst[k].assign(m + 32, 77u);
       jobs[k] = {src[k].data(), m, drop, dst[k].data()};
     }
-    neighbour_rows::sort_lists_avx512(jobs, count);
+    if (narrow) REQUIRE(index_end <= 0xFFFFu);
+    neighbour_rows::sort_lists_avx512(jobs, count, index_end);
     for (int k = 0; k < count; ++k) {
       CAPTURE(k);
       REQUIRE(jobs[k].kept == expected[k].size());
