@@ -31,10 +31,9 @@ namespace {
 // Particle counts from which the build searches and the skin check run in parallel.
 constexpr std::size_t kParallelBuildMin = 2000;
 // ... and from which the binning's loops do (wrap, keys, row sorts, padded rows): they take
-// ~15-25 ns per particle, and with OMP_WAIT_POLICY=passive each parallel region wakes the
-// other thread (20-60 us on the Zen 5 VM), so that at 10^4 particles two threads took
-// longer than one; at 10^5 the two were even, at 10^6 two faster (docs/performance.md,
-// Round 8).
+// ~10-25 ns per particle in all, and with OMP_WAIT_POLICY=passive each parallel region
+// wakes the other thread (bench_omp_regions: 11-14 us a region on the Zen 5 VM), so that
+// at 10^4 particles two threads took 3x longer than one (docs/performance.md, Round 8).
 constexpr std::size_t kParallelBinningMin = 65536;
 constexpr std::size_t kParallelSkinMin = 20000;
 // Bins per search radius in the dimensions >= 1 of the cell list (its rows). 1: 3^(D-1)
