@@ -3,7 +3,9 @@
 // `spmode run` does but without outputs, for each thread count and skin fraction given:
 // particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
 // time of one tree build + neighbour search (the fastest of 5, at the final positions)
-// against one RHS evaluation.
+// against one RHS evaluation: the run's mean ("one RHS ms"), and the fastest of 5 at the
+// final positions, taken in turn with the builds ("fastest RHS ms": the same statistic as
+// the build's, measured side by side with it).
 //
 //   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1]
 //                 [--set section.key=value ...]
@@ -21,6 +23,7 @@
 #include <ctime>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -90,11 +93,11 @@ int run_bench(int argc, char** argv) {
   }
   const CaseConfig config = load_case(case_path, overrides);
   std::printf("# bench_pulse3d %s: omp_get_num_procs() = %d\n", case_path.c_str(), omp_get_num_procs());
-  std::printf("| threads | skin_fraction | N | steps | RHS evals | list builds | wall s | CPU s | RHS wall s | particle-RHS / s (wall) | particle-RHS / CPU s | pairs / RHS | list pairs / particle | build+search ms | one RHS ms | build / RHS |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| threads | skin_fraction | N | steps | RHS evals | list builds | wall s | CPU s | RHS wall s | particle-RHS / s (wall) | particle-RHS / CPU s | pairs / RHS | list pairs / particle | build+search ms | one RHS ms | build / RHS | fastest RHS ms | build / fastest RHS |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (double skin : skins)
     for (int th : threads) {
-      double best_wall = 1e300, best_cpu = 0, best_rhs = 0, build_ms = 0;
+      double best_wall = 1e300, best_cpu = 0, best_rhs = 0, build_ms = 0, fastest_rhs_ms = 0;
       long steps = 0, evals = 0;
       std::size_t builds = 0, pairs = 0, listed = 0, n = 0;
       for (int rep = 0; rep < repeats; ++rep) {
@@ -123,12 +126,24 @@ int run_bench(int argc, char** argv) {
         double mean_h = 0.0;
         for (double h : scene.setup.h0) mean_h += h / double(n);
         NeighbourList<3> list(box, 2.0, skin * 2.0 * mean_h);
-        list.build(x, spm->fields().h);  // warm-up
-        double bms = std::numeric_limits<double>::infinity();  // the fastest of 5 builds
+        // The fastest of 5 builds and of 5 RHS evaluations at the same state (its lists already
+        // built: no rebuild inside), taken in turn so that both see the same machine state;
+        // each timed the second time it runs in a row, so that each finds its own data in
+        // the caches, as in a run (right after a build an RHS takes longer: the build has
+        // filled the caches with its own arrays).
+        double bms = std::numeric_limits<double>::infinity(), rms = bms;
+        std::vector<double> ydot(y.size());
         for (int k = 0; k < 5; ++k) {
+          list.build(x, spm->fields().h);
           const auto b0 = std::chrono::steady_clock::now();
           list.build(x, spm->fields().h);
-          bms = std::min(bms, 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count());
+          const auto b1 = std::chrono::steady_clock::now();
+          bms = std::min(bms, 1e3 * std::chrono::duration<double>(b1 - b0).count());
+          for (int twice = 0; twice < 2; ++twice) {
+            const auto r0 = std::chrono::steady_clock::now();
+            if (spm->evaluate(t, y.data(), ydot.data()) != 0) throw std::runtime_error("RHS failed at t_end");
+            if (twice == 1) rms = std::min(rms, 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count());
+          }
         }
         if (wall < best_wall) {
           best_wall = wall;
@@ -140,13 +155,14 @@ int run_bench(int argc, char** argv) {
           pairs = spm->counters().force_pairs;
           listed = spm->counters().listed_pairs;
           build_ms = bms;
+          fastest_rhs_ms = rms;
         }
       }
       const double one_rhs_ms = 1e3 * best_rhs / double(evals);
-      std::printf("| %d | %.3g | %zu | %ld | %ld | %zu | %.2f | %.2f | %.2f | %.3g | %.3g | %.3g | %.1f | %.2f | %.2f | %.2f |\n", th, skin, n,
-                  steps, evals, builds, best_wall, best_cpu, best_rhs, double(n) * evals / best_wall,
+      std::printf("| %d | %.3g | %zu | %ld | %ld | %zu | %.2f | %.2f | %.2f | %.3g | %.3g | %.3g | %.1f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
+                  th, skin, n, steps, evals, builds, best_wall, best_cpu, best_rhs, double(n) * evals / best_wall,
                   double(n) * evals / best_cpu, double(pairs), double(listed) / double(n), build_ms, one_rhs_ms,
-                  build_ms / one_rhs_ms);
+                  build_ms / one_rhs_ms, fastest_rhs_ms, build_ms / fastest_rhs_ms);
       std::fflush(stdout);
     }
   rusage ru{};
