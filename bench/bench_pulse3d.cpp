@@ -2,7 +2,7 @@
 // close-packed, M4 h = 1.2 dx, beta = 0.1, xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
 // `spmode run` does but without outputs, for each thread count and skin fraction given:
 // particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
-// time of one tree build + neighbour search (the fastest of 5, at the final positions)
+// time of one rebuild of the RHS's own neighbour list (the fastest of 5, at the final positions)
 // against one RHS evaluation: the run's mean ("one RHS ms"), and the fastest of 5 at the
 // final positions, taken in turn with the builds ("fastest RHS ms": the same statistic as
 // the build's, measured side by side with it).
@@ -30,7 +30,6 @@
 #include "bench_clock.hpp"
 #include "spmode/case.hpp"
 #include "spmode/integrators.hpp"
-#include "spmode/neighbours.hpp"
 #include "spmode/run.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/schemes/spm.hpp"
@@ -115,30 +114,19 @@ int run_bench(int argc, char** argv) {
         integrator->advance_to(config.scene.t_end, y, t);
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
         const double cpu = cpu_now() - c0;
-        // One tree build + search on the final positions against one RHS evaluation there.
-        const std::span<const double> x(y.data(), n * 3);
-        Box<3> box;
-        for (int d = 0; d < 3; ++d) {
-          box.lo[d] = scene.setup.box_min[d];
-          box.hi[d] = scene.setup.box_max[d];
-          box.periodic[d] = scene.setup.periodic[d];
-        }
-        double mean_h = 0.0;
-        for (double h : scene.setup.h0) mean_h += h / double(n);
-        NeighbourList<3> list(box, 2.0, skin * 2.0 * mean_h);
-        // The fastest of 5 builds and of 5 RHS evaluations at the same state (its lists already
-        // built: no rebuild inside), taken in turn so that both see the same machine state;
-        // each timed the second time it runs in a row, so that each finds its own data in
-        // the caches, as in a run (right after a build an RHS takes longer: the build has
-        // filled the caches with its own arrays).
+        const std::size_t run_builds = spm->counters().neighbour_builds;  // (before the rebuilds below)
+        // One rebuild of the RHS's own list (its search, its list order) on the final
+        // positions against one RHS evaluation there: the fastest of 5 rebuilds and of 5
+        // RHS evaluations at the same state (its list already built: no rebuild inside),
+        // taken in turn so that both see the same machine state; each timed the second
+        // time it runs in a row, so that each finds its own data in the caches, as in a
+        // run (right after a build an RHS takes longer: the build has filled the caches
+        // with its own arrays).
         double bms = std::numeric_limits<double>::infinity(), rms = bms;
         std::vector<double> ydot(y.size());
         for (int k = 0; k < 5; ++k) {
-          list.build(x, spm->fields().h);
-          const auto b0 = std::chrono::steady_clock::now();
-          list.build(x, spm->fields().h);
-          const auto b1 = std::chrono::steady_clock::now();
-          bms = std::min(bms, 1e3 * std::chrono::duration<double>(b1 - b0).count());
+          spm->rebuild_neighbours(y.data());
+          bms = std::min(bms, 1e3 * spm->rebuild_neighbours(y.data()));
           for (int twice = 0; twice < 2; ++twice) {
             const auto r0 = std::chrono::steady_clock::now();
             if (spm->evaluate(t, y.data(), ydot.data()) != 0) throw std::runtime_error("RHS failed at t_end");
@@ -151,7 +139,7 @@ int run_bench(int argc, char** argv) {
           best_rhs = rhs.seconds;
           steps = integrator->stats().steps;
           evals = rhs.calls;
-          builds = spm->counters().neighbour_builds;
+          builds = run_builds;
           pairs = spm->counters().force_pairs;
           listed = spm->counters().listed_pairs;
           build_ms = bms;

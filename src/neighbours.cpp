@@ -126,9 +126,9 @@ void grow(IndexBuffer& buffer, std::size_t size) {
   buffer.reserve(std::max(size, buffer.capacity() + buffer.capacity() / 4 + 1024));
 }
 
-// Slots. The AVX-512 cell list sorts each list (sort_list_avx512.hpp) straight into its
-// slot of indices_, in particle order, so that the RHS reads the lists as one stream and
-// no transposition or copy is needed. A layout (the first build, a new particle count, or
+// Slots. The AVX-512 cell list sorts (ListOrder::as_found: copies) each list
+// (sort_list_avx512.hpp) straight into its slot of indices_, in particle order, so that
+// the RHS reads the lists as one stream and no transposition or copy is needed. A layout (the first build, a new particle count, or
 // lists grown past what the overflow takes) gives each list slot_size(its count) entries:
 // a list changes by a few entries between builds. A list that outgrows its slot waits in
 // its thread's overflow buffer; settle_slots then grows those slots in place. Slots that
@@ -729,11 +729,12 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       const double pairs = std::min(double(n - 1), balls / volume) * double(n);
       expected_pairs = static_cast<std::size_t>(std::min(pairs, 1e12));
     }
-    // Where the lists go. The AVX-512 search sorts each into its slot (pass 1), after a
+    // Where the lists go. The AVX-512 search sorts (or copies) each into its slot (pass 1), after a
     // pass that only counts them (0) where the slots are not known; the portable search
     // keeps the upper halves for the transposition below.
     const bool into_slots = wide;
     sorted_into_slots = into_slots;
+    [[maybe_unused]] const bool as_found = order_ == ListOrder::as_found;  // (the AVX-512 search's lists unsorted)
     if (!into_slots) {
       tree.counts.assign(n, 0);
       tree.local_start.resize(n);
@@ -867,7 +868,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
             neighbour_rows::Home batch[neighbour_rows::kBatch];
             std::size_t batch_size = 0, batch_next = 0;
             // The batch's lists that fit their slots, sorted together once its last one is
-            // complete (sort_lists_avx512 interleaves them); the particle is each job's `drop`.
+            // complete (sort_lists_avx512 interleaves them), or copied (as_found); the
+            // particle is each job's `drop`.
             neighbour_rows::SortJob pending[neighbour_rows::kBatch];
             std::size_t n_pending = 0;
 #endif
@@ -965,8 +967,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
               const std::uint32_t a32 = static_cast<std::uint32_t>(a);
 #if SPMODE_HAVE_AVX512_PATH
               if (into_slots) {
-                // a's list sorted into its slot, a itself (where listed) dropped; one that
-                // no longer fits waits in the overflow (settle_slots).
+                // a's list sorted (as_found: copied) into its slot, a itself (where listed)
+                // dropped; one that no longer fits waits in the overflow (settle_slots).
                 if (pass == 0) {
                   count_[a] = static_cast<std::uint32_t>(count - self_listed);
                   continue;
@@ -981,13 +983,15 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                   const std::size_t at = wait.size();
                   if (wait.capacity() < at + count) grow(wait, at + count);
                   wait.resize(at + count);
-                  const std::size_t kept = neighbour_rows::sort_list_avx512(full, count, a32, wait.data() + at);
+                  const std::size_t kept = as_found ? neighbour_rows::copy_list_avx512(full, count, a32, wait.data() + at)
+                                                    : neighbour_rows::sort_list_avx512(full, count, a32, wait.data() + at);
                   wait.resize(at + kept);
                   cand.overflow_who.push_back(a32);
                   count_[a] = static_cast<std::uint32_t>(kept) | kOverflowed;
                 }
                 if (n_pending > 0 && batch_next == batch_size) {  // (the batch's lists are in `full` until the next search)
-                  neighbour_rows::sort_lists_avx512(pending, static_cast<int>(n_pending), n);
+                  if (as_found) neighbour_rows::copy_lists_avx512(pending, static_cast<int>(n_pending));
+                  else neighbour_rows::sort_lists_avx512(pending, static_cast<int>(n_pending), n);
                   for (std::size_t k = 0; k < n_pending; ++k) count_[pending[k].drop] = static_cast<std::uint32_t>(pending[k].kept);
                   n_pending = 0;
                 }

@@ -13,7 +13,9 @@
 // of 5. Otherwise 16 32-bit indices to a
 // vector, up to 128 entries, std::sort beyond. Padding lanes hold all ones (0xFFFF or
 // 0xFFFFFFFF), which no entry takes (an offset is at most 2^16 - 2; build() rejects 2^32 - 1
-// particles or more), so they sort last and are not stored. Private to src/neighbours.cpp.
+// particles or more), so they sort last and are not stored. And the unsorted
+// counterpart (ListOrder::as_found): the same lists copied in their order, the dropped
+// entry left out. Private to src/neighbours.cpp.
 #include <algorithm>
 #include <bit>
 #include <cstddef>
@@ -443,6 +445,29 @@ SPMODE_TARGET_V4 inline void sort_lists_avx512(SortJob* jobs, int count, std::ui
       default: sort_group16<4>(group, group_base, n); break;
     }
   }
+}
+
+// The entries of src[0, m) other than `drop`, in their order, to dst (which must not
+// overlap src): 16 at a time, compressed, and stored under a mask, so that nothing past
+// dst[kept) is written (dst is a list's slot, the next list's follows). Returns kept.
+SPMODE_TARGET_V4 inline std::size_t copy_list_avx512(const std::uint32_t* src, std::size_t m, std::uint32_t drop,
+                                                     std::uint32_t* dst) {
+  const __m512i vdrop = _mm512_set1_epi32(static_cast<int>(drop));
+  std::size_t kept = 0;
+  for (std::size_t at = 0; at < m; at += 16) {
+    const __mmask16 live = sort_detail::lanes_left16(m - at);
+    const __m512i x = _mm512_maskz_loadu_epi32(live, src + at);
+    const __mmask16 keep = _mm512_mask_cmpneq_epi32_mask(live, x, vdrop);
+    const std::size_t k = static_cast<std::size_t>(__builtin_popcount(keep));
+    _mm512_mask_storeu_epi32(dst + kept, sort_detail::lanes_left16(k), _mm512_maskz_compress_epi32(keep, x));
+    kept += k;
+  }
+  return kept;
+}
+
+// The lists of jobs[0, count) copied so (each job's kept set).
+SPMODE_TARGET_V4 inline void copy_lists_avx512(SortJob* jobs, int count) {
+  for (int k = 0; k < count; ++k) jobs[k].kept = copy_list_avx512(jobs[k].src, jobs[k].m, jobs[k].drop, jobs[k].dst);
 }
 #undef SPMODE_SORT_INLINE
 #endif

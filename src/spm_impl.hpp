@@ -20,6 +20,7 @@
 #include "simd_dispatch.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -262,6 +263,8 @@ class Spm final : public SpmRhs {
         skin_(setup.skin_fraction * kSupport * mean_h0(setup)),
         list_(box_, kSupport, skin_),
         brute_(options.brute_force_neighbours) {
+    // The sums over a list do not need it sorted (neighbours.hpp, ListOrder).
+    list_.set_order(ListOrder::as_found);
     layout_ = layout_for(setup);
     n_ = layout_.n;
 #if SPMODE_HAVE_AVX512_PATH
@@ -304,6 +307,18 @@ class Spm final : public SpmRhs {
   const SpmCounters& counters() const override { return counters_; }
   NeighbourWork neighbour_work() const override {
     return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
+  }
+
+  double rebuild_neighbours(const double* y) override {
+    const std::span<const double> x(y, n_ * D);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (brute_) {
+      build_brute(x);
+    } else {
+      list_.build(x, fields_.h);
+      if (!physics_.fixed_h) h_built_ = fields_.h;
+    }
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
 
   int evaluate(double /*t*/, const double* y, double* ydot) override {

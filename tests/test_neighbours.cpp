@@ -30,6 +30,7 @@ namespace {
 
 constexpr double kSupport = 2.0;  // M4 cubic spline q_max
 constexpr NeighbourSearch kSearches[2] = {NeighbourSearch::cells, NeighbourSearch::kd_tree};
+constexpr ListOrder kOrders[2] = {ListOrder::ascending, ListOrder::as_found};
 
 // lo = -0.3 (not 0, to exercise lo), different lengths per dimension.
 template <int D>
@@ -126,6 +127,7 @@ std::vector<std::vector<std::uint32_t>> reference_neighbours(const Box<D>& box, 
   return lists;
 }
 
+// The lists equal `expected` (sorted lists); as_found lists as sets (sorted here first).
 template <int D>
 void check_csr_matches(const NeighbourList<D>& list,
                        const std::vector<std::vector<std::uint32_t>>& expected) {
@@ -133,7 +135,8 @@ void check_csr_matches(const NeighbourList<D>& list,
   std::size_t total = 0;
   for (std::size_t a = 0; a < expected.size(); ++a) {
     const auto got = list.of(a);
-    const std::vector<std::uint32_t> got_v(got.begin(), got.end());
+    std::vector<std::uint32_t> got_v(got.begin(), got.end());
+    if (list.order() == ListOrder::as_found) std::sort(got_v.begin(), got_v.end());
     if (got_v != expected[a]) {
       INFO("particle ", a, ": tree has ", got_v.size(), " neighbours, expected ",
            expected[a].size());
@@ -168,14 +171,17 @@ void check_random_against_brute_force(std::array<bool, D> periodic, unsigned see
     const auto brute = brute_force_neighbours<D>(box, p.x, p.h, kSupport, skin);
     const auto reference = reference_neighbours<D>(box, p, kSupport, skin);
     CHECK(brute == reference);
-    for (NeighbourSearch search : kSearches) {
-      CAPTURE(static_cast<int>(search));
-      NeighbourList<D> list(box, kSupport, skin);
-      list.set_search(search);
-      list.build(p.x, p.h);
-      CHECK(list.last_search() == search);
-      check_csr_matches(list, brute);
-    }
+    for (NeighbourSearch search : kSearches)
+      for (ListOrder order : kOrders) {
+        CAPTURE(static_cast<int>(search));
+        CAPTURE(static_cast<int>(order));
+        NeighbourList<D> list(box, kSupport, skin);
+        list.set_search(search);
+        list.set_order(order);
+        list.build(p.x, p.h);
+        CHECK(list.last_search() == search);
+        check_csr_matches(list, brute);
+      }
     // A real test: the face/corner particles must have periodic neighbours to find.
     CHECK(count_pairs<D>(brute) > 10 * p.h.size());
   }
@@ -359,13 +365,16 @@ void check_box_against_brute_force(const Box<3>& box, unsigned seed) {
     if (uniform_h) p.h.assign(p.h.size(), h0);
     const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0);
     CHECK(count_pairs<3>(brute) > 10 * p.h.size());
-    for (NeighbourSearch search : kSearches) {
-      CAPTURE(static_cast<int>(search));
-      NeighbourList<3> list(box, kSupport, 0.1 * h0);
-      list.set_search(search);
-      list.build(p.x, p.h);
-      check_csr_matches(list, brute);
-    }
+    for (NeighbourSearch search : kSearches)
+      for (ListOrder order : kOrders) {
+        CAPTURE(static_cast<int>(search));
+        CAPTURE(static_cast<int>(order));
+        NeighbourList<3> list(box, kSupport, 0.1 * h0);
+        list.set_search(search);
+        list.set_order(order);
+        list.build(p.x, p.h);
+        check_csr_matches(list, brute);
+      }
   }
 }
 
@@ -457,25 +466,30 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
   const double h0 = h_for_neighbours<3>(2000, box.volume(), 30.0);
   const Particles p = awkward_particles<3>(box, 2000, h0, 7);
   const int saved = omp_get_max_threads();
-  std::vector<std::vector<std::uint32_t>> lists;
-  // Both searches, each with every thread count, must give the same lists (the first
-  // ones, themselves checked against brute force).
+  // Both searches and both orders, each with every thread count, must give the same lists
+  // entry for entry, as_found ones too (the first ones, themselves checked against brute
+  // force).
   for (NeighbourSearch search : kSearches)
-    for (int threads : {1, 2, 3, 5}) {
-      CAPTURE(static_cast<int>(search));
-      CAPTURE(threads);
-      omp_set_num_threads(threads);
-      NeighbourList<3> list(box, kSupport, 0.1 * h0);
-      list.set_search(search);
-      list.build(p.x, p.h);
-      std::vector<std::vector<std::uint32_t>> got(list.size());
-      for (std::size_t a = 0; a < list.size(); ++a) got[a].assign(list.of(a).begin(), list.of(a).end());
-      if (lists.empty()) {
-        lists = got;
-        CHECK(list.total_pairs() > 20 * p.h.size());
-        check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0));
-      } else {
-        CHECK(got == lists);
+    for (ListOrder order : kOrders) {
+      std::vector<std::vector<std::uint32_t>> lists;
+      for (int threads : {1, 2, 3, 5}) {
+        CAPTURE(static_cast<int>(search));
+        CAPTURE(static_cast<int>(order));
+        CAPTURE(threads);
+        omp_set_num_threads(threads);
+        NeighbourList<3> list(box, kSupport, 0.1 * h0);
+        list.set_search(search);
+        list.set_order(order);
+        list.build(p.x, p.h);
+        std::vector<std::vector<std::uint32_t>> got(list.size());
+        for (std::size_t a = 0; a < list.size(); ++a) got[a].assign(list.of(a).begin(), list.of(a).end());
+        if (lists.empty()) {
+          lists = got;
+          CHECK(list.total_pairs() > 20 * p.h.size());
+          check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.1 * h0));
+        } else {
+          CHECK(got == lists);
+        }
       }
     }
   omp_set_num_threads(saved);
@@ -498,16 +512,19 @@ TEST_CASE("NeighbourList: identical lists for any thread count where the binning
     std::vector<std::vector<std::uint32_t>> expected(tree.size());
     for (std::size_t a = 0; a < tree.size(); ++a) expected[a].assign(tree.of(a).begin(), tree.of(a).end());
     CHECK(tree.total_pairs() > 8 * p.h.size());
-    for (int threads : {1, 2}) {
-      CAPTURE(threads);
-      omp_set_num_threads(threads);
-      NeighbourList<3> list(box, kSupport, 0.1 * h0);
-      list.set_search(NeighbourSearch::cells);
-      list.build(p.x, p.h);
-      check_csr_matches(list, expected);
-      list.build(p.x, p.h);  // again: into the slots of the first build
-      check_csr_matches(list, expected);
-    }
+    for (int threads : {1, 2})
+      for (ListOrder order : kOrders) {
+        CAPTURE(threads);
+        CAPTURE(static_cast<int>(order));
+        omp_set_num_threads(threads);
+        NeighbourList<3> list(box, kSupport, 0.1 * h0);
+        list.set_search(NeighbourSearch::cells);
+        list.set_order(order);
+        list.build(p.x, p.h);
+        check_csr_matches(list, expected);
+        list.build(p.x, p.h);  // again: into the slots of the first build
+        check_csr_matches(list, expected);
+      }
   }
   omp_set_num_threads(saved);
 }
@@ -546,6 +563,31 @@ TEST_CASE("sort_list_avx512 equals std::sort without the dropped entries") {
         if (v != drop) expected.push_back(v);
       std::sort(expected.begin(), expected.end());
       const std::size_t kept = neighbour_rows::sort_list_avx512(src.data(), m, drop, dst.data());
+      REQUIRE(kept == expected.size());
+      CHECK(std::equal(expected.begin(), expected.end(), dst.begin()));
+      CHECK(std::all_of(dst.begin() + kept, dst.end(), [](std::uint32_t v) { return v == 77u; }));
+    }
+}
+
+// The unsorted counterpart (ListOrder::as_found): the entries other than the dropped one,
+// in their order, and nothing stored past them (the next list's slot follows): every length
+// 0-300 (whole vectors and tails), the dropped value present once, several times, or not.
+TEST_CASE("copy_list_avx512 keeps the order and leaves out the dropped entries") {
+  if (!__builtin_cpu_supports("x86-64-v4")) return;  // (the kernel needs the CPU)
+  std::mt19937 rng(9);
+  for (std::size_t m = 0; m <= 300; ++m)
+    for (int how = 0; how < 3; ++how) {
+      CAPTURE(m);
+      CAPTURE(how);
+      std::vector<std::uint32_t> src(m), dst(m + 32, 77u);
+      for (auto& v : src) v = static_cast<std::uint32_t>(rng() % 50);  // repeats
+      const std::uint32_t drop = how == 2 || m == 0 ? 1000u : src[rng() % m];
+      if (how == 1)
+        for (std::size_t i = 0; i < m; i += 7) src[i] = drop;
+      std::vector<std::uint32_t> expected;
+      for (auto v : src)
+        if (v != drop) expected.push_back(v);
+      const std::size_t kept = neighbour_rows::copy_list_avx512(src.data(), m, drop, dst.data());
       REQUIRE(kept == expected.size());
       CHECK(std::equal(expected.begin(), expected.end(), dst.begin()));
       CHECK(std::all_of(dst.begin() + kept, dst.end(), [](std::uint32_t v) { return v == 77u; }));
@@ -777,8 +819,16 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       Particles p = base;
       if (spread)
         for (double& h : p.h) h = h0 * (0.7 + 0.6 * u(rng));
-      NeighbourList<3> list(box, kSupport, 0.1 * h0);
-      list.set_search(NeighbourSearch::cells);
+      // Both orders, built in turn at each state, through layouts, overflows and moves
+      // alike (which thread overflows, and so whether a second search runs, may change with
+      // the rows each thread took: only the lists are compared between them).
+      NeighbourList<3> list(box, kSupport, 0.1 * h0), found(box, kSupport, 0.1 * h0);
+      found.set_order(ListOrder::as_found);
+      auto set_search = [&](NeighbourSearch search) {
+        list.set_search(search);
+        found.set_search(search);
+      };
+      set_search(NeighbourSearch::cells);
       // Positions squeezed toward the lower corner by s (density up by 1 / s^3).
       auto squeeze = [&](double s) {
         Particles q = p;
@@ -787,8 +837,11 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
         return q;
       };
       auto build_and_check = [&](const Particles& q) {
+        const auto brute = brute_force_neighbours<3>(box, q.x, q.h, kSupport, 0.1 * h0);
         list.build(q.x, q.h);
-        check_csr_matches(list, brute_force_neighbours<3>(box, q.x, q.h, kSupport, 0.1 * h0));
+        check_csr_matches(list, brute);
+        found.build(q.x, q.h);
+        check_csr_matches(found, brute);
         return list.last_timings();
       };
       NeighbourBuildTimings first = build_and_check(p);
@@ -813,13 +866,54 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       fewer.h.resize(n - 100);
       const NeighbourBuildTimings recount = build_and_check(fewer);
       CHECK(recount.searches == (slots ? 2 : 1));
-      list.set_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
+      set_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
       build_and_check(fewer);
-      list.set_search(NeighbourSearch::cells);
+      set_search(NeighbourSearch::cells);
       const NeighbourBuildTimings after_tree = build_and_check(fewer);
       CHECK(after_tree.searches == (slots ? 2 : 1));
     }
   omp_set_num_threads(saved);
+}
+
+// ListOrder::as_found: the same neighbours as ascending, in the AVX-512 search's own order
+// (its windows in turn: some lists not ascending, or the option would not skip the sort);
+// the portable search and the k-d tree give ascending lists either way. One list object
+// switched between the orders rebuilds into its slots in the order asked for.
+TEST_CASE("NeighbourList: as_found lists hold the ascending lists' neighbours in the search's order") {
+  const Box<3> box = make_box<3>({true, false, true});
+  const double h0 = h_for_neighbours<3>(3000, box.volume(), 40.0);
+  const Particles p = awkward_particles<3>(box, 3000, h0, 17);
+  for (NeighbourSearch search : kSearches) {
+    CAPTURE(static_cast<int>(search));
+    NeighbourList<3> sorted(box, kSupport, 0.1 * h0), found(box, kSupport, 0.1 * h0);
+    sorted.set_search(search);
+    found.set_search(search);
+    found.set_order(ListOrder::as_found);
+    sorted.build(p.x, p.h);
+    found.build(p.x, p.h);
+    REQUIRE(found.size() == sorted.size());
+    CHECK(found.total_pairs() == sorted.total_pairs());
+    std::size_t unsorted = 0;
+    for (std::size_t a = 0; a < found.size(); ++a) {
+      std::vector<std::uint32_t> got(found.of(a).begin(), found.of(a).end());
+      unsorted += !std::is_sorted(got.begin(), got.end());
+      std::sort(got.begin(), got.end());
+      REQUIRE(got == std::vector<std::uint32_t>(sorted.of(a).begin(), sorted.of(a).end()));
+    }
+    if (search == NeighbourSearch::cells && slot_search_expected()) CHECK(unsorted > found.size() / 2);
+    else CHECK(unsorted == 0);
+    // Switched: the as_found list sorts at its next build, the ascending one stops sorting.
+    found.set_order(ListOrder::ascending);
+    sorted.set_order(ListOrder::as_found);
+    found.build(p.x, p.h);
+    sorted.build(p.x, p.h);
+    std::size_t unsorted_after = 0;
+    for (std::size_t a = 0; a < found.size(); ++a) {
+      REQUIRE(std::is_sorted(found.of(a).begin(), found.of(a).end()));
+      unsorted_after += !std::is_sorted(sorted.of(a).begin(), sorted.of(a).end());
+    }
+    CHECK(unsorted_after == unsorted);
+  }
 }
 
 namespace {

@@ -65,12 +65,21 @@ using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint3
 // bins could no longer be a search radius wide; then the k-d tree.
 enum class NeighbourSearch { automatic, cells, kd_tree };
 
+// The order of each list. ascending: by particle index. as_found: as the search found
+// them, which costs no sort; the AVX-512 cell list then gives its windows' order (the
+// neighbouring rows in turn, each by x_0), the portable search and the k-d tree still
+// ascending. Either way a list depends only on the positions, h and the search, not on
+// the thread count. The SPM right-hand side sums over its lists in any order and takes
+// as_found (the sort was ~30 % of a rebuild: docs/performance.md, Round 9); GSPM finds
+// the pairs b > a of a sorted list and keeps ascending.
+enum class ListOrder { ascending, as_found };
+
 // Split of the last build(): wrapping + binning (cells) or tree construction, and the
 // neighbour search + list assembly; wall clock, and the process CPU time (all threads,
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
 // list's search (the portable search's transposition of its half lists into sorted ones,
-// and the copy of the skin state; the AVX-512 search sorts each list as it finds it, so
-// there it is only that copy; 0 for the k-d tree). searches: how often the cell list
+// and the copy of the skin state; the AVX-512 search sorts (or copies) each list as it
+// finds it, so there it is only that copy; 0 for the k-d tree). searches: how often the cell list
 // searched (1, or 2 where the AVX-512 search laid its slots out first: a first build, a
 // new particle count, lists grown past the room of their slots; 0 for the k-d tree);
 // lists_moved: whether lists moved between slots that grew or shrank (neighbours.cpp,
@@ -107,7 +116,7 @@ class NeighbourList {
   double skin_used(std::span<const double> x, std::span<const double> h) const;
 
   std::size_t size() const { return n_; }
-  // Neighbours of a, sorted ascending, a itself excluded.
+  // Neighbours of a, a itself excluded: ascending, or as found (set_order).
   std::span<const std::uint32_t> of(std::size_t a) const { return {indices_.data() + slot_[a], count_[a]}; }
   // Directed pairs: each unordered pair {a, b} counts twice (b in of(a), a in of(b)).
   std::size_t total_pairs() const { return total_pairs_; }
@@ -121,6 +130,9 @@ class NeighbourList {
   // The search of the next builds (default automatic) and the one the last build used.
   void set_search(NeighbourSearch search) { search_ = search; }
   NeighbourSearch last_search() const { return last_search_; }
+  // The order of the next builds' lists (default ascending).
+  void set_order(ListOrder order) { order_ = order; }
+  ListOrder order() const { return order_; }
 
  private:
   struct Tree;  // the search buffers; nanoflann lives in src/neighbours.cpp only
@@ -133,18 +145,19 @@ class NeighbourList {
   std::size_t total_pairs_ = 0;
   // The lists, in particle order: a's is indices_[slot_[a], slot_[a] + count_[a]), in its
   // slot [slot_[a], slot_[a + 1]). The portable cell list and the k-d tree assemble them
-  // packed (a slot is its list); the AVX-512 cell list sorts each list into its slot
-  // where it is found, the slots sized at the last layout with room for a few more
+  // packed (a slot is its list); the AVX-512 cell list sorts (as_found: copies) each list
+  // into its slot where it is found, the slots sized at the last layout with room for a few more
   // (neighbours.cpp, "Slots").
   std::vector<std::size_t> slot_{0};
   std::vector<std::uint32_t> count_;
   detail::IndexBuffer indices_;
-  bool slots_valid_ = false;  // the last build completed and sorted into slots (AVX-512 cells)
+  bool slots_valid_ = false;  // the last build completed into slots (AVX-512 cells)
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
   NeighbourSearch search_ = NeighbourSearch::automatic;
   NeighbourSearch last_search_ = NeighbourSearch::automatic;
+  ListOrder order_ = ListOrder::ascending;
 };
 
 // The O(N^2) twin: the same criterion as NeighbourList, one sorted list per particle.

@@ -41,6 +41,10 @@ struct SpmCounters {
 class SpmRhs : public RightHandSide {
  public:
   virtual const SpmCounters& counters() const = 0;
+  // Benchmarks: rebuilds the neighbour list now, at the positions of y and the current h:
+  // the build evaluate() makes where the skin is used up (the next evaluate() at y then
+  // reuses it). Returns its wall seconds.
+  virtual double rebuild_neighbours(const double* y) = 0;
 };
 
 // Throws std::invalid_argument for a bad setup (see validate_setup).
