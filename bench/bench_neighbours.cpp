@@ -5,7 +5,10 @@
 // after some evolution: "pulse~"), on 1 and 2 OpenMP threads. Prints one table row per
 // (distribution, N, threads).
 //
-//   bench_neighbours [max_n=1e6] [repeats=3]
+//   bench_neighbours [max_n=1e6] [repeats=3] [order=as_found]
+//
+// order: the lists' ListOrder, as_found (the SPM right-hand side's: no sort) or ascending
+// (GSPM's; Rounds 1-8 in docs/performance.md measured this one).
 //
 // The search is the automatic one (the cell list here). "build" is wrapping + binning
 // (parallel from 2000 particles), "query" the neighbour search, exact pair filter and the
@@ -137,11 +140,12 @@ long minor_faults() {
   return usage.ru_minflt;
 }
 
-void run(const char* name, const Particles& p, int repeats) {
+void run(const char* name, const Particles& p, int repeats, ListOrder order) {
   const std::size_t n = p.h.size();
   const int thread_counts[2] = {1, 2};
   Timing timing[2];
   NeighbourList<3> list(p.box, kSupport, p.skin);
+  list.set_order(order);
   list.build(p.x, p.h);  // warm-up: allocations, page faults
   for (int r = 0; r < repeats; ++r)
     for (int t = 0; t < 2; ++t) {
@@ -173,18 +177,25 @@ void run(const char* name, const Particles& p, int repeats) {
 int main(int argc, char** argv) {
   const double max_n = argc > 1 ? std::atof(argv[1]) : 1e6;
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 3;
+  const std::string order_name = argc > 3 ? argv[3] : "as_found";
+  if (order_name != "as_found" && order_name != "ascending") {
+    std::fprintf(stderr, "bench_neighbours: order %s: expected as_found or ascending\n", order_name.c_str());
+    return 2;
+  }
+  const ListOrder order = order_name == "as_found" ? ListOrder::as_found : ListOrder::ascending;
+  std::printf("# lists %s\n", order_name.c_str());
   std::printf("| particles | N | threads | neighbours | build ns/particle | query ns/particle |"
               " of which assembly | query CPU ns/particle | query speedup | whole ns/particle |"
               " page faults / build |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   const Particles pulse = pulse_particles();
-  run("pulse", pulse, 5 * repeats);
-  run("pulse~", jittered(pulse, 0.05 * 4.0 / 34.0, 7), 5 * repeats);
+  run("pulse", pulse, 5 * repeats, order);
+  run("pulse~", jittered(pulse, 0.05 * 4.0 / 34.0, 7), 5 * repeats, order);
   for (double n : {1e4, 1e5, 1e6}) {
     if (n > max_n) break;
     const int reps = n >= 1e6 ? std::max(1, repeats - 1) : repeats;
-    run("random", random_particles(static_cast<std::size_t>(n), 42), reps);
-    run("lattice", lattice_particles(static_cast<std::size_t>(n)), reps);
+    run("random", random_particles(static_cast<std::size_t>(n), 42), reps, order);
+    run("lattice", lattice_particles(static_cast<std::size_t>(n)), reps, order);
   }
   return 0;
 }
