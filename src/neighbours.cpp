@@ -896,6 +896,19 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                     // (the float search rounds these to float: its rows' values)
                     xs[k][1] = D < 2 ? 0.0 : single ? double(rows.x1f[p + k]) : py[p + k];
                     xs[k][2] = D < 3 ? 0.0 : single ? double(rows.x2f[p + k]) : pz[p + k];
+                    // The slot the list goes to, fetched for writing while the search runs:
+                    // a stream of slots in row order, not particle order, which the hardware
+                    // prefetcher does not follow (the store misses were ~10 % of a rebuild:
+                    // docs/performance.md, Round 9).
+                    if (into_slots && pass == 1) {
+                      // (every 64 bytes from its start, and its last entry: the line a step
+                      // past the others may still hold the slot's end)
+                      const std::size_t ak = pb[p + k];
+                      const std::uint32_t* const slot_begin = indices_.data() + slot_[ak];
+                      const std::uint32_t* const slot_end = indices_.data() + slot_[ak + 1];
+                      for (const std::uint32_t* c = slot_begin; c < slot_end; c += 16) __builtin_prefetch(c, 1, 3);
+                      if (slot_end > slot_begin) __builtin_prefetch(slot_end - 1, 1, 3);
+                    }
                     batch[k] = {xs[k], h[pb[p + k]], pb[p + k], cand.batch_out[k].data(), cand.band_q[k].data(),
                                 cand.band_window[k].data()};
                   }
