@@ -2,14 +2,15 @@
 // close-packed, M4 h = 1.2 dx, beta = 0.1, xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
 // `spmode run` does but without outputs, for each thread count and skin fraction given:
 // particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
-// time of one rebuild of the RHS's own neighbour list (the fastest of 5, at the final positions)
-// against one RHS evaluation: the run's mean ("one RHS ms"), and the fastest of 5 at the
+// time of one rebuild of the RHS's own neighbour list (the fastest of --samples, at the final positions)
+// against one RHS evaluation: the run's mean ("one RHS ms"), and the fastest of --samples at the
 // final positions, taken in turn with the builds ("fastest RHS ms": the same statistic as
 // the build's, measured side by side with it).
 //
-//   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1]
+//   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1] [--samples 5]
 //                 [--set section.key=value ...]
 //
+// --samples: how many rebuilds and RHS evaluations the fastest are taken of (5).
 // Each (threads, skin) runs --repeats times; the best wall time is reported with its CPU
 // time. Peak resident memory (ru_maxrss) of the whole process is printed at the end.
 #include <omp.h>
@@ -78,15 +79,16 @@ int run_bench(int argc, char** argv) {
   std::vector<int> threads{1, 2};
   std::vector<double> skins{0.1};
   std::vector<std::string> overrides;
-  int repeats = 1;
+  int repeats = 1, samples = 5;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--case") && i + 1 < argc) case_path = argv[++i];
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = parse_list<int>(argv[++i]);
     else if (!std::strcmp(argv[i], "--skins") && i + 1 < argc) skins = parse_list<double>(argv[++i]);
     else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) repeats = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--samples") && i + 1 < argc) samples = std::max(1, std::atoi(argv[++i]));
     else if (!std::strcmp(argv[i], "--set") && i + 1 < argc) overrides.push_back(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: bench_pulse3d [--case F] [--threads 1,2] [--skins 0.1] [--repeats N] [--set k=v]\n");
+      std::fprintf(stderr, "usage: bench_pulse3d [--case F] [--threads 1,2] [--skins 0.1] [--repeats N] [--samples N] [--set k=v]\n");
       return 2;
     }
   }
@@ -116,7 +118,7 @@ int run_bench(int argc, char** argv) {
         const double cpu = cpu_now() - c0;
         const std::size_t run_builds = spm->counters().neighbour_builds;  // (before the rebuilds below)
         // One rebuild of the RHS's own list (its search, its list order) on the final
-        // positions against one RHS evaluation there: the fastest of 5 rebuilds and of 5
+        // positions against one RHS evaluation there: the fastest of `samples` rebuilds and
         // RHS evaluations at the same state (its list already built: no rebuild inside),
         // taken in turn so that both see the same machine state; each timed the second
         // time it runs in a row, so that each finds its own data in the caches, as in a
@@ -124,7 +126,7 @@ int run_bench(int argc, char** argv) {
         // with its own arrays).
         double bms = std::numeric_limits<double>::infinity(), rms = bms;
         std::vector<double> ydot(y.size());
-        for (int k = 0; k < 5; ++k) {
+        for (int k = 0; k < samples; ++k) {
           spm->rebuild_neighbours(y.data());
           bms = std::min(bms, 1e3 * spm->rebuild_neighbours(y.data()));
           for (int twice = 0; twice < 2; ++twice) {

@@ -281,6 +281,7 @@ struct NeighbourList<D>::Tree {
   // sorted_index, a page break, the padded rows (x_0, index; y, z, h or their float twins).
   detail::BuildArena block;
   std::vector<double> sorted_x0;
+  std::vector<std::uint32_t> row_order;  // sorted_index of the last build, kept (its scatter's order)
   std::vector<std::size_t> row_start, row_home;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
   std::vector<std::uint32_t> cursor;       // the transposition: per thread, fill position in each list
@@ -529,7 +530,15 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     for (std::size_t c = 0; c < n_keys; ++c) cell_start[c + 1] += cell_start[c];
     std::copy_n(cell_start, n_keys, key_cursor);
     tree.sorted_x0.resize(n);
-    for (std::size_t a = 0; a < n; ++a) {
+    // The particles taken in the last build's row order where there is one (a permutation
+    // of the same count): particles move little between builds, so each bin then receives
+    // its particles nearly sorted by x_0 and the insertion sort below has almost nothing to
+    // move (taken in index order, a bin of a lattice plane's ~7 particles, perturbed, was a
+    // third of the binning: docs/performance.md, Round 9). The sort orders by (x_0, index),
+    // so the result does not depend on the order taken.
+    const std::uint32_t* const previous = tree.row_order.size() == n ? tree.row_order.data() : nullptr;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t a = previous ? previous[i] : i;
       const std::size_t p = key_cursor[cell_of[a]]++;
       order[p] = static_cast<std::uint32_t>(a);
       tree.sorted_x0[p] = tree.scratch[a * D];
@@ -550,7 +559,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         const double xp = ox[p];
         const std::uint32_t ip = order[p];
         std::size_t q = p;
-        for (; q > first && ox[q - 1] > xp; --q) {
+        for (; q > first && (ox[q - 1] > xp || (ox[q - 1] == xp && order[q - 1] > ip)); --q) {
           ox[q] = ox[q - 1];
           order[q] = order[q - 1];
         }
@@ -565,6 +574,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       tree.row_home[r] = left;
       tree.row_start[r + 1] = left + (last - first) + right + 1;  // + sentinel
     }
+    // (the next build's order to take; cleared first: a copy that throws leaves none)
+    tree.row_order.clear();
+    tree.row_order.assign(order, order + n);
     for (std::size_t r = 0; r < n_rows; ++r) {
       tree.row_home[r] += tree.row_start[r];
       tree.row_start[r + 1] += tree.row_start[r];
@@ -653,15 +665,21 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         for (int d = 1; d < D; ++d) row_y[d - 1][end] = 0.0;
       }
     };
-#pragma omp parallel for schedule(static) if (parallel_binning && n_rows > 1)
-    for (std::size_t r = 0; r < n_rows; ++r) {
-      if (single) fill_row(r, put_single);
-      else fill_row(r, put_double);
-    }
-    // The search reads the padded rows only: the sort's arrays go first. The wrapped
-    // positions and the rows' x_0 stay: their memory (the skin state's) then takes the new
-    // skin state without fresh pages (as spmode runs, a third of the pulse's build else).
-    block.discard_front();
+    // The rows are filled by the search's team, at the start of its parallel region (one
+    // barrier more there, where a region of their own would wake the other thread), then
+    // the sort's arrays go: the search reads the padded rows only. The wrapped positions
+    // and the rows' x_0 stay: their memory (the skin state's) then takes the new skin state
+    // without fresh pages (as spmode runs, a third of the pulse's build else).
+    auto fill_rows_then_release = [&] {
+#pragma omp for schedule(static)
+      for (std::size_t r = 0; r < n_rows; ++r) {
+        if (single) fill_row(r, put_single);
+        else fill_row(r, put_double);
+      }
+#pragma omp single nowait
+      block.discard_front();
+    };
+    bool rows_filled = false;
     t1 = clock::now();
     c1 = std::clock();
 
@@ -769,6 +787,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         const int t = omp_get_thread_num();
         const int nt = omp_get_num_threads();
         if (t == 0) n_team = nt;
+        if (!rows_filled) fill_rows_then_release();  // (the first pass; every thread alike)
         IndexBuffer& out = tree.thread_lists[t];
         typename Tree::Candidates& cand = tree.thread_cells[t];
         bool failed = false;
@@ -1045,6 +1064,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           }
         }
       }
+      rows_filled = true;
       if (search_failure) std::rethrow_exception(search_failure);
       if (into_slots && pass == 1) {
         bool settled = true;

@@ -916,6 +916,37 @@ TEST_CASE("NeighbourList: as_found lists hold the ascending lists' neighbours in
   }
 }
 
+// A rebuild takes the last build's row order for its binning (neighbours.cpp): the lists,
+// as_found ones entry for entry, must be those of a fresh list at the same positions. A
+// lattice (many equal x_0, where only the tie-break by index decides the rows' order), half
+// of it jittered; the first build at other positions: jittered otherwise, or the lattice.
+TEST_CASE("NeighbourList: a rebuild's lists do not depend on the positions of the last build") {
+  constexpr int m = 14;
+  const double dx = 1.0 / m;
+  const Box<3> box = cube<3>(1.0, true);
+  auto jittered = [&](unsigned seed, int every) {
+    Particles p = lattice<3>(m, dx, 1.2 * dx);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(-0.2 * dx, 0.2 * dx);
+    for (std::size_t a = 0; a < p.h.size(); a += every)
+      for (int d = 0; d < 3; ++d) p.x[a * 3 + d] += u(rng);
+    return p;
+  };
+  const Particles now = jittered(3, 2);
+  for (const Particles& before : {jittered(4, 1), lattice<3>(m, dx, 1.2 * dx)}) {
+    NeighbourList<3> fresh(box, kSupport, 0.1 * dx), rebuilt(box, kSupport, 0.1 * dx);
+    fresh.set_order(ListOrder::as_found);
+    rebuilt.set_order(ListOrder::as_found);
+    rebuilt.build(before.x, before.h);
+    rebuilt.build(now.x, now.h);
+    fresh.build(now.x, now.h);
+    REQUIRE(rebuilt.size() == fresh.size());
+    for (std::size_t a = 0; a < fresh.size(); ++a)
+      REQUIRE(std::equal(fresh.of(a).begin(), fresh.of(a).end(), rebuilt.of(a).begin(), rebuilt.of(a).end()));
+    check_csr_matches(fresh, brute_force_neighbours<3>(box, now.x, now.h, kSupport, 0.1 * dx));
+  }
+}
+
 namespace {
 
 // Left-hand side of the skin rule (S), computed here in the same order as the library so

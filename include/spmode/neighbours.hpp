@@ -74,7 +74,8 @@ enum class NeighbourSearch { automatic, cells, kd_tree };
 // the pairs b > a of a sorted list and keeps ascending.
 enum class ListOrder { ascending, as_found };
 
-// Split of the last build(): wrapping + binning (cells) or tree construction, and the
+// Split of the last build(): wrapping + binning (cells; the padded rows are filled in the
+// search's parallel region, so they count in the query) or tree construction, and the
 // neighbour search + list assembly; wall clock, and the process CPU time (all threads,
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
 // list's search (the portable search's transposition of its half lists into sorted ones,
