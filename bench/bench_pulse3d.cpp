@@ -5,7 +5,9 @@
 // time of one rebuild of the RHS's own neighbour list (the fastest of --samples, at the final positions)
 // against one RHS evaluation: the run's mean ("one RHS ms"), and the fastest of --samples at the
 // final positions, taken in turn with the builds ("fastest RHS ms": the same statistic as
-// the build's, measured side by side with it).
+// the build's, measured side by side with it); and the fastest build's wrapping and
+// binning ("of which binning ms": serial below 65 536 particles, the rest runs on the
+// threads).
 //
 //   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1] [--samples 5]
 //                 [--set section.key=value ...]
@@ -94,11 +96,11 @@ int run_bench(int argc, char** argv) {
   }
   const CaseConfig config = load_case(case_path, overrides);
   std::printf("# bench_pulse3d %s: omp_get_num_procs() = %d\n", case_path.c_str(), omp_get_num_procs());
-  std::printf("| threads | skin_fraction | N | steps | RHS evals | list builds | wall s | CPU s | RHS wall s | particle-RHS / s (wall) | particle-RHS / CPU s | pairs / RHS | list pairs / particle | build+search ms | one RHS ms | build / RHS | fastest RHS ms | build / fastest RHS |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| threads | skin_fraction | N | steps | RHS evals | list builds | wall s | CPU s | RHS wall s | particle-RHS / s (wall) | particle-RHS / CPU s | pairs / RHS | list pairs / particle | build+search ms | one RHS ms | build / RHS | fastest RHS ms | build / fastest RHS | of which binning ms |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (double skin : skins)
     for (int th : threads) {
-      double best_wall = 1e300, best_cpu = 0, best_rhs = 0, build_ms = 0, fastest_rhs_ms = 0;
+      double best_wall = 1e300, best_cpu = 0, best_rhs = 0, build_ms = 0, binning_ms = 0, fastest_rhs_ms = 0;
       long steps = 0, evals = 0;
       std::size_t builds = 0, pairs = 0, listed = 0, n = 0;
       for (int rep = 0; rep < repeats; ++rep) {
@@ -124,11 +126,15 @@ int run_bench(int argc, char** argv) {
         // time it runs in a row, so that each finds its own data in the caches, as in a
         // run (right after a build an RHS takes longer: the build has filled the caches
         // with its own arrays).
-        double bms = std::numeric_limits<double>::infinity(), rms = bms;
+        double bms = std::numeric_limits<double>::infinity(), rms = bms, bin_ms = 0.0;  // (bin_ms: of the fastest build)
         std::vector<double> ydot(y.size());
         for (int k = 0; k < samples; ++k) {
           spm->rebuild_neighbours(y.data());
-          bms = std::min(bms, 1e3 * spm->rebuild_neighbours(y.data()));
+          const SpmRhs::Rebuild r = spm->rebuild_neighbours(y.data());
+          if (1e3 * r.seconds < bms) {
+            bms = 1e3 * r.seconds;
+            bin_ms = 1e3 * r.binning_seconds;
+          }
           for (int twice = 0; twice < 2; ++twice) {
             const auto r0 = std::chrono::steady_clock::now();
             if (spm->evaluate(t, y.data(), ydot.data()) != 0) throw std::runtime_error("RHS failed at t_end");
@@ -145,14 +151,15 @@ int run_bench(int argc, char** argv) {
           pairs = spm->counters().force_pairs;
           listed = spm->counters().listed_pairs;
           build_ms = bms;
+          binning_ms = bin_ms;
           fastest_rhs_ms = rms;
         }
       }
       const double one_rhs_ms = 1e3 * best_rhs / double(evals);
-      std::printf("| %d | %.3g | %zu | %ld | %ld | %zu | %.2f | %.2f | %.2f | %.3g | %.3g | %.3g | %.1f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
+      std::printf("| %d | %.3g | %zu | %ld | %ld | %zu | %.2f | %.2f | %.2f | %.3g | %.3g | %.3g | %.1f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
                   th, skin, n, steps, evals, builds, best_wall, best_cpu, best_rhs, double(n) * evals / best_wall,
                   double(n) * evals / best_cpu, double(pairs), double(listed) / double(n), build_ms, one_rhs_ms,
-                  build_ms / one_rhs_ms, fastest_rhs_ms, build_ms / fastest_rhs_ms);
+                  build_ms / one_rhs_ms, fastest_rhs_ms, build_ms / fastest_rhs_ms, binning_ms);
       std::fflush(stdout);
     }
   rusage ru{};

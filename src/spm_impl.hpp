@@ -309,16 +309,19 @@ class Spm final : public SpmRhs {
     return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
   }
 
-  double rebuild_neighbours(const double* y) override {
+  Rebuild rebuild_neighbours(const double* y) override {
     const std::span<const double> x(y, n_ * D);
     const auto t0 = std::chrono::steady_clock::now();
+    Rebuild r;
     if (brute_) {
       build_brute(x);
     } else {
       list_.build(x, fields_.h);
       if (!physics_.fixed_h) h_built_ = fields_.h;
+      r.binning_seconds = list_.last_timings().tree_seconds;
     }
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
   }
 
   int evaluate(double /*t*/, const double* y, double* ydot) override {

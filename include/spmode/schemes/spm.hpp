@@ -43,8 +43,13 @@ class SpmRhs : public RightHandSide {
   virtual const SpmCounters& counters() const = 0;
   // Benchmarks: rebuilds the neighbour list now, at the positions of y and the current h:
   // the build evaluate() makes where the skin is used up (the next evaluate() at y then
-  // reuses it). Returns its wall seconds.
-  virtual double rebuild_neighbours(const double* y) = 0;
+  // reuses it). Returns its wall seconds, and those of its binning (wrapping and binning
+  // of the cell list, or the k-d tree's construction; 0 for brute force).
+  struct Rebuild {
+    double seconds = 0.0;
+    double binning_seconds = 0.0;
+  };
+  virtual Rebuild rebuild_neighbours(const double* y) = 0;
 };
 
 // Throws std::invalid_argument for a bad setup (see validate_setup).
