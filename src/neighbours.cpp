@@ -533,9 +533,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // The particles taken in the last build's row order where there is one (a permutation
     // of the same count): particles move little between builds, so each bin then receives
     // its particles nearly sorted by x_0 and the insertion sort below has almost nothing to
-    // move (taken in index order, a bin of a lattice plane's ~7 particles, perturbed, was a
-    // third of the binning: docs/performance.md, Round 9). The sort orders by (x_0, index),
-    // so the result does not depend on the order taken.
+    // move (taken in index order, the perturbed particles of a lattice plane, several to a
+    // bin, came in random x_0 order). The sort orders by (x_0, index), so the result does not
+    // depend on the order taken (docs/performance.md, Round 9).
     const std::uint32_t* const previous = tree.row_order.size() == n ? tree.row_order.data() : nullptr;
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t a = previous ? previous[i] : i;
@@ -917,7 +917,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
                     xs[k][2] = D < 3 ? 0.0 : single ? double(rows.x2f[p + k]) : pz[p + k];
                     // The slot the list goes to, fetched for writing while the search runs:
                     // a stream of slots in row order, not particle order, which the hardware
-                    // prefetcher does not follow (the store misses were ~10 % of a rebuild:
+                    // prefetcher does not follow (the pulse's rebuild 10-15 % faster for it:
                     // docs/performance.md, Round 9).
                     if (into_slots && pass == 1) {
                       // (every 64 bytes from its start, and its last entry: the line a step
