@@ -2,15 +2,15 @@
 // close-packed, M4 h = 1.2 dx, beta = 0.1, xi = 0.5, isothermal, fixed h) integrated to t_end with the case's integrator, as
 // `spmode run` does but without outputs, for each thread count and skin fraction given:
 // particle-RHS evaluations per second (wall and CPU), neighbour-list builds, and the
-// time of one rebuild of the RHS's own neighbour list (the fastest of --samples, at the final positions)
-// against one RHS evaluation: the run's mean ("one RHS ms"), and the fastest of --samples at the
-// final positions, taken in turn with the builds ("fastest RHS ms": the same statistic as
-// the build's, measured side by side with it); and the fastest build's wrapping and
-// binning ("of which binning ms": serial below 65 536 particles, the rest runs on the
-// threads).
+// time of one rebuild of the RHS's own neighbour list (the fastest of --samples, at the
+// final positions) against one RHS evaluation: the run's mean ("one RHS ms"), and the
+// fastest of --samples at the final positions, taken in turn with the builds ("fastest
+// RHS ms": the same statistic as the build's, measured side by side with it); and the
+// fastest build's wrapping and binning ("of which binning ms": serial below 65 536
+// particles, the rest runs on the threads).
 //
-//   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1] [--repeats 1] [--samples 5]
-//                 [--set section.key=value ...]
+//   bench_pulse3d [--case cases/pulse3d_close_packed.toml] [--threads 1,2] [--skins 0.1]
+//                 [--repeats 1] [--samples 5] [--set section.key=value ...]
 //
 // --samples: how many rebuilds and RHS evaluations the fastest are taken of (5).
 // Each (threads, skin) runs --repeats times; the best wall time is reported with its CPU

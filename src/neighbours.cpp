@@ -128,8 +128,9 @@ void grow(IndexBuffer& buffer, std::size_t size) {
 
 // Slots. The AVX-512 cell list sorts (ListOrder::as_found: copies) each list
 // (sort_list_avx512.hpp) straight into its slot of indices_, in particle order, so that
-// the RHS reads the lists as one stream and no transposition or copy is needed. A layout (the first build, a new particle count, or
-// lists grown past what the overflow takes) gives each list slot_size(its count) entries:
+// the RHS reads the lists as one stream and no transposition or copy is needed. A layout
+// (the first build, a new particle count, or lists grown past what the overflow takes)
+// gives each list slot_size(its count) entries:
 // a list changes by a few entries between builds. A list that outgrows its slot waits in
 // its thread's overflow buffer; settle_slots then grows those slots in place. Slots that
 // hold more than the layout's room plus 1/16 of the entries in all are shrunk. So the
@@ -747,9 +748,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       const double pairs = std::min(double(n - 1), balls / volume) * double(n);
       expected_pairs = static_cast<std::size_t>(std::min(pairs, 1e12));
     }
-    // Where the lists go. The AVX-512 search sorts (or copies) each into its slot (pass 1), after a
-    // pass that only counts them (0) where the slots are not known; the portable search
-    // keeps the upper halves for the transposition below.
+    // Where the lists go. The AVX-512 search sorts (or copies) each into its slot (pass 1),
+    // after a pass that only counts them (0) where the slots are not known; the portable
+    // search keeps the upper halves for the transposition below.
     const bool into_slots = wide;
     sorted_into_slots = into_slots;
     [[maybe_unused]] const bool as_found = order_ == ListOrder::as_found;  // (the AVX-512 search's lists unsorted)

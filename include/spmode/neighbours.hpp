@@ -80,9 +80,9 @@ enum class ListOrder { ascending, as_found };
 // std::clock) beside it. assembly_seconds: the part of query_seconds after the cell
 // list's search (the portable search's transposition of its half lists into sorted ones,
 // and the copy of the skin state; the AVX-512 search sorts (or copies) each list as it
-// finds it, so there it is only that copy; 0 for the k-d tree). searches: how often the cell list
-// searched (1, or 2 where the AVX-512 search laid its slots out first: a first build, a
-// new particle count, lists grown past the room of their slots; 0 for the k-d tree);
+// finds it, so there it is only that copy; 0 for the k-d tree). searches: how often the
+// cell list searched (1, or 2 where the AVX-512 search laid its slots out first: a first
+// build, a new particle count, lists grown past the room of their slots; 0 for the k-d tree);
 // lists_moved: whether lists moved between slots that grew or shrank (neighbours.cpp,
 // "Slots").
 struct NeighbourBuildTimings {
@@ -147,8 +147,8 @@ class NeighbourList {
   // The lists, in particle order: a's is indices_[slot_[a], slot_[a] + count_[a]), in its
   // slot [slot_[a], slot_[a + 1]). The portable cell list and the k-d tree assemble them
   // packed (a slot is its list); the AVX-512 cell list sorts (as_found: copies) each list
-  // into its slot where it is found, the slots sized at the last layout with room for a few more
-  // (neighbours.cpp, "Slots").
+  // into its slot where it is found, the slots sized at the last layout with room for a
+  // few more (neighbours.cpp, "Slots").
   std::vector<std::size_t> slot_{0};
   std::vector<std::uint32_t> count_;
   detail::IndexBuffer indices_;
