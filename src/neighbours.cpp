@@ -521,8 +521,11 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     for (std::size_t a = 0; a < n; ++a) {
       std::size_t id = 0;
       for (int d = D - 1; d >= 0; --d) {
+        // (clamped in double, then a signed conversion: the unsigned one of the baseline
+        // target is a branch, and fine[d] - 1 < 2^32 is exact in double)
         const double f = (tree.scratch[a * D + d] - origin[d]) * inv_width[d];
-        const std::size_t c = f <= 0.0 ? 0 : std::min(fine[d] - 1, static_cast<std::size_t>(f));
+        const double g = std::min(std::max(f, 0.0), double(fine[d] - 1));
+        const std::size_t c = static_cast<std::size_t>(static_cast<std::int64_t>(g));
         id = id * fine[d] + c;
       }
       cell_of[a] = static_cast<std::uint32_t>(id);
