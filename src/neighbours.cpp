@@ -130,9 +130,9 @@ void grow(IndexBuffer& buffer, std::size_t size) {
 // (sort_list_avx512.hpp) straight into its slot of indices_, in particle order, so that
 // the RHS reads the lists as one stream and no transposition or copy is needed. A layout
 // (the first build, a new particle count, or lists grown past what the overflow takes)
-// gives each list slot_size(its count) entries:
-// a list changes by a few entries between builds. A list that outgrows its slot waits in
-// its thread's overflow buffer; settle_slots then grows those slots in place. Slots that
+// gives each list slot_size(its count) entries: a list changes by a few entries between
+// builds. A list that outgrows its slot waits in its thread's overflow buffer;
+// settle_slots then grows those slots in place. Slots that
 // hold more than the layout's room plus 1/16 of the entries in all are shrunk. So the
 // array holds 1/32 of its entries and 2 per list spare, 1/16 more at most before a shrink
 // (the pulse: 68 entries in slots of 72, +6 %, 16 B per particle).
@@ -379,7 +379,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   total_pairs_ = 0;
   const bool slots_known = slots_valid_ && slot_.size() == n + 1;  // else the AVX-512 search counts first
   slots_valid_ = false;
-  bool sorted_into_slots = false;  // this build: the AVX-512 search, into the slots
+  bool built_into_slots = false;  // this build: the AVX-512 search, into the slots
   timings_.searches = 0;
   timings_.lists_moved = false;
   tree.scratch.swap(x0_);
@@ -755,7 +755,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     // after a pass that only counts them (0) where the slots are not known; the portable
     // search keeps the upper halves for the transposition below.
     const bool into_slots = wide;
-    sorted_into_slots = into_slots;
+    built_into_slots = into_slots;
     [[maybe_unused]] const bool as_found = order_ == ListOrder::as_found;  // (the AVX-512 search's lists unsorted)
     if (!into_slots) {
       tree.counts.assign(n, 0);
@@ -1316,7 +1316,7 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   tree.pairs_hint = total_pairs_;
   // (packed lists of the portable search or the k-d tree leave no room: an AVX-512 build
   // after one lays its slots out afresh)
-  slots_valid_ = sorted_into_slots;
+  slots_valid_ = built_into_slots;
   if (x0_.capacity() < x.size()) x0_.swap(tree.scratch);  // (the k-d tree kept it)
   if (h0_.capacity() < h.size()) h0_.swap(tree.sorted_x0);
   release(tree.scratch);
