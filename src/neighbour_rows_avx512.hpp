@@ -82,52 +82,6 @@ SPMODE_TARGET_V4 inline void slide_avx512(Window& s, const double* px, double x_
   s.hi = hi;
 }
 
-// out[i] = box.wrap(x[i], i % D) for i < count (count a multiple of D: whole particles),
-// 8 coordinates at a time: the same operations as Box::wrap in the same order (no FMA),
-// so the same bits, which the exact band test relies on (it wraps again with Box::wrap;
-// tested bit for bit).
-template <int D>
-SPMODE_TARGET_V4 void wrap_avx512(const Box<D>& box, const double* x, std::size_t count, double* out) {
-  // Over 8 D entries the dimensions repeat: vector v's lane k is dimension (8 v + k) % D.
-  __m512d lo[D], hi[D], length[D];
-  __mmask8 periodic[D];
-  for (int v = 0; v < D; ++v) {
-    alignas(64) double l[8], u[8], w[8];
-    unsigned m = 0;
-    for (int k = 0; k < 8; ++k) {
-      const int d = (8 * v + k) % D;
-      l[k] = box.lo[d];
-      u[k] = box.hi[d];
-      w[k] = box.length(d);
-      if (box.periodic[d]) m |= 1u << k;
-    }
-    lo[v] = _mm512_load_pd(l);
-    hi[v] = _mm512_load_pd(u);
-    length[v] = _mm512_load_pd(w);
-    periodic[v] = static_cast<__mmask8>(m);
-  }
-  // The *_round_ forms (in the current rounding mode) are opaque to GCC's contraction of
-  // a - b * c into an FMA (C++'s default -ffp-contract=fast), which the plain intrinsics,
-  // vector arithmetic to GCC, would get here and Box::wrap, built without FMA, does not.
-  // (The tail in masked vectors too: scalar code here could be contracted likewise.)
-  constexpr int kRound = _MM_FROUND_CUR_DIRECTION;
-  for (std::size_t i = 0; i < count; i += 8 * D)
-    for (int v = 0; v < D; ++v) {
-      const std::size_t at = i + 8 * std::size_t(v);
-      if (at >= count) break;
-      const __mmask8 live = simd::lanes_left(count - at);
-      const __m512d xv = _mm512_maskz_loadu_pd(live, x + at);
-      const __m512d q =
-          _mm512_maskz_div_round_pd(0xFF, _mm512_maskz_sub_round_pd(0xFF, xv, lo[v], kRound), length[v], kRound);
-      const __m512d f = _mm512_maskz_roundscale_pd(0xFF, q, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
-      __m512d w =
-          _mm512_maskz_sub_round_pd(0xFF, xv, _mm512_maskz_mul_round_pd(0xFF, length[v], f, kRound), kRound);
-      w = _mm512_mask_add_round_pd(w, _mm512_cmp_pd_mask(w, lo[v], _CMP_LT_OQ), w, length[v], kRound);
-      w = _mm512_mask_mov_pd(w, _mm512_cmp_pd_mask(w, hi[v], _CMP_GE_OQ), lo[v]);
-      _mm512_mask_storeu_pd(out + at, live, _mm512_mask_mov_pd(xv, periodic[v], w));
-    }
-}
-
 // A home particle of the search (padded position at x, smoothing length h, index) and
 // where its results go: the indices of its sure neighbours in out[0, count), the
 // candidates in the band (padded position, window number) in band_q / band_window [0,

@@ -20,6 +20,7 @@
 #include <string>
 #include <utility>
 
+#include "binning_avx512.hpp"
 #include "build_arena.hpp"
 #include "neighbour_rows_avx512.hpp"
 #include "sort_list_avx512.hpp"
@@ -344,15 +345,32 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   double h_max = 0.0, h_min = std::numeric_limits<double>::infinity(), coord_max = 0.0;
   int bad = 0;
   constexpr double kFiniteMax = std::numeric_limits<double>::max();
+  // (AVX-512 in blocks of kBinBlock particles: the same values)
+  constexpr std::size_t kBinBlock = 1024;
+#if SPMODE_HAVE_AVX512_PATH
+  if (simd::cpu_has_avx512()) {
 #pragma omp parallel for reduction(max : h_max, coord_max) reduction(min : h_min) reduction(| : bad) if (parallel_binning)
-  for (std::size_t a = 0; a < n; ++a) {
-    bad |= !(h[a] > 0.0 && h[a] <= kFiniteMax);
-    h_max = std::max(h_max, h[a]);
-    h_min = std::min(h_min, h[a]);
-    for (int d = 0; d < D; ++d) {
-      const double c = std::abs(x[a * D + d]);
-      bad |= !(c <= kFiniteMax);
-      coord_max = std::max(coord_max, c);
+    for (std::size_t a0 = 0; a0 < n; a0 += kBinBlock) {
+      const neighbour_rows::Bounds b =
+          neighbour_rows::bounds_avx512<D>(x.data() + a0 * D, h.data() + a0, std::min(kBinBlock, n - a0));
+      h_max = std::max(h_max, b.h_max);
+      h_min = std::min(h_min, b.h_min);
+      coord_max = std::max(coord_max, b.coord_max);
+      bad |= b.bad;
+    }
+  } else
+#endif
+  {
+#pragma omp parallel for reduction(max : h_max, coord_max) reduction(min : h_min) reduction(| : bad) if (parallel_binning)
+    for (std::size_t a = 0; a < n; ++a) {
+      bad |= !(h[a] > 0.0 && h[a] <= kFiniteMax);
+      h_max = std::max(h_max, h[a]);
+      h_min = std::min(h_min, h[a]);
+      for (int d = 0; d < D; ++d) {
+        const double c = std::abs(x[a * D + d]);
+        bad |= !(c <= kFiniteMax);
+        coord_max = std::max(coord_max, c);
+      }
     }
   }
   if (bad) check_values<D>(x, h, where);  // (throws)
@@ -391,10 +409,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   tree.scratch.resize(n * D);
 #if SPMODE_HAVE_AVX512_PATH
   if (simd::cpu_has_avx512()) {
-    constexpr std::size_t kWrapBlock = 1024;
 #pragma omp parallel for if (parallel_binning)
-    for (std::size_t a0 = 0; a0 < n; a0 += kWrapBlock)
-      neighbour_rows::wrap_avx512<D>(box_, x.data() + a0 * D, std::min(kWrapBlock, n - a0) * D,
+    for (std::size_t a0 = 0; a0 < n; a0 += kBinBlock)
+      neighbour_rows::wrap_avx512<D>(box_, x.data() + a0 * D, std::min(kBinBlock, n - a0) * D,
                                      tree.scratch.data() + a0 * D);
   } else
 #endif
@@ -517,18 +534,28 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
     block.page_break();
     std::uint32_t* const cell_start = block.take<std::uint32_t>(n_keys + 1);  // (read by the search)
     std::fill_n(cell_start, n_keys + 1, 0u);
+#if SPMODE_HAVE_AVX512_PATH
+    if (simd::cpu_has_avx512()) {
 #pragma omp parallel for if (parallel_binning)
-    for (std::size_t a = 0; a < n; ++a) {
-      std::size_t id = 0;
-      for (int d = D - 1; d >= 0; --d) {
-        // (clamped in double, then a signed conversion: the unsigned one of the baseline
-        // target is a branch, and fine[d] - 1 < 2^32 is exact in double)
-        const double f = (tree.scratch[a * D + d] - origin[d]) * inv_width[d];
-        const double g = std::min(std::max(f, 0.0), double(fine[d] - 1));
-        const std::size_t c = static_cast<std::size_t>(static_cast<std::int64_t>(g));
-        id = id * fine[d] + c;
+      for (std::size_t a0 = 0; a0 < n; a0 += kBinBlock)
+        neighbour_rows::cell_keys_avx512<D>(tree.scratch.data() + a0 * D, std::min(kBinBlock, n - a0),
+                                            origin.data(), inv_width.data(), fine.data(), cell_of + a0);
+    } else
+#endif
+    {
+#pragma omp parallel for if (parallel_binning)
+      for (std::size_t a = 0; a < n; ++a) {
+        std::size_t id = 0;
+        for (int d = D - 1; d >= 0; --d) {
+          // (clamped in double, then a signed conversion: the unsigned one of the baseline
+          // target is a branch, and fine[d] - 1 < 2^32 is exact in double)
+          const double f = (tree.scratch[a * D + d] - origin[d]) * inv_width[d];
+          const double g = std::min(std::max(f, 0.0), double(fine[d] - 1));
+          const std::size_t c = static_cast<std::size_t>(static_cast<std::int64_t>(g));
+          id = id * fine[d] + c;
+        }
+        cell_of[a] = static_cast<std::uint32_t>(id);
       }
-      cell_of[a] = static_cast<std::uint32_t>(id);
     }
     for (std::size_t a = 0; a < n; ++a) ++cell_start[cell_of[a] + 1];
     for (std::size_t c = 0; c < n_keys; ++c) cell_start[c + 1] += cell_start[c];

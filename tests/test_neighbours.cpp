@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "binning_avx512.hpp"
 #include "build_arena.hpp"
 #include "neighbour_rows_avx512.hpp"
 #include "sort_list_avx512.hpp"
@@ -633,6 +634,107 @@ TEST_CASE("wrap_avx512 equals Box::wrap bit for bit") {
   check_wrap_avx512_bits<1>();
   check_wrap_avx512_bits<2>();
   check_wrap_avx512_bits<3>();
+}
+
+// The AVX-512 bounds against the portable loop's (h_max, h_min, max |x|, bad value), for
+// every count from 0 to 40 (the masked tail) and bad values of each kind at each place.
+template <int D>
+void check_bounds_avx512() {
+  std::mt19937 rng(11 + D);
+  std::uniform_real_distribution<double> u(-3.0, 3.0), uh(0.01, 2.0);
+  const double bads[] = {0.0, -1.0, std::numeric_limits<double>::infinity(),
+                         std::numeric_limits<double>::quiet_NaN()};
+  for (std::size_t n = 0; n <= 40; ++n)
+    for (int trial = 0; trial < 12; ++trial) {
+      // (the arrays one particle longer, its values huge: a read past n would show)
+      std::vector<double> x((n + 1) * D), h(n + 1);
+      for (auto& v : x) v = u(rng);
+      for (auto& v : h) v = uh(rng);
+      x[n * D] = 1e300;
+      h[n] = 1e300;
+      bool bad = false;
+      if (n > 0 && trial >= 4) {  // one bad value: in h (trials 4-7) or in x (8-11)
+        const double v = bads[trial % 4];
+        if (trial < 8) {
+          h[rng() % n] = v;
+          bad = true;
+        } else if (v != 0.0 && v != -1.0) {
+          x[rng() % (n * D)] = trial % 2 ? -v : v;
+          bad = true;
+        }
+      }
+      double h_max = 0.0, h_min = std::numeric_limits<double>::infinity(), coord_max = 0.0;
+      for (std::size_t a = 0; a < n; ++a) {
+        h_max = std::max(h_max, h[a]);
+        h_min = std::min(h_min, h[a]);
+        for (int d = 0; d < D; ++d) coord_max = std::max(coord_max, std::abs(x[a * D + d]));
+      }
+      const neighbour_rows::Bounds b = neighbour_rows::bounds_avx512<D>(x.data(), h.data(), n);
+      REQUIRE(b.bad == bad);
+      if (!bad) {
+        CHECK(b.h_max == h_max);
+        CHECK(b.h_min == h_min);
+        CHECK(b.coord_max == coord_max);
+      }
+    }
+}
+
+TEST_CASE("bounds_avx512 equals the portable bounds and finds every bad value") {
+  if (!__builtin_cpu_supports("x86-64-v4")) return;
+  check_bounds_avx512<1>();
+  check_bounds_avx512<2>();
+  check_bounds_avx512<3>();
+}
+
+// The AVX-512 cell keys against the portable loop's formula (neighbours.cpp), for counts
+// 0 to 40, grids of 1 to 3000 bins per dimension, coordinates at the grid's faces, next to
+// bin edges, and outside it (clamped to the first or last bin); nothing past n is written.
+template <int D>
+void check_cell_keys_avx512() {
+  std::mt19937 rng(17 + D);
+  for (std::size_t n = 0; n <= 40; ++n)
+    for (int trial = 0; trial < 8; ++trial) {
+      double origin[D], inv_width[D], width[D];
+      std::size_t fine[D];
+      for (int d = 0; d < D; ++d) {
+        fine[d] = trial == 0 ? 1 : 1 + rng() % (D == 3 ? 1500 : 3000);
+        origin[d] = -0.7 + 0.1 * d;
+        const double extent = 1.3 + 0.01 * trial;
+        width[d] = extent / double(fine[d]);
+        inv_width[d] = double(fine[d]) / extent;
+      }
+      std::vector<double> w(n * D);
+      for (std::size_t i = 0; i < w.size(); ++i) {
+        const int d = static_cast<int>(i % D);
+        const double edge = origin[d] + width[d] * double(rng() % (fine[d] + 1));
+        switch (rng() % 5) {
+          case 0: w[i] = edge; break;
+          case 1: w[i] = std::nextafter(edge, -1e300); break;
+          case 2: w[i] = std::nextafter(edge, 1e300); break;
+          case 3: w[i] = origin[d] + (rng() % 2 ? -0.5 : 2.0); break;  // outside: clamped
+          default: w[i] = origin[d] + width[d] * double(fine[d]) * std::uniform_real_distribution<double>(0, 1)(rng);
+        }
+      }
+      std::vector<std::uint32_t> got(n + 8, 7u), expected(n + 8, 7u);
+      for (std::size_t a = 0; a < n; ++a) {
+        std::size_t id = 0;
+        for (int d = D - 1; d >= 0; --d) {
+          const double f = (w[a * D + d] - origin[d]) * inv_width[d];
+          const double g = std::min(std::max(f, 0.0), double(fine[d] - 1));
+          id = id * fine[d] + static_cast<std::size_t>(g);
+        }
+        expected[a] = static_cast<std::uint32_t>(id);
+      }
+      neighbour_rows::cell_keys_avx512<D>(w.data(), n, origin, inv_width, fine, got.data());
+      CHECK(got == expected);
+    }
+}
+
+TEST_CASE("cell_keys_avx512 equals the portable cell keys") {
+  if (!__builtin_cpu_supports("x86-64-v4")) return;
+  check_cell_keys_avx512<1>();
+  check_cell_keys_avx512<2>();
+  check_cell_keys_avx512<3>();
 }
 
 // Up to four lists sorted together (the search's batch): lengths drawn so that a batch has
