@@ -590,7 +590,10 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
         const double xp = ox[p];
         const std::uint32_t ip = order[p];
         std::size_t q = p;
-        for (; q > first && (ox[q - 1] > xp || (ox[q - 1] == xp && order[q - 1] > ip)); --q) {
+        // (x_0, index) above the one moving: one branch, & and | of the three comparisons
+        // (the lattices' many equal x_0 made the == branch of || and && unpredictable)
+        auto above = [&](std::size_t i) { return (ox[i] > xp) | ((ox[i] == xp) & (order[i] > ip)); };
+        for (; q > first && above(q - 1); --q) {
           ox[q] = ox[q - 1];
           order[q] = order[q - 1];
         }
