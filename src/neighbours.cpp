@@ -9,12 +9,14 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <ctime>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <nanoflann.hpp>
 #include <stdexcept>
 #include <string>
@@ -285,6 +287,16 @@ struct NeighbourList<D>::Tree {
   std::vector<double> sorted_x0;
   std::vector<std::uint32_t> row_order;  // sorted_index of the last build, kept (its scatter's order)
   std::vector<std::size_t> row_start, row_home;
+  // The search's rows in one contiguous block per thread of about equal particles: each
+  // thread takes its own from the front, then the rest of the others' from their backs.
+  // So each row goes to the same thread build after build (its lists' cache lines stay in
+  // that core's caches, as the RHS reads them) while a slowed core's rows still get taken.
+  // span = (next << 32) | end, taken with a compare-exchange (rows < 2^32: the keys are).
+  struct alignas(64) RowBlock {
+    std::atomic<std::uint64_t> span{0};
+  };
+  std::unique_ptr<RowBlock[]> row_blocks;
+  int n_row_blocks = 0;
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
   std::vector<std::uint32_t> cursor;       // the transposition: per thread, fill position in each list
   std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
@@ -816,6 +828,38 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       // the thread that meets one keeps it, skips its remaining rows, and it is rethrown after.
       std::exception_ptr search_failure;
       ++timings_.searches;
+      if (tree.n_row_blocks != max_threads) {
+        tree.row_blocks = std::make_unique<typename Tree::RowBlock[]>(std::size_t(max_threads));
+        tree.n_row_blocks = max_threads;
+      }
+      {
+        // Block u: the rows from the first whose particles start at or after n u / blocks.
+        // (A team smaller than max_threads leaves blocks to be taken from their backs.)
+        std::size_t lo = 0;
+        for (int u = 0; u < max_threads; ++u) {
+          const std::size_t target = n * std::size_t(u + 1) / std::size_t(max_threads);
+          std::size_t hi = lo;
+          while (hi < n_rows && cell_start[hi * f0] < target) ++hi;
+          if (u == max_threads - 1) hi = n_rows;
+          tree.row_blocks[u].span.store((std::uint64_t(lo) << 32) | hi, std::memory_order_relaxed);
+          lo = hi;
+        }
+      }
+      typename Tree::RowBlock* const row_blocks = tree.row_blocks.get();
+      // The next row for thread t: its own block's front, else another's back (none: false).
+      auto take_row = [row_blocks, max_threads](int t, std::size_t& row) {
+        for (int k = 0; k < max_threads; ++k) {
+          std::atomic<std::uint64_t>& span = row_blocks[(t + k) % max_threads].span;
+          std::uint64_t s = span.load(std::memory_order_relaxed);
+          while (static_cast<std::uint32_t>(s >> 32) < static_cast<std::uint32_t>(s))
+            if (span.compare_exchange_weak(s, k == 0 ? s + (std::uint64_t(1) << 32) : s - 1,
+                                           std::memory_order_relaxed)) {
+              row = k == 0 ? std::size_t(s >> 32) : std::size_t(static_cast<std::uint32_t>(s)) - 1;
+              return true;
+            }
+        }
+        return false;
+      };
 #pragma omp parallel num_threads(max_threads)
       {
         const int t = omp_get_thread_num();
@@ -838,11 +882,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           if (!search_failure) search_failure = std::current_exception();
           failed = true;
         }
-        // Rows two at a time, as each thread is free: a core that another process slows
-        // takes fewer (which thread searched a row changes no list).
-#pragma omp for schedule(dynamic, 2)
-        for (std::size_t r = 0; r < n_rows; ++r) {
-          if (failed) continue;
+        // Rows by take_row (which thread searched a row changes no list); a thread that
+        // failed takes no more.
+        for (std::size_t r = 0; !failed && take_row(t, r);) {
           try {
             const std::size_t first = row_home[r];
             const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);

@@ -496,6 +496,51 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
   omp_set_num_threads(saved);
 }
 
+// A team smaller than the thread count the build plans for: inside an outer parallel
+// region (nesting off) each thread's build plans blocks of rows for 3 threads and gets a
+// team of 1, which then takes every other block from its back. Its lists must be the
+// 1-thread build's, entry for entry.
+TEST_CASE("NeighbourList: identical lists from a team smaller than the planned one") {
+  const Box<3> box = make_box<3>({true, true, false});
+  const double h0 = h_for_neighbours<3>(3000, box.volume(), 30.0);
+  const Particles p = awkward_particles<3>(box, 3000, h0, 5);
+  const int saved = omp_get_max_threads(), saved_levels = omp_get_max_active_levels();
+  for (ListOrder order : kOrders) {
+    CAPTURE(static_cast<int>(order));
+    omp_set_num_threads(1);
+    NeighbourList<3> reference(box, kSupport, 0.1 * h0);
+    reference.set_search(NeighbourSearch::cells);
+    reference.set_order(order);
+    reference.build(p.x, p.h);
+    omp_set_num_threads(3);
+    omp_set_max_active_levels(1);
+    std::vector<std::vector<std::vector<std::uint32_t>>> got(2);
+    std::vector<int> planned(2, 0), team(2, 0);
+#pragma omp parallel num_threads(2)
+    {
+      const int t = omp_get_thread_num();
+      planned[t] = omp_get_max_threads();
+#pragma omp parallel
+      team[t] = omp_get_num_threads();
+      NeighbourList<3> list(box, kSupport, 0.1 * h0);
+      list.set_search(NeighbourSearch::cells);
+      list.set_order(order);
+      list.build(p.x, p.h);
+      for (std::size_t a = 0; a < list.size(); ++a) got[t].emplace_back(list.of(a).begin(), list.of(a).end());
+    }
+    omp_set_max_active_levels(saved_levels);
+    omp_set_num_threads(saved);
+    for (int t = 0; t < 2; ++t) {
+      CAPTURE(t);
+      CHECK(planned[t] == 3);  // (else this test would not test the stealing)
+      CHECK(team[t] == 1);
+      REQUIRE(got[t].size() == reference.size());
+      for (std::size_t a = 0; a < reference.size(); ++a)
+        CHECK(std::equal(got[t][a].begin(), got[t][a].end(), reference.of(a).begin(), reference.of(a).end()));
+    }
+  }
+}
+
 // Above 65 536 particles (kParallelBinningMin in src/neighbours.cpp) the binning's loops
 // run in parallel too: the cell lists of 1 and 2 threads, periodic and open, equal the k-d
 // tree's (the k-d tree is checked against brute force above; brute force is too slow here).
