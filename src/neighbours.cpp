@@ -39,9 +39,13 @@ constexpr std::size_t kParallelBuildMin = 2000;
 // at 10^4 particles two threads took 3x longer than one (docs/performance.md, Round 8).
 constexpr std::size_t kParallelBinningMin = 65536;
 constexpr std::size_t kParallelSkinMin = 20000;
+// Particles per call of the AVX-512 binning functions (binning_avx512.hpp): the blocks the
+// parallel binning shares out.
+constexpr std::size_t kBinBlock = 1024;
 // Bins per search radius in the dimensions >= 1 of the cell list (its rows). 1: 3^(D-1)
 // windows per particle; 2 (Round 3) gave 5^(D-1) shorter windows, fewer candidates, but
-// more per-window cost, which the AVX-512 search made dominant (docs/performance.md, Round 4).
+// more per-window cost, which the AVX-512 search made dominant (docs/performance.md, Round
+// 4; Round 10: 2 ran 19 % fewer instructions, but was slower on 2 threads and in the fast state).
 constexpr std::size_t kRowSplit = 1;
 
 // |r_ab|^2 at the minimum image, from the positions as given (unwrapped is fine).
@@ -358,7 +362,6 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
   int bad = 0;
   constexpr double kFiniteMax = std::numeric_limits<double>::max();
   // (AVX-512 in blocks of kBinBlock particles: the same values)
-  constexpr std::size_t kBinBlock = 1024;
 #if SPMODE_HAVE_AVX512_PATH
   if (simd::cpu_has_avx512()) {
 #pragma omp parallel for reduction(max : h_max, coord_max) reduction(min : h_min) reduction(| : bad) if (parallel_binning)
