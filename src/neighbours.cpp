@@ -9,7 +9,6 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -25,6 +24,7 @@
 #include "binning_avx512.hpp"
 #include "build_arena.hpp"
 #include "neighbour_rows_avx512.hpp"
+#include "row_blocks.hpp"
 #include "sort_list_avx512.hpp"
 
 namespace spmode {
@@ -40,8 +40,8 @@ constexpr std::size_t kParallelBuildMin = 2000;
 constexpr std::size_t kParallelBinningMin = 65536;
 constexpr std::size_t kParallelSkinMin = 20000;
 // Particles per call of the AVX-512 binning functions (binning_avx512.hpp): the blocks the
-// parallel binning shares out.
-constexpr std::size_t kBinBlock = 1024;
+// parallel binning shares out. (Unused without the AVX-512 code.)
+[[maybe_unused]] constexpr std::size_t kBinBlock = 1024;
 // Bins per search radius in the dimensions >= 1 of the cell list (its rows). 1: 3^(D-1)
 // windows per particle; 2 (Round 3) gave 5^(D-1) shorter windows, fewer candidates, but
 // more per-window cost, which the AVX-512 search made dominant (docs/performance.md, Round
@@ -291,16 +291,7 @@ struct NeighbourList<D>::Tree {
   std::vector<double> sorted_x0;
   std::vector<std::uint32_t> row_order;  // sorted_index of the last build, kept (its scatter's order)
   std::vector<std::size_t> row_start, row_home;
-  // The search's rows in one contiguous block per thread of about equal particles: each
-  // thread takes its own from the front, then the rest of the others' from their backs.
-  // So each row goes to the same thread build after build (its lists' cache lines stay in
-  // that core's caches, as the RHS reads them) while a slowed core's rows still get taken.
-  // span = (next << 32) | end, taken with a compare-exchange (rows < 2^32: the keys are).
-  struct alignas(64) RowBlock {
-    std::atomic<std::uint64_t> span{0};
-  };
-  std::unique_ptr<RowBlock[]> row_blocks;
-  int n_row_blocks = 0;
+  detail::RowBlocks row_blocks;  // the search's rows shared among its team
   std::vector<std::uint32_t> list_thread;  // which thread's buffer holds a's list (cell list: its upper half)
   std::vector<std::uint32_t> cursor;       // the transposition: per thread, fill position in each list
   std::vector<std::uint32_t> block_start;  // thread t >= 1: a's neighbours below its block
@@ -831,38 +822,8 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
       // the thread that meets one keeps it, skips its remaining rows, and it is rethrown after.
       std::exception_ptr search_failure;
       ++timings_.searches;
-      if (tree.n_row_blocks != max_threads) {
-        tree.row_blocks = std::make_unique<typename Tree::RowBlock[]>(std::size_t(max_threads));
-        tree.n_row_blocks = max_threads;
-      }
-      {
-        // Block u: the rows from the first whose particles start at or after n u / blocks.
-        // (A team smaller than max_threads leaves blocks to be taken from their backs.)
-        std::size_t lo = 0;
-        for (int u = 0; u < max_threads; ++u) {
-          const std::size_t target = n * std::size_t(u + 1) / std::size_t(max_threads);
-          std::size_t hi = lo;
-          while (hi < n_rows && cell_start[hi * f0] < target) ++hi;
-          if (u == max_threads - 1) hi = n_rows;
-          tree.row_blocks[u].span.store((std::uint64_t(lo) << 32) | hi, std::memory_order_relaxed);
-          lo = hi;
-        }
-      }
-      typename Tree::RowBlock* const row_blocks = tree.row_blocks.get();
-      // The next row for thread t: its own block's front, else another's back (none: false).
-      auto take_row = [row_blocks, max_threads](int t, std::size_t& row) {
-        for (int k = 0; k < max_threads; ++k) {
-          std::atomic<std::uint64_t>& span = row_blocks[(t + k) % max_threads].span;
-          std::uint64_t s = span.load(std::memory_order_relaxed);
-          while (static_cast<std::uint32_t>(s >> 32) < static_cast<std::uint32_t>(s))
-            if (span.compare_exchange_weak(s, k == 0 ? s + (std::uint64_t(1) << 32) : s - 1,
-                                           std::memory_order_relaxed)) {
-              row = k == 0 ? std::size_t(s >> 32) : std::size_t(static_cast<std::uint32_t>(s)) - 1;
-              return true;
-            }
-        }
-        return false;
-      };
+      // (a team smaller than max_threads takes the blocks of the threads it lacks)
+      tree.row_blocks.plan(max_threads, n_rows, n, [&](std::size_t r) { return cell_start[r * f0]; });
 #pragma omp parallel num_threads(max_threads)
       {
         const int t = omp_get_thread_num();
@@ -885,9 +846,9 @@ void NeighbourList<D>::build(std::span<const double> x, std::span<const double> 
           if (!search_failure) search_failure = std::current_exception();
           failed = true;
         }
-        // Rows by take_row (which thread searched a row changes no list); a thread that
-        // failed takes no more.
-        for (std::size_t r = 0; !failed && take_row(t, r);) {
+        // Rows as row_blocks hands them out (which thread searched a row changes no list); a
+        // thread that failed takes no more.
+        for (std::size_t r = 0; !failed && tree.row_blocks.take(t, r);) {
           try {
             const std::size_t first = row_home[r];
             const std::size_t home_end = first + (cell_start[(r + 1) * f0] - cell_start[r * f0]);

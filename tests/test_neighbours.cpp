@@ -9,6 +9,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstdint>
@@ -21,6 +22,7 @@
 #include "binning_avx512.hpp"
 #include "build_arena.hpp"
 #include "neighbour_rows_avx512.hpp"
+#include "row_blocks.hpp"
 #include "sort_list_avx512.hpp"
 #include "spmode/box.hpp"
 #include "spmode/neighbours.hpp"
@@ -496,6 +498,53 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
   omp_set_num_threads(saved);
 }
 
+// The search's row scheduler alone: random layouts of rows (empty ones among them), 1 to 6
+// planned blocks, teams of 1 up to the planned size, all taking at once: every row is taken
+// exactly once. A single thread takes its own block front to back, then each other block
+// back to front, and the blocks split the particles as planned.
+TEST_CASE("RowBlocks: every row taken exactly once, by any team up to the planned size") {
+  std::mt19937 rng(23);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int blocks = 1 + trial % 6;
+    const std::size_t n_rows = 1 + rng() % 200;
+    std::vector<std::size_t> first(n_rows + 1, 0);  // particles before row r
+    for (std::size_t r = 0; r < n_rows; ++r) first[r + 1] = first[r] + (rng() % 4 == 0 ? 0 : rng() % 50);
+    const std::size_t n = first[n_rows];
+    detail::RowBlocks rows;
+    rows.plan(blocks, n_rows, n, [&](std::size_t r) { return first[r]; });
+    // One thread: the order is fixed. Each block from the first row whose particles start
+    // at or after n u / blocks.
+    std::vector<std::size_t> bound(blocks + 1, n_rows);
+    bound[0] = 0;
+    for (int u = 1; u < blocks; ++u) {
+      bound[u] = bound[u - 1];
+      while (bound[u] < n_rows && first[bound[u]] < n * std::size_t(u) / std::size_t(blocks)) ++bound[u];
+    }
+    const int t0 = static_cast<int>(rng() % blocks);
+    std::vector<std::size_t> expected, got;
+    for (std::size_t r = bound[t0]; r < bound[t0 + 1]; ++r) expected.push_back(r);
+    for (int k = 1; k < blocks; ++k) {
+      const int u = (t0 + k) % blocks;
+      for (std::size_t r = bound[u + 1]; r > bound[u]; --r) expected.push_back(r - 1);
+    }
+    for (std::size_t r; rows.take(t0, r);) got.push_back(r);
+    CAPTURE(trial);
+    CHECK(got == expected);
+    // Teams at once: a count per row.
+    const int team = 1 + static_cast<int>(rng() % blocks);
+    rows.plan(blocks, n_rows, n, [&](std::size_t r) { return first[r]; });
+    std::vector<std::atomic<int>> taken(n_rows);
+#pragma omp parallel num_threads(team)
+    {
+      const int t = omp_get_thread_num();
+      for (std::size_t r; rows.take(t, r);) taken[r].fetch_add(1, std::memory_order_relaxed);
+    }
+    int wrong = 0;
+    for (auto& c : taken) wrong += c.load() != 1;
+    CHECK(wrong == 0);
+  }
+}
+
 // A team smaller than the thread count the build plans for: inside an outer parallel
 // region (nesting off) each thread's build plans blocks of rows for 3 threads and gets a
 // team of 1, which then takes every other block from its back. Its lists must be the
@@ -682,15 +731,19 @@ TEST_CASE("wrap_avx512 equals Box::wrap bit for bit") {
 }
 
 // The AVX-512 bounds against the portable loop's (h_max, h_min, max |x|, bad value), for
-// every count from 0 to 40 (the masked tail) and bad values of each kind at each place.
+// every count from 0 to 40 (the masked tail): each bad value (an h of 0, -0, -1, +-inf or
+// NaN; a coordinate of +-inf or +-NaN) at a random place, and the valid extremes (the
+// largest double and a denormal, in h and in x), which must not read as bad.
 template <int D>
 void check_bounds_avx512() {
   std::mt19937 rng(11 + D);
   std::uniform_real_distribution<double> u(-3.0, 3.0), uh(0.01, 2.0);
-  const double bads[] = {0.0, -1.0, std::numeric_limits<double>::infinity(),
-                         std::numeric_limits<double>::quiet_NaN()};
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  const double big = std::numeric_limits<double>::max(), tiny = std::numeric_limits<double>::denorm_min();
+  const double bad_h[] = {0.0, -0.0, -1.0, inf, -inf, nan};
+  const double bad_x[] = {inf, -inf, nan, -nan};
   for (std::size_t n = 0; n <= 40; ++n)
-    for (int trial = 0; trial < 12; ++trial) {
+    for (int trial = 0; trial < 16; ++trial) {
       // (the arrays one particle longer, its values huge: a read past n would show)
       std::vector<double> x((n + 1) * D), h(n + 1);
       for (auto& v : x) v = u(rng);
@@ -698,22 +751,29 @@ void check_bounds_avx512() {
       x[n * D] = 1e300;
       h[n] = 1e300;
       bool bad = false;
-      if (n > 0 && trial >= 4) {  // one bad value: in h (trials 4-7) or in x (8-11)
-        const double v = bads[trial % 4];
-        if (trial < 8) {
-          h[rng() % n] = v;
+      if (n > 0) {
+        if (trial >= 4 && trial < 10) {
+          h[rng() % n] = bad_h[trial - 4];
           bad = true;
-        } else if (v != 0.0 && v != -1.0) {
-          x[rng() % (n * D)] = trial % 2 ? -v : v;
+        } else if (trial >= 10 && trial < 14) {
+          x[rng() % (n * D)] = bad_x[trial - 10];
           bad = true;
+        } else if (trial == 14) {
+          h[rng() % n] = big;
+          x[rng() % (n * D)] = -big;
+        } else if (trial == 15) {
+          h[rng() % n] = tiny;
+          x[rng() % (n * D)] = -tiny;
         }
       }
-      double h_max = 0.0, h_min = std::numeric_limits<double>::infinity(), coord_max = 0.0;
+      double h_max = 0.0, h_min = inf, coord_max = 0.0;
       for (std::size_t a = 0; a < n; ++a) {
         h_max = std::max(h_max, h[a]);
         h_min = std::min(h_min, h[a]);
         for (int d = 0; d < D; ++d) coord_max = std::max(coord_max, std::abs(x[a * D + d]));
       }
+      CAPTURE(n);
+      CAPTURE(trial);
       const neighbour_rows::Bounds b = neighbour_rows::bounds_avx512<D>(x.data(), h.data(), n);
       REQUIRE(b.bad == bad);
       if (!bad) {
@@ -732,8 +792,9 @@ TEST_CASE("bounds_avx512 equals the portable bounds and finds every bad value") 
 }
 
 // The AVX-512 cell keys against the portable loop's formula (neighbours.cpp), for counts
-// 0 to 40, grids of 1 to 3000 bins per dimension, coordinates at the grid's faces, next to
-// bin edges, and outside it (clamped to the first or last bin); nothing past n is written.
+// 0 to 40, grids of 1 to 3000 bins per dimension and a dimension of zero extent,
+// coordinates at the grid's faces, next to bin edges, -0, and outside it, near and far
+// (clamped to the first or last bin); nothing past n is written.
 template <int D>
 void check_cell_keys_avx512() {
   std::mt19937 rng(17 + D);
@@ -747,16 +808,23 @@ void check_cell_keys_avx512() {
         const double extent = 1.3 + 0.01 * trial;
         width[d] = extent / double(fine[d]);
         inv_width[d] = double(fine[d]) / extent;
+        if (trial == 1 && d == D - 1) {  // a dimension of zero extent (neighbours.cpp: 1 bin, inv_width 0)
+          fine[d] = 1;
+          width[d] = 0.0;
+          inv_width[d] = 0.0;
+        }
       }
       std::vector<double> w(n * D);
       for (std::size_t i = 0; i < w.size(); ++i) {
         const int d = static_cast<int>(i % D);
         const double edge = origin[d] + width[d] * double(rng() % (fine[d] + 1));
-        switch (rng() % 5) {
+        switch (rng() % 7) {
           case 0: w[i] = edge; break;
           case 1: w[i] = std::nextafter(edge, -1e300); break;
           case 2: w[i] = std::nextafter(edge, 1e300); break;
           case 3: w[i] = origin[d] + (rng() % 2 ? -0.5 : 2.0); break;  // outside: clamped
+          case 4: w[i] = rng() % 2 ? -1e300 : 1e300; break;             // far outside
+          case 5: w[i] = -0.0; break;
           default: w[i] = origin[d] + width[d] * double(fine[d]) * std::uniform_real_distribution<double>(0, 1)(rng);
         }
       }
@@ -1402,4 +1470,34 @@ TEST_CASE("NeighbourList: bad input names the problem") {
   list.build(std::vector<double>{}, std::vector<double>{});
   CHECK(list.size() == 0);
   CHECK(list.total_pairs() == 0);
+}
+
+// A bad value in a later block of the bounds' pass (blocks of 1024 particles), serial and
+// (from 65 536 particles) parallel, on 2 threads: the build names that particle, and the
+// lists of the build before stay as they were.
+TEST_CASE("NeighbourList: a bad value far into a large set names its particle") {
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(2);
+  const Box<3> box = make_box<3>({true, true, true});
+  for (std::size_t n : {std::size_t{5000}, std::size_t{70001}}) {
+    const double h0 = h_for_neighbours<3>(n, box.volume(), 12.0);
+    const Particles p = awkward_particles<3>(box, n, h0, 13);
+    NeighbourList<3> list(box, kSupport, 0.1 * h0);
+    list.build(p.x, p.h);
+    const std::size_t m = p.h.size(), pairs = list.total_pairs();  // (awkward_particles adds some)
+    for (std::size_t at : {m / 2, m - 1})
+      for (int where = 0; where < 2; ++where) {
+        CAPTURE(n);
+        CAPTURE(at);
+        CAPTURE(where);
+        std::vector<double> x = p.x, h = p.h;
+        if (where == 0) h[at] = std::numeric_limits<double>::quiet_NaN();
+        else x[at * 3 + 2] = -std::numeric_limits<double>::infinity();
+        CHECK_THROWS_WITH_AS(list.build(x, h), doctest::Contains(doctest::String((": particle " + std::to_string(at) + " ").c_str())),
+                             std::invalid_argument);
+        CHECK(list.size() == m);  // (the checks come before the build touches the lists)
+        CHECK(list.total_pairs() == pairs);
+      }
+  }
+  omp_set_num_threads(saved);
 }
