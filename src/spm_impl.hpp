@@ -313,13 +313,8 @@ class Spm final : public SpmRhs {
     const std::span<const double> x(y, n_ * D);
     const auto t0 = std::chrono::steady_clock::now();
     Rebuild r;
-    if (brute_) {
-      build_brute(x);
-    } else {
-      list_.build(x, fields_.h);
-      if (!physics_.fixed_h) h_built_ = fields_.h;
-      r.binning_seconds = list_.last_timings().tree_seconds;
-    }
+    rebuild_lists(x);
+    if (!brute_) r.binning_seconds = list_.last_timings().tree_seconds;
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return r;
   }
@@ -446,6 +441,16 @@ class Spm final : public SpmRhs {
     brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, kSupport, skin_);
     if (!physics_.fixed_h) h_built_ = fields_.h;
     ++brute_builds_;
+  }
+
+  // The lists rebuilt now, at x and the current h, whatever the skin says.
+  void rebuild_lists(std::span<const double> x) {
+    if (brute_) {
+      build_brute(x);
+    } else {
+      list_.build(x, fields_.h);
+      if (!physics_.fixed_h) h_built_ = fields_.h;
+    }
   }
 
   // Wrapped positions, masses, velocities and h into pd_; rejects non-finite input.
@@ -696,7 +701,7 @@ class Spm final : public SpmRhs {
                  std::to_string(kMaxRedo) + " rebuilds";
         return 1;
       }
-      if (brute_) build_brute(x); else { list_.build(x, fields_.h); h_built_ = fields_.h; }
+      rebuild_lists(x);  // (variable h: h_built_ follows)
       ++counters_.h_rebuild_redos;
     }
   }
