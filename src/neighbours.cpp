@@ -33,10 +33,11 @@ namespace {
 
 // Particle counts from which the build searches and the skin check run in parallel.
 constexpr std::size_t kParallelBuildMin = 2000;
-// ... and from which the binning's loops do (wrap, keys, row sorts, padded rows): they take
-// ~10-25 ns per particle in all, and with OMP_WAIT_POLICY=passive each parallel region
-// wakes the other thread (bench_omp_regions: 11-14 us a region on the Zen 5 VM), so that
-// at 10^4 particles two threads took 3x longer than one (docs/performance.md, Round 8).
+// ... and from which the binning's loops do (bounds, wrap, keys, row sorts): they took
+// ~10-25 ns per particle in all (6-7 on the pulse since Round 10), and with
+// OMP_WAIT_POLICY=passive each parallel region wakes the other thread (bench_omp_regions:
+// 11-14 us a region on the Zen 5 VM), so that at 10^4 particles two threads took 3x longer
+// than one (docs/performance.md, Round 8).
 constexpr std::size_t kParallelBinningMin = 65536;
 constexpr std::size_t kParallelSkinMin = 20000;
 // Particles per call of the AVX-512 binning functions (binning_avx512.hpp): the blocks the
