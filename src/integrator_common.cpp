@@ -33,6 +33,11 @@ void check_options(const IntegratorOptions& o) {
   if (!(o.cfl >= 0.0) || !std::isfinite(o.cfl)) bad("cfl", o.cfl, "must be finite and >= 0");
   if (o.max_steps <= 0) bad("max_steps", static_cast<double>(o.max_steps), "must be > 0");
   if (!(o.min_dt >= 0.0)) bad("min_dt", o.min_dt, "must be >= 0");
+  // An option the method would ignore is an error, not silently dropped.
+  if ((o.method == Method::cvode || o.method == Method::bdf) && o.fixed_dt > 0.0)
+    bad("fixed_dt", o.fixed_dt,
+        std::string(method_name(o.method)) + " has no fixed step (its error control sets every "
+        "step): use method = \"erk\" or \"leapfrog\" for fixed steps, or fixed_dt = 0");
   if (o.method == Method::leapfrog && o.fixed_dt == 0.0 && o.cfl == 0.0)
     bad("cfl", o.cfl, "leapfrog needs cfl > 0 or fixed_dt > 0");
 }

@@ -163,6 +163,19 @@ class ErkIntegrator final : public Integrator {
         fail(t, t_out, "ARK_TOO_MUCH_WORK",
              "more than max_steps = " + std::to_string(options_.max_steps) +
                  " steps in one advance_to");
+      if (fixed_) {
+        // A fixed step above the Courant limit of the last evaluated state is unstable.
+        const double c = rhs_.courant_dt();
+        if (std::isfinite(c) && c > 0.0 && current_fixed_h_ > c * (1.0 + kSnapFraction))
+          fail(t, t_out, "STEP_ABOVE_COURANT_LIMIT",
+               "the fixed step " + detail::format_time(current_fixed_h_) +
+                   (current_fixed_h_ != options_.fixed_dt
+                        ? " (fixed_dt = " + detail::format_time(options_.fixed_dt) + " cut at the output time)"
+                        : "") +
+                   " is above the Courant limit h/v_sig = " + detail::format_time(c) +
+                   " of the last evaluated state (a fixed step must stay below it; fixed_dt = 0 "
+                   "steps adaptively)");
+      }
       if (cap_first_step_) first_step_cap(t, y);
       if (h_retry > 0.0) check(ERKStepSetInitStep(m, h_retry), "SetInitStep");
 

@@ -2,12 +2,13 @@
 #include "spmode/run.hpp"
 
 #include <algorithm>
-#include <cctype>
+#include <optional>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <span>
 #include <sstream>
 #include <utility>
 
@@ -15,6 +16,8 @@
 #include <malloc.h>
 #endif
 
+#include "spmode/memory_estimate.hpp"
+#include "spmode/output_folder.hpp"
 #include "spmode/progress.hpp"
 #include "spmode/snapshot.hpp"
 #include "spmode/stability_check.hpp"
@@ -177,23 +180,6 @@ void check_restart_case(const CaseConfig& config, const std::string& snapshot_ca
   }
 }
 
-// Snapshots in `dir` with an index >= first_index (left by an earlier run into the same
-// directory) are removed, so the directory holds one consistent run. Returns the count.
-int remove_stale_snapshots(const std::string& dir, int first_index) {
-  int removed = 0;
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
-    int index = -1;
-    if (name.size() == 12 && name.rfind("snap_", 0) == 0 && name.substr(9) == ".h5" &&
-        std::all_of(name.begin() + 5, name.begin() + 9, ::isdigit))
-      index = std::stoi(name.substr(5, 4));
-    if ((index >= first_index || name == "last_good.h5") && std::filesystem::remove(entry.path(), ec))
-      ++removed;
-  }
-  return removed;
-}
-
 }  // namespace
 
 std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
@@ -211,9 +197,93 @@ std::optional<std::string> find_non_finite(const StateLayout& layout, const std:
   return std::nullopt;
 }
 
+namespace {
+
+// What a run removes from its folder once every check has passed.
+struct FolderPlan {
+  std::vector<std::string> remove;  // names in the folder
+  bool drop_rows = false;           // time-series rows at and after the start time
+};
+
+// A fresh run takes an empty folder, or one whose run files it was told to replace
+// (--overwrite). A restart continues the folder: its outputs from the restart's first
+// index on, last_good.h5 and temporary files go, the earlier snapshots and the file it
+// restarts from stay, and the time series loses the rows at and after the restart time.
+FolderPlan plan_folder(const std::string& dir, const RunOptions& options, int first_index) {
+  const std::vector<std::string> existing = run_files_in(dir);
+  FolderPlan plan;
+  if (!options.restart_from.empty()) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path from(options.restart_from);
+    const bool from_here = fs::equivalent(from.has_parent_path() ? from.parent_path() : fs::path("."), dir, ec);
+    for (const auto& name : existing) {
+      if (from_here && name == from.filename().string()) continue;
+      if (name == "timeseries.csv") continue;
+      const int i = snapshot_index(name);
+      if (i >= 0 && i < first_index) continue;
+      plan.remove.push_back(name);
+    }
+    plan.drop_rows = true;
+    return plan;
+  }
+  if (existing.empty()) return plan;
+  if (!options.overwrite)
+    throw OutputFolderError("output folder " + dir + " holds the files of an earlier run (" +
+                            describe_run_files(existing) +
+                            "): nothing was changed; give --overwrite to replace them, --restart " + dir +
+                            "/snap_NNNN.h5 to continue that run, or another --out");
+  plan.remove = existing;
+  return plan;
+}
+
+void remove_run_files(const std::string& dir, const std::vector<std::string>& names, const char* why) {
+  if (names.empty()) return;
+  std::vector<std::string> removed;
+  for (const auto& name : names) {
+    std::error_code ec;
+    if (std::filesystem::remove(std::filesystem::path(dir) / name, ec)) removed.push_back(name);
+    else if (ec)
+      throw OutputFolderError("output folder " + dir + ": cannot remove " + name + ": " + ec.message());
+  }
+  if (!removed.empty())
+    std::fprintf(stderr, "spmode: %s: removed %s from %s\n", why, describe_run_files(removed).c_str(),
+                 dir.c_str());
+}
+
+// The total energy of a healthy run never rises by a large part of its own scale: the
+// schemes conserve it (ideal, xi = 0) or dissipate it, and the correction term and the
+// integration error change it by a small fraction. A rise beyond kEnergyRiseLimit times
+// the scale K + M + |T| (+ m_total c_s^2 for an isothermal gas, whose thermal energy
+// sum m c^2 ln rho can be near zero) is a blow-up, whatever integrator took the steps.
+constexpr double kEnergyRiseLimit = 0.5;
+double energy_scale(const GlobalDiagnostics& d, const CaseConfig& config, std::span<const double> masses) {
+  double scale = d.kinetic + d.magnetic + std::abs(d.thermal);
+  if (config.physics.eos == EosKind::isothermal) {
+    double m = 0.0;
+    for (double x : masses) m += x;
+    scale += m * config.physics.cs * config.physics.cs;
+  }
+  return scale;
+}
+
+}  // namespace
+
 RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const std::string dir = options.out_dir.empty() ? config.output.dir : options.out_dir;
+  if (options.overwrite && !options.restart_from.empty())
+    throw OutputFolderError("--overwrite and --restart exclude each other: a restart continues "
+                            "its folder (and replaces only the outputs after the restart time)");
+  // Resources before anything is built: a case that cannot fit is refused with its estimate.
+  check_memory_fits(estimate_run_memory(config), options.ignore_memory_limit);
+  // The folder's lock next, so that a second run into a busy folder fails at once. It
+  // removes nothing: the earlier files are judged once the case has been checked.
+  OutputFolder folder(dir, "spmode run " + config.source_path);
+  // A fresh run into a folder of another run's files is refused here, before the build.
+  std::optional<FolderPlan> plan;
+  if (options.restart_from.empty()) plan = plan_folder(dir, options, 0);
+
   Scene scene = build_scene(config);
   if (options.restart_from.empty())
     if (const std::string warning = stability_warning(config); !warning.empty())
@@ -242,7 +312,18 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
                                " values, this case needs " + std::to_string(L.size()));
     y = snap.solver_state;
     t = snap.time;
-    index = static_cast<int>(snap.stats.at("output_index")) + 1;
+    const double index_value = snap.stats.at("output_index");
+    if (!(index_value >= 0 && index_value < 9999) || index_value != std::floor(index_value))
+      throw std::runtime_error(options.restart_from + ": its output index " +
+                               std::to_string(index_value) + " is not a snapshot number");
+    index = static_cast<int>(index_value) + 1;
+    if (!std::isfinite(t) || t > config.scene.t_end * (1 + 1e-12))
+      throw std::runtime_error(options.restart_from + ": its time t = " + std::to_string(t) +
+                               " is past scene.t_end = " + std::to_string(config.scene.t_end) +
+                               ": nothing to continue (raise it, e.g. --set scene.t_end=" +
+                               std::to_string(2 * config.scene.t_end) + ")");
+    if (auto bad = find_non_finite(L, y))
+      throw std::runtime_error(options.restart_from + ": its state is damaged: " + *bad);
   }
 
   RunResult result;
@@ -251,13 +332,25 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   integrator->resume(resume);
   result.integrator = integrator->name();
 
-  // Files only once everything that validates the case (scene, scheme, integrator) passed.
-  std::filesystem::create_directories(dir);
-  if (const int stale = remove_stale_snapshots(dir, index); stale > 0 && !options.quiet)
-    std::fprintf(stderr, "spmode: removed %d snapshot(s) of an earlier run from %s\n", stale, dir.c_str());
+  // The start state must evaluate before a file is touched (a restart state read from a
+  // damaged snapshot fails here, not after the later outputs are gone).
+  auto evaluate_output = [&]() {
+    std::vector<double> ydot(L.size());  // freed before the snapshot's copies are made
+    if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
+      throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) + ": " +
+                               rhs->last_error());
+    return compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
+  };
+  const GlobalDiagnostics start = evaluate_output();
+
+  // Every check passed: the folder's old files go now, and only now.
+  if (!plan) plan = plan_folder(dir, options, index);
+  remove_run_files(dir, plan->remove, options.restart_from.empty() ? "--overwrite" : "restart");
   std::unique_ptr<TimeSeriesWriter> series;
-  if (config.output.timeseries && !options.restart_from.empty())
-    drop_timeseries_rows_from(dir + "/timeseries.csv", t);
+  if (config.output.timeseries && plan->drop_rows)
+    if (const int dropped = drop_timeseries_rows_from(dir + "/timeseries.csv", t); dropped > 0)
+      std::fprintf(stderr, "spmode: restart: dropped %d time-series row(s) at and after t = %g\n",
+                   dropped, t);
   if (config.output.timeseries)
     series = std::make_unique<TimeSeriesWriter>(
         dir + "/timeseries.csv",
@@ -268,17 +361,9 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   ProgressReporter progress(t, config.scene.t_end, options.progress);
   integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
 
-  // One output: fields from an evaluation of this very state, diagnostics, files.
+  // One output's files: the time-series row and, if asked, the snapshot.
   std::string last_snapshot;  // the snapshot of the last output, "" if it wrote none
-  // (ydot lives only here: not beside the integrator's vectors while it runs.)
-  auto output = [&](bool write_snapshot_file) {
-    {
-      std::vector<double> ydot(L.size());  // freed before the snapshot's copies are made
-      if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
-        throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) +
-                                 ": " + rhs->last_error());
-    }
-    const auto diag = compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
+  auto write_output = [&](const GlobalDiagnostics& diag, bool write_snapshot_file) {
     if (series) {
       const auto& st = integrator->stats();
       series->append({t, diag.kinetic, diag.thermal, diag.magnetic, diag.total(),
@@ -296,18 +381,23 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       result.snapshots.push_back(path);
       last_snapshot = path;
     }
-    return diag;
   };
 
   std::size_t next = 0;
   while (next < out_times.size() && out_times[next] <= t + 1e-12 * std::abs(config.scene.t_end))
     ++next;
+  result.initial = start;
+  result.final = start;
   if (options.restart_from.empty()) {
-    result.initial = output(true);
+    write_output(start, true);
     ++index;
   } else {
-    result.initial = output(false);
+    write_output(start, false);
+    if (next == out_times.size())
+      std::fprintf(stderr, "spmode: restart: %s is at t_end = %g: nothing left to run\n",
+                   options.restart_from.c_str(), config.scene.t_end);
   }
+  const double e_start = start.total(), e_scale = energy_scale(start, config, rhs->masses());
   for (; next < out_times.size(); ++next) {
     // The last good state: the last output's snapshot when it wrote one (a copy of it
     // becomes last_good.h5), else a copy of y in memory (not beside the integrator's
@@ -351,7 +441,17 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
     }
     if (auto bad = find_non_finite(L, y))
       fail("blow-up between t = " + std::to_string(t_good) + " and t = " + std::to_string(t) + ": " + *bad);
-    result.final = output(true);
+    const GlobalDiagnostics diag = evaluate_output();
+    if (!(diag.total() - e_start <= kEnergyRiseLimit * e_scale)) {
+      std::ostringstream why;
+      why << "energy blow-up between t = " << t_good << " and t = " << t << ": the total energy rose from "
+          << e_start << " to " << diag.total() << ", more than " << kEnergyRiseLimit << " x the run's energy scale " << e_scale
+          << " (kinetic + magnetic + |thermal| at the start"
+          << (config.physics.eos == EosKind::isothermal ? " + total mass c_s^2" : "") << ")";
+      fail(why.str());
+    }
+    write_output(diag, true);
+    result.final = diag;
     ++index;
   }
   progress.finish();
@@ -360,7 +460,6 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   result.stats = integrator->stats();
   result.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
   result.neighbours = rhs->neighbour_work();
-  if (out_times.empty() || next == 0) result.final = result.initial;
   return result;
 }
 

@@ -249,6 +249,78 @@ TEST_CASE("an integrator failure stops the run with when and why and keeps the l
   }
 }
 
+TEST_CASE("a fixed step above the Courant limit stops the leapfrog and ERK runs") {
+  // fixed_dt = 0.05 is ~3x the Courant limit h/v_sig = 0.0168 of this scene: unstable. They
+  // must stop before the first step (when, why, the limit) and keep the initial state.
+  for (const std::string method : {"leapfrog", "erk"}) {
+    CAPTURE(method);
+    const fs::path dir = scratch("courant_" + method);
+    try {
+      run_text(wave_case(method, "fixed_dt = 0.05\n"), dir);
+      FAIL("the run should have stopped");
+    } catch (const RunError& e) {
+      const std::string what = e.what();
+      CHECK(what.find("STEP_ABOVE_COURANT_LIMIT") != std::string::npos);
+      CHECK(what.find("the fixed step 0.05 is above the Courant limit h/v_sig = 0.016") != std::string::npos);
+      CHECK(what.find("failed at t = 0 ") != std::string::npos);
+      REQUIRE(fs::exists(e.last_good));
+      CHECK(read_snapshot(e.last_good).time == 0.0);
+    }
+  }
+  // Below the limit the same runs go through (the check is not a false alarm).
+  for (const std::string method : {"leapfrog", "erk"})
+    CHECK_NOTHROW(run_text(wave_case(method, "fixed_dt = 0.005\n"), scratch("courant_ok_" + method)));
+}
+
+TEST_CASE("a total energy that rises far beyond the run's scale is a blow-up") {
+  // Heun-Euler with rtol = 0.9 and loose atol: the error control lets the noise grow
+  // (the scheme amplifies oscillations) with every value finite and every step within
+  // its Courant cap; the total energy goes from 2.0 to 3.5 by t = 2.3 (measured), past
+  // half the scale 3.0 (kinetic + magnetic + |thermal| + M c_s^2). The run must stop
+  // there with the energies, not run on to t_end.
+  const std::string text = R"(
+[scene]
+dim = 1
+box_min = [0.0]
+box_max = [1.0]
+n = 32
+t_end = 5.0
+ic = "noise"
+[scene.noise]
+amplitude = 0.1
+[physics]
+beta = 0.5
+xi = 1.0
+[integrator]
+method = "erk"
+table = "heun_euler"
+rtol = 0.9
+atol = { position = 1.0, velocity = 1.0, magnetic = 1.0, energy = 1.0 }
+cfl = 1.0
+[output]
+count = 50
+)";
+  const fs::path dir = scratch("energy_blowup");
+  try {
+    run_text(text, dir);
+    FAIL("the run should have stopped");
+  } catch (const RunError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("energy blow-up between t = ") != std::string::npos);
+    CHECK(what.find("the total energy rose from 1.99") != std::string::npos);
+    REQUIRE(fs::exists(e.last_good));
+    const Snapshot good = read_snapshot(e.last_good);
+    CHECK(good.time > 0.0);
+    CHECK(good.time < 5.0);
+  }
+}
+
+TEST_CASE("CVODE refuses a fixed step it would ignore") {
+  CHECK_THROWS_WITH(run_text(wave_case("cvode", "fixed_dt = 0.001\n"), scratch("cvode_fixed")),
+                    doctest::Contains("cvode has no fixed step"));
+  CHECK_FALSE(fs::exists(scratch("cvode_fixed")));
+}
+
 TEST_CASE("a non-finite state is reported with the quantity, particle and position") {
   StateLayout L{1, 4, false};
   std::vector<double> y(L.size(), 0.0);
@@ -316,7 +388,7 @@ count = 4
   CHECK(r.final.vmax < 3e-3);
 }
 
-TEST_CASE("a restart refuses a snapshot of other physics, and a rerun leaves no stale snapshots") {
+TEST_CASE("a restart refuses a snapshot of other physics, and an overwrite leaves no stale snapshots") {
   const fs::path dir = scratch("restart_mismatch");
   run_text(wave_case("leapfrog"), dir);
   // B/rho stored, B form asked: the state would be misread, so the restart is refused.
@@ -324,10 +396,16 @@ TEST_CASE("a restart refuses a snapshot of other physics, and a rerun leaves no 
                                                            8, "xi = 0.5\ninduction = \"b\"");
   CHECK_THROWS_WITH(run_text(b_form, scratch("restart_mismatch_b"), snapshot_name(dir.string(), 2)),
                     doctest::Contains("induction"));
-  // A later run with fewer outputs into the same directory removes the old snap_0003/4.
+  // A later run with fewer outputs told to overwrite the directory removes the old
+  // snap_0003/4 (without --overwrite it is refused: tests/test_output_folder.cpp).
   std::string fewer = wave_case("leapfrog");
   fewer.replace(fewer.find("count = 4"), 9, "count = 2");
-  run_text(fewer, dir);
+  RunOptions o;
+  o.out_dir = dir.string();
+  o.overwrite = true;
+  o.quiet = true;
+  o.progress = false;
+  run_case(parse_case(fewer, "test.toml"), o);
   CHECK(fs::exists(snapshot_name(dir.string(), 2)));
   CHECK_FALSE(fs::exists(snapshot_name(dir.string(), 3)));
   CHECK_FALSE(fs::exists(snapshot_name(dir.string(), 4)));

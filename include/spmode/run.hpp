@@ -17,6 +17,12 @@ struct RunOptions {
   std::string restart_from;  // a snapshot of this case to continue from
   bool progress = true;      // progress line on stderr
   bool quiet = false;        // no summary lines on stdout
+  // A folder holding an earlier run's files (snapshots, time series, last_good.h5) is
+  // refused unless the run continues it (restart_from) or replaces them (overwrite:
+  // they are removed once the case, scene and integrator have been checked, and the
+  // run says what it removed). The two exclude each other.
+  bool overwrite = false;
+  bool ignore_memory_limit = false;  // run a case whose estimate exceeds the free memory
 };
 
 struct RunResult {
@@ -38,6 +44,8 @@ struct RunError : std::runtime_error {
       : std::runtime_error(message), last_good(std::move(path)) {}
 };
 
+// Throws RunError for a failed run, OutputFolderError for a refused or busy folder,
+// MemoryLimitError for a case that would not fit, std::runtime_error otherwise.
 RunResult run_case(const CaseConfig& config, const RunOptions& options = {});
 
 // The first non-finite value of a state, named: quantity, particle, position; nullopt if

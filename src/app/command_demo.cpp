@@ -19,20 +19,26 @@ void print_stats_line(const RunResult& r);
 namespace {
 
 const char* kDemoHelp =
-    "usage: spmode demo [--case cases/pulse1d.toml] [--out out/demo]\n"
+    "usage: spmode demo [--case cases/pulse1d.toml] [--out out/demo] [--overwrite]\n"
     "Runs the 1D Iwasaki pulse (beta = 0.1) with xi = 0.5 and xi = 1 into OUT/xi_0.5 and\n"
     "OUT/xi_1, and prints the right-moving peak's position and speed and the L1 error of\n"
-    "v_x against the d'Alembert solution. tools/plot_pulse.py OUT draws the profiles.\n";
+    "v_x against the d'Alembert solution. tools/plot_pulse.py OUT draws the profiles.\n"
+    "Folders holding an earlier demo's files are refused unless --overwrite replaces them.\n";
 
 }  // namespace
 
 int demo_command(int argc, char** argv) {
   // The default case: relative to the working directory, else the source tree's.
   std::string case_path = "cases/pulse1d.toml", out = "out/demo";
+  bool overwrite = false;
   if (!std::filesystem::exists(case_path)) case_path = SPMODE_SOURCE_DIR "/cases/pulse1d.toml";
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--help" || arg == "-h") return std::fputs(kDemoHelp, stdout), 0;
+    if (arg == "--overwrite") {
+      overwrite = true;
+      continue;
+    }
     if ((arg == "--case" || arg == "--out") && i + 1 < argc) {
       (arg == "--case" ? case_path : out) = argv[++i];
       continue;
@@ -55,10 +61,11 @@ int demo_command(int argc, char** argv) {
     RunOptions options;
     options.out_dir = out + "/xi_" + xi;
     options.quiet = true;
+    options.overwrite = overwrite;
     RunResult r;
     try {
       r = run_case(c, options);
-    } catch (const RunError& e) {
+    } catch (const std::exception& e) {
       std::fprintf(stderr, "spmode demo: %s\n", e.what());
       return 1;
     }

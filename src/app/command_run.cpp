@@ -9,6 +9,7 @@
 #include "commands.hpp"
 #include "spmode/case.hpp"
 #include "spmode/kernels.hpp"
+#include "spmode/memory_estimate.hpp"
 #include "spmode/run.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/scheme.hpp"
@@ -19,21 +20,28 @@ namespace spmode::app {
 namespace {
 
 const char* kRunHelp =
-    "usage: spmode run CASE.toml [--set section.key=value]... [--out DIR] [--restart SNAP.h5]\n"
+    "usage: spmode run CASE.toml [--set section.key=value]... [--out DIR]\n"
+    "                  [--restart SNAP.h5 | --overwrite] [--ignore-memory-limit]\n"
     "                  [--quiet] [--no-progress]\n"
     "Runs the case and writes DIR/snap_NNNN.h5 at the output times and DIR/timeseries.csv.\n"
     "--set overrides a case key (validated like the file), --out overrides output.dir,\n"
-    "--restart continues from a snapshot of the same case. On a blow-up the run stops with\n"
-    "a message saying when, where and why, writes DIR/last_good.h5 and exits with 1.\n";
+    "--restart continues from a snapshot of the same case (its later outputs in DIR are\n"
+    "replaced). A DIR holding an earlier run's files is refused unless --overwrite, which\n"
+    "removes them (once the case has been checked) and says what it removed; a DIR in use\n"
+    "by another run is refused at once. A case whose memory estimate exceeds the free\n"
+    "memory is refused unless --ignore-memory-limit. On a blow-up the run stops with a\n"
+    "message saying when, where and why, writes DIR/last_good.h5 and exits with 1.\n";
 
 const char* kInfoHelp =
-    "usage: spmode info CASE.toml [--set section.key=value]...\n"
-    "Prints the resolved case (every default filled) and the estimated cost of a run.\n";
+    "usage: spmode info CASE.toml [--set section.key=value]... [--ignore-memory-limit]\n"
+    "Prints the resolved case (every default filled) and the estimated cost of a run: its\n"
+    "memory from the case alone, then (when that fits the free memory) the particles,\n"
+    "neighbours and Courant step of the scene it builds.\n";
 
 struct CaseArgs {
   std::string path, out, restart;
   std::vector<std::string> overrides;
-  bool quiet = false, progress = true, help = false;
+  bool quiet = false, progress = true, help = false, overwrite = false, ignore_memory = false;
 };
 
 CaseArgs parse_case_args(int argc, char** argv, bool allow_run_flags) {
@@ -52,6 +60,8 @@ CaseArgs parse_case_args(int argc, char** argv, bool allow_run_flags) {
       if (a.out.empty()) throw std::invalid_argument("--out needs a non-empty directory");
     }
     else if (allow_run_flags && arg == "--restart") a.restart = value("--restart");
+    else if (allow_run_flags && arg == "--overwrite") a.overwrite = true;
+    else if (arg == "--ignore-memory-limit") a.ignore_memory = true;
     else if (allow_run_flags && arg == "--quiet") a.quiet = true;
     else if (allow_run_flags && arg == "--no-progress") a.progress = false;
     else if (!arg.empty() && arg[0] == '-') throw std::invalid_argument("unknown option '" + arg + "'");
@@ -59,6 +69,9 @@ CaseArgs parse_case_args(int argc, char** argv, bool allow_run_flags) {
     else throw std::invalid_argument("more than one case file given ('" + a.path + "', '" + arg + "')");
   }
   if (!a.help && a.path.empty()) throw std::invalid_argument("no case file given");
+  if (a.overwrite && !a.restart.empty())
+    throw std::invalid_argument("--overwrite and --restart exclude each other (a restart replaces "
+                                "only the outputs after its snapshot)");
   return a;
 }
 
@@ -96,6 +109,8 @@ int run_command(int argc, char** argv) {
   options.restart_from = args.restart;
   options.progress = args.progress && !args.quiet;
   options.quiet = args.quiet;
+  options.overwrite = args.overwrite;
+  options.ignore_memory_limit = args.ignore_memory;
   try {
     const RunResult r = run_case(config, options);
     if (!args.quiet) {
@@ -104,7 +119,7 @@ int run_command(int argc, char** argv) {
                   (r.final.total() - r.initial.total()) / std::abs(r.initial.total()));
     }
     print_stats_line(r);
-  } catch (const RunError& e) {
+  } catch (const std::exception& e) {  // a blow-up (RunError), a refused folder, memory, I/O
     std::fprintf(stderr, "spmode run: %s\n", e.what());
     return 1;
   }
@@ -128,6 +143,18 @@ int info_command(int argc, char** argv) {
     return 1;
   }
   std::fputs(c.resolved_toml().c_str(), stdout);
+  // Memory from the case alone: a scene that would not fit is not built.
+  const MemoryEstimate memory = estimate_run_memory(c);
+  const auto available = available_memory_bytes();
+  std::printf("\n# estimated memory %s (%.4g particles at %s each, plus %s fixed); %s available\n",
+              format_bytes(memory.bytes()).c_str(), memory.particles,
+              format_bytes(memory.bytes_per_particle).c_str(), format_bytes(memory.fixed_bytes).c_str(),
+              available ? format_bytes(*available).c_str() : "unknown");
+  if (available && memory.bytes() > *available && !args.ignore_memory) {
+    std::printf("# spmode run would refuse this case (more than the available memory); the scene "
+                "was not built (--ignore-memory-limit builds it)\n");
+    return 0;
+  }
   // Cost from the scene the run would build: its particles, the Courant step of its
   // initial state (one RHS evaluation), and the integrator's own option checks.
   Scene scene = build_scene(c);
