@@ -2,6 +2,7 @@
 #include "spmode/timeseries.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -87,13 +88,26 @@ TimeSeriesWriter& TimeSeriesWriter::operator=(TimeSeriesWriter&& other) noexcept
 
 void TimeSeriesWriter::write_all(const std::string& text) {
   if (fd_ < 0) throw std::runtime_error("time series " + path_ + ": writer is closed");
-  // One write() call for the whole row; loop only if the OS accepted part of it.
+  // One write() call for the whole row; loop only if the OS accepted part of it. A row
+  // that cannot be written whole (a full disk) is cut off again, so the file ends with
+  // the last complete row.
+  struct stat st {};
+  const off_t before = ::fstat(fd_, &st) == 0 ? st.st_size : -1;
   std::size_t done = 0;
   while (done < text.size()) {
     const ssize_t n = ::write(fd_, text.data() + done, text.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      throw std::runtime_error("time series " + path_ + ": write failed: " + std::strerror(errno));
+      const int err = errno;
+      if (done > 0 && before >= 0 && ::ftruncate(fd_, before) != 0) {
+        // the torn row stays; the message says so
+        throw std::runtime_error("time series " + path_ + ": write failed: " + std::strerror(err) +
+                                 (err == ENOSPC ? " (the disk is full)" : "") +
+                                 "; its last row is incomplete");
+      }
+      throw std::runtime_error("time series " + path_ + ": write failed: " + std::strerror(err) +
+                               (err == ENOSPC ? " (the disk is full)" : "") +
+                               "; the rows before it are intact");
     }
     done += static_cast<std::size_t>(n);
   }
@@ -125,6 +139,10 @@ int drop_timeseries_rows_from(const std::string& path, double t) {
   int dropped = 0;
   const double cut = t - 1e-12 * std::max(1.0, std::abs(t));  // round-off of the output times
   for (bool first = true; std::getline(in, line); first = false) {
+    if (in.eof() && !first) {  // a last row without its newline: torn by a crash, dropped
+      ++dropped;
+      break;
+    }
     if (!first && !line.empty()) {
       char* end = nullptr;
       const double row_t = std::strtod(line.c_str(), &end);
@@ -141,7 +159,12 @@ int drop_timeseries_rows_from(const std::string& path, double t) {
   {
     std::ofstream out(tmp, std::ios::trunc);
     out << text;
-    if (!out.flush()) throw std::runtime_error("time series " + tmp + ": cannot write");
+    if (!out.flush()) {
+      out.close();
+      std::remove(tmp.c_str());
+      throw std::runtime_error("time series " + tmp + ": cannot write (is the disk full?); " + path +
+                               " is unchanged");
+    }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0)
     throw std::runtime_error("time series " + path + ": cannot replace: " + std::strerror(errno));

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "full_disk.hpp"
 #include "spmode/timeseries.hpp"
 
 using namespace spmode;
@@ -138,4 +139,56 @@ TEST_CASE("timeseries: a restart drops the rows at and after its time, once each
   CHECK(lines_of(path).size() == 3);
   CHECK(drop_timeseries_rows_from((s.dir / "missing.csv").string(), 0.0) == 0);
   CHECK_FALSE(fs::exists(s.dir / "missing.csv"));
+}
+
+TEST_CASE("timeseries: a full disk ends the file with its last whole row") {
+  // Rows are appended until the disk is full. The row that did not fit is cut off again,
+  // the error says the write failed (and that the disk is full where it is ENOSPC), and
+  // the process exits normally. The child reports through its exit code which check failed.
+  spmode_test::FullDisk disk("timeseries", 8192);
+  const std::string path = (disk.dir() / "timeseries.csv").string();
+  const int status = disk.run_in_child([&] {
+    try {
+      TimeSeriesWriter w(path, {"extra"});
+      for (int i = 0; i < 100000; ++i)
+        w.append({0.1 * i, 1.0 / 3.0, 2.0 / 3.0, 1e-300, 1.0, -0.0, 1e300, 3.0, 0.5, 0.25, {7.0 / 9.0}});
+      return 2;  // never full
+    } catch (const std::runtime_error& e) {
+      const std::string what = e.what();
+      if (what.find("write failed") == std::string::npos) return 3;
+      if (disk.mounted() && what.find("the disk is full") == std::string::npos) return 4;
+      if (what.find("the rows before it are intact") == std::string::npos) return 5;
+    }
+    return 0;
+  });
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 0);
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  const std::string all = text.str();
+  REQUIRE(all.size() > 1000);  // it filled most of the disk
+  CHECK(all.back() == '\n');
+  const auto rows = lines_of(path);
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    CAPTURE(i);
+    REQUIRE(numbers_of(rows[i]).size() == 11);
+    CHECK(numbers_of(rows[i])[0] == doctest::Approx(0.1 * (i - 1)));
+  }
+}
+
+TEST_CASE("timeseries: a restart drops a torn last row left by a crash") {
+  const fs::path dir = fs::temp_directory_path() / ("spmode_ts_torn_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string path = (dir / "timeseries.csv").string();
+  {
+    TimeSeriesWriter w(path, {});
+    for (int i = 0; i < 3; ++i) w.append({0.1 * i, 1, 2, 3, 6, 0, 0, 0, 0, 0, {}});
+  }
+  { std::ofstream(path, std::ios::app) << "0.3,1,2"; }  // half a row, no newline
+  CHECK(drop_timeseries_rows_from(path, 0.25) == 1);
+  const auto rows = lines_of(path);
+  REQUIRE(rows.size() == 4);
+  CHECK(numbers_of(rows[3])[0] == doctest::Approx(0.2));
+  fs::remove_all(dir);
 }

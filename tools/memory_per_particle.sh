@@ -34,7 +34,7 @@ measure() {
   local log="$tmp/log"
   /usr/bin/time -f "maxrss_kB %M" "$spmode" run cases/pulse3d_close_packed.toml --quiet --no-progress \
     --out "$tmp/out" --set scene.n="$n" --set scene.t_end="$t_end" --set output.count=1 \
-    --set output.snapshots="$snapshots" "$@" > "$log" 2>&1 || { cat "$log" >&2; exit 1; }
+    --set output.snapshots="$snapshots" --overwrite "$@" > "$log" 2>&1 || { cat "$log" >&2; exit 1; }
   local particles rss
   particles=$(sed -n 's/.*stats: particles=\([0-9]*\).*/\1/p' "$log")
   rss=$(sed -n 's/^maxrss_kB \([0-9]*\)$/\1/p' "$log")

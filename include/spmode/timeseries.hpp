@@ -56,7 +56,8 @@ class TimeSeriesWriter {
 
 // A restart from the snapshot at time t continues the file: rows at or after t (written by
 // the earlier run after that snapshot, or its row for t itself, which the restart writes
-// again) are dropped, atomically (temporary file, then rename). No file: nothing to do.
+// again) are dropped, atomically (temporary file, then rename), and so is a last row
+// without its newline (torn by a crash). No file: nothing to do.
 // Returns the number of rows dropped; throws std::runtime_error naming the path on I/O errors.
 int drop_timeseries_rows_from(const std::string& path, double t);
 
