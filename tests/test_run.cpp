@@ -183,6 +183,31 @@ TEST_CASE("a restarted leapfrog or fixed-step ERK run reaches the state of an un
   CHECK(max_abs_difference(a.y, b.y) < 1e-8);
 }
 
+TEST_CASE("a 3D leapfrog restart: bitwise with fixed h, to round-off with variable h") {
+  // The 3D pulse on a 16 x 8 x 8 cubic lattice. With fixed h every evaluation is a
+  // function of the state alone: the restart repeats the arithmetic. With variable h the
+  // h iteration starts from the last evaluation's h, which a restarted RHS does not have
+  // (it starts from the scene's h0), so h converges to other last bits; the states then
+  // differ by round-off (9e-16 in 5130 of the 9216 values here), far below 1e-12.
+  for (const bool fixed_h : {true, false}) {
+    CAPTURE(fixed_h);
+    CaseConfig c = load_case(std::string(SPMODE_SOURCE_DIR) + "/cases/pulse3d.toml",
+                             {"scene.n=16", "scene.t_end=0.1", "output.count=4", "integrator.method=leapfrog",
+                              std::string("physics.fixed_h=") + (fixed_h ? "true" : "false")});
+    RunOptions o;
+    o.progress = false;
+    o.quiet = true;
+    o.out_dir = scratch(fixed_h ? "3d_full_fixed" : "3d_full_variable").string();
+    const RunResult a = run_case(c, o);
+    o.restart_from = snapshot_name(o.out_dir, 2);
+    o.out_dir = scratch(fixed_h ? "3d_part_fixed" : "3d_part_variable").string();
+    const RunResult b = run_case(c, o);
+    REQUIRE(b.t == a.t);
+    if (fixed_h) CHECK(max_abs_difference(a.y, b.y) == 0.0);
+    else CHECK(max_abs_difference(a.y, b.y) < 1e-12);
+  }
+}
+
 TEST_CASE("a restart in the run's own directory keeps one time-series row per output") {
   // Restart from snapshot 2 into the directory of the finished run (rows 0..N already
   // there), then from the last snapshot (nothing left to do): the time column must read
