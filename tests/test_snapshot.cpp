@@ -1,7 +1,15 @@
 // HDF5 snapshots: exact round trip, atomic writes (no .tmp left, failures leave nothing),
-// clear read errors, and the GADGET layout as an independent reader (h5py) sees it.
+// checksums that catch damage, one clear line for every unreadable file, a full disk that
+// fails cleanly, and the GADGET layout as an independent reader (h5py) sees it.
 #include <doctest/doctest.h>
 
+#include <fcntl.h>
+#include <hdf5.h>
+#include <signal.h>
+#include <sys/mount.h>
+#include <sys/resource.h>
+#include <sys/statvfs.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -88,6 +96,141 @@ std::string python_with_h5py() {
   for (const char* py : {"python3", "/usr/bin/python3"}) {
     const std::string cmd = std::string(py) + " -c 'import h5py' >/dev/null 2>&1";
     if (std::system(cmd.c_str()) == 0) return py;
+  }
+  return "";
+}
+
+std::vector<unsigned char> file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+void put_bytes(const std::string& path, const std::vector<unsigned char>& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+}
+
+// Where the 8 bytes of x sit in the file; -1 unless exactly once (the awkward values are
+// unique, so one match is the dataset's own copy).
+long offset_of(const std::vector<unsigned char>& bytes, double x) {
+  unsigned char pattern[8];
+  std::memcpy(pattern, &x, 8);
+  long found = -1;
+  for (std::size_t i = 0; i + 8 <= bytes.size(); ++i)
+    if (std::memcmp(bytes.data() + i, pattern, 8) == 0) {
+      if (found >= 0) return -1;
+      found = static_cast<long>(i);
+    }
+  return found;
+}
+
+// What read_snapshot throws for path ("" if it returns), with everything written to
+// stderr meanwhile (HDF5 must print nothing).
+struct ReadOutcome {
+  std::string message, stderr_text;
+};
+ReadOutcome read_outcome(const std::string& path) {
+  ReadOutcome out;
+  std::fflush(stderr);
+  const std::string capture = path + ".stderr";
+  const int saved = ::dup(2);
+  const int fd = ::open(capture.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  ::dup2(fd, 2);
+  ::close(fd);
+  try {
+    read_snapshot(path);
+  } catch (const std::runtime_error& e) {
+    out.message = e.what();
+  }
+  std::fflush(stderr);
+  ::dup2(saved, 2);
+  ::close(saved);
+  std::ifstream in(capture);
+  out.stderr_text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  std::remove(capture.c_str());
+  return out;
+}
+
+// Checks one refusal: the message names the file, says `expected`, is one line, and HDF5
+// printed nothing and left no id open.
+void check_refused(const std::string& path, const std::string& expected) {
+  const ReadOutcome r = read_outcome(path);
+  INFO("message: " << r.message);
+  CHECK(r.message.rfind("snapshot " + path + ": ", 0) == 0);
+  CHECK(r.message.find(expected) != std::string::npos);
+  CHECK(r.message.find('\n') == std::string::npos);
+  CHECK(r.stderr_text.empty());
+  CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
+}
+
+// A tmpfs of `size` mounted on dir (needs root, as in CI); unmounted on destruction.
+struct TmpfsMount {
+  std::string dir;
+  bool mounted = false;
+  int error = 0;
+  TmpfsMount(std::string d, const std::string& size) : dir(std::move(d)) {
+    fs::create_directories(dir);
+    const std::string options = "size=" + size;
+    mounted = ::mount("tmpfs", dir.c_str(), "tmpfs", 0, options.c_str()) == 0;
+    if (!mounted) error = errno;
+  }
+  ~TmpfsMount() {
+    if (mounted) ::umount2(dir.c_str(), MNT_DETACH);
+  }
+  TmpfsMount(const TmpfsMount&) = delete;
+  TmpfsMount& operator=(const TmpfsMount&) = delete;
+};
+
+// Runs f in a forked child whose stderr goes to stderr_path; the child then exits with
+// exit(0), through the atexit handlers (where HDF5 once crashed after a failed write).
+// f's string comes back through a pipe.
+struct ChildOutcome {
+  bool exited = false;  // by exit(), not by a signal
+  int status = -1, signal = 0;
+  std::string message, stderr_text;
+};
+template <class F>
+ChildOutcome run_in_child(const std::string& stderr_path, F&& f) {
+  std::fflush(stdout);
+  std::fflush(stderr);
+  int fds[2];
+  REQUIRE(::pipe(fds) == 0);
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    ::close(fds[0]);
+    const int fd = ::open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, 2);
+    ::close(fd);
+    const std::string message = f();
+    for (std::size_t done = 0; done < message.size();) {
+      const ssize_t w = ::write(fds[1], message.data() + done, message.size() - done);
+      if (w <= 0) break;
+      done += static_cast<std::size_t>(w);
+    }
+    ::close(fds[1]);
+    std::exit(0);
+  }
+  ::close(fds[1]);
+  ChildOutcome out;
+  char buf[512];
+  for (ssize_t r; (r = ::read(fds[0], buf, sizeof buf)) > 0;) out.message.append(buf, static_cast<std::size_t>(r));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  out.exited = WIFEXITED(status);
+  out.status = out.exited ? WEXITSTATUS(status) : -1;
+  out.signal = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+  std::ifstream in(stderr_path);
+  out.stderr_text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return out;
+}
+
+// The write_snapshot error message for s at path ("" if it succeeded).
+std::string write_error(const std::string& path, const Snapshot& s) {
+  try {
+    write_snapshot(path, s);
+  } catch (const std::runtime_error& e) {
+    return e.what();
   }
   return "";
 }
@@ -232,8 +375,289 @@ TEST_CASE("snapshot: read errors name the file and the problem") {
   {
     std::ofstream(dir.file("text.h5")) << "not hdf5\n";
   }
-  CHECK_THROWS_WITH_AS(read_snapshot(dir.file("text.h5")),
-                       doctest::Contains("not an HDF5 file"), std::runtime_error);
+  check_refused(dir.file("text.h5"), "not an HDF5 file");
+  { std::ofstream empty(dir.file("empty.h5")); }
+  check_refused(dir.file("empty.h5"), "the file is empty (0 bytes)");
+  fs::create_directories(dir.file("folder.h5"));
+  check_refused(dir.file("folder.h5"), "is a directory");
+
+  const std::string good = dir.file("good.h5");
+  write_snapshot(good, make_snapshot(7));
+  const std::vector<unsigned char> bytes = file_bytes(good);
+
+  SUBCASE("truncated: how much of the file is there") {
+    const std::string half = dir.file("half.h5");
+    put_bytes(half, {bytes.begin(), bytes.begin() + static_cast<long>(bytes.size() / 2)});
+    check_refused(half, "the file is truncated (" + std::to_string(bytes.size() / 2) + " of " +
+                            std::to_string(bytes.size()) + " bytes)");
+    put_bytes(half, {bytes.begin(), bytes.begin() + 5});
+    check_refused(half, "the file is truncated (5 bytes");
+  }
+  SUBCASE("damaged metadata: a flipped bit in the superblock or the root group") {
+    const std::string damaged = dir.file("damaged.h5");
+    for (std::size_t at : {std::size_t{20}, std::size_t{44}}) {  // superblock: base address, checksum
+      CAPTURE(at);
+      std::vector<unsigned char> b = bytes;
+      b[at] ^= 0x10;
+      put_bytes(damaged, b);
+      check_refused(damaged, "metadata checksum mismatch: the file is damaged");
+    }
+  }
+  SUBCASE("a foreign HDF5 file says what is missing") {
+    const std::string foreign = dir.file("foreign.h5");
+    {
+      const hid_t f = H5Fcreate(foreign.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+      H5Gclose(H5Gcreate2(f, "Other", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+      H5Fclose(f);
+    }
+    check_refused(foreign, "group /Header is missing: not a GADGET-style snapshot");
+    {
+      const hid_t f = H5Fopen(foreign.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+      H5Gclose(H5Gcreate2(f, "Header", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+      H5Fclose(f);
+    }
+    check_refused(foreign, "attribute /Header/NumPart_ThisFile is missing");
+  }
+  SUBCASE("a header without /PartType0") {
+    const std::string copy = dir.file("no_gas.h5");
+    fs::copy_file(good, copy);
+    const hid_t f = H5Fopen(copy.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    REQUIRE(H5Ldelete(f, "PartType0", H5P_DEFAULT) >= 0);
+    H5Fclose(f);
+    check_refused(copy, "group /PartType0 is missing");
+  }
+}
+
+namespace {
+
+// Writes the attribute `name` of object `object` in path anew (through HDF5, so that its
+// own checksums stay right and only spmode's CRC-32 can notice).
+void rewrite_attribute(const std::string& path, const char* object, const char* name, hid_t type,
+                       const void* value) {
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  const hid_t o = H5Oopen(f, object, H5P_DEFAULT);
+  const hid_t a = H5Aopen(o, name, H5P_DEFAULT);
+  REQUIRE(H5Awrite(a, type, value) >= 0);
+  H5Aclose(a);
+  H5Oclose(o);
+  H5Fclose(f);
+}
+
+}  // namespace
+
+TEST_CASE("snapshot: checksums catch damaged data and attributes, by name") {
+  ScratchDir dir;
+  const Snapshot a = make_snapshot(7);
+  const std::string good = dir.file("good.h5"), bad = dir.file("bad.h5");
+  write_snapshot(good, a);
+  const std::vector<unsigned char> bytes = file_bytes(good);
+
+  SUBCASE("a flipped bit in a dataset's data (HDF5's Fletcher-32)") {
+    for (const auto& [x, name] : {std::pair{a.masses[3], "/PartType0/Masses"},
+                                  std::pair{a.solver_state[17], "/Restart/State"},
+                                  std::pair{a.magnetic_field[5], "/PartType0/MagneticField"}}) {
+      CAPTURE(name);
+      const long at = offset_of(bytes, x);
+      REQUIRE(at >= 0);
+      std::vector<unsigned char> b = bytes;
+      b[static_cast<std::size_t>(at) + 3] ^= 0x04;
+      put_bytes(bad, b);
+      check_refused(bad, std::string(name) + ": checksum mismatch: the file is damaged");
+    }
+  }
+  SUBCASE("a 16-bit word 0x0000 made 0xffff, which Fletcher-32 cannot see (the CRC-32 can)") {
+    // Coordinates' third column is 0.0 in 2D: the 8 bytes after y of particle 4.
+    const long at = offset_of(bytes, a.coordinates[3 * 4 + 1]);
+    REQUIRE(at >= 0);
+    std::vector<unsigned char> b = bytes;
+    REQUIRE(b[static_cast<std::size_t>(at) + 8] == 0);
+    b[static_cast<std::size_t>(at) + 8] = b[static_cast<std::size_t>(at) + 9] = 0xff;
+    put_bytes(bad, b);
+    check_refused(bad, "/PartType0/Coordinates: checksum mismatch: the file is damaged (CRC-32)");
+  }
+  SUBCASE("data rewritten through HDF5 no longer matches its CRC32") {
+    fs::copy_file(good, bad);
+    const hid_t f = H5Fopen(bad.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t d = H5Dopen2(f, "PartType0/Masses", H5P_DEFAULT);
+    std::vector<double> masses = a.masses;
+    masses[6] = 1.0;
+    REQUIRE(H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, masses.data()) >= 0);
+    H5Dclose(d);
+    H5Fclose(f);
+    check_refused(bad, "/PartType0/Masses: checksum mismatch");
+  }
+  SUBCASE("a restart scalar rewritten through HDF5") {
+    fs::copy_file(good, bad);
+    const long long step = a.restart_step + 1;
+    rewrite_attribute(bad, "Restart/State", "StepCount", H5T_NATIVE_LLONG, &step);
+    check_refused(bad, "/Restart/State: the restart attributes' checksum does not match");
+  }
+  SUBCASE("the case text rewritten through HDF5") {
+    fs::copy_file(good, bad);
+    std::string text = a.case_toml;
+    text[1] = 'X';  // same length: the attribute's type stays
+    const hid_t f = H5Fopen(bad.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t h = H5Gopen2(f, "Header", H5P_DEFAULT);
+    const hid_t attr = H5Aopen(h, "Case", H5P_DEFAULT);
+    const hid_t type = H5Aget_type(attr);
+    REQUIRE(H5Awrite(attr, type, text.data()) >= 0);
+    H5Tclose(type);
+    H5Aclose(attr);
+    H5Gclose(h);
+    H5Fclose(f);
+    check_refused(bad, "/Header/Case: checksum mismatch: the file is damaged");
+  }
+  SUBCASE("a file without the CRC attributes (another code's) still reads") {
+    fs::copy_file(good, bad);
+    const hid_t f = H5Fopen(bad.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    for (const auto& [object, name] :
+         {std::pair{"Header", "CaseCRC32"}, std::pair{"Restart/State", "RestartCRC32"},
+          std::pair{"Restart/State", "CRC32"}, std::pair{"PartType0/Masses", "CRC32"}})
+      REQUIRE(H5Adelete_by_name(f, object, name, H5P_DEFAULT) >= 0);
+    H5Fclose(f);
+    const Snapshot b = read_snapshot(bad);
+    CHECK(same_bits(b.masses, a.masses));
+    CHECK(same_bits(b.solver_state, a.solver_state));
+    CHECK(b.restart_step == a.restart_step);
+    CHECK(b.case_toml == a.case_toml);
+  }
+}
+
+TEST_CASE("snapshot: hostile sizes are refused before anything is allocated for them") {
+  ScratchDir dir;
+  const std::string path = dir.file("hostile.h5");
+  write_snapshot(path, make_snapshot(7));
+  SUBCASE("NumPart_ThisFile of 2e9 with datasets of 7 rows") {
+    const std::array<int, 6> counts{2000000000, 0, 0, 0, 0, 0};
+    rewrite_attribute(path, "Header", "NumPart_ThisFile", H5T_NATIVE_INT, counts.data());
+    check_refused(path, "dataset /PartType0/Coordinates has shape 7x3, expected 2000000000x3");
+  }
+  SUBCASE("a dataset that claims 2e9 x 3 values and stores none") {
+    // Every shape agrees with the count: only the stored size gives the lie away (reading
+    // it would allocate 48 GB and fill it with HDF5's fill value).
+    const std::array<int, 6> counts{2000000000, 0, 0, 0, 0, 0};
+    rewrite_attribute(path, "Header", "NumPart_ThisFile", H5T_NATIVE_INT, counts.data());
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    REQUIRE(H5Ldelete(f, "PartType0/Coordinates", H5P_DEFAULT) >= 0);
+    const hsize_t dims[2] = {2000000000, 3}, chunk[2] = {65536, 3};
+    const hid_t space = H5Screate_simple(2, dims, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    const hid_t d = H5Dcreate2(f, "PartType0/Coordinates", H5T_IEEE_F64LE, space, H5P_DEFAULT,
+                               dcpl, H5P_DEFAULT);
+    REQUIRE(d >= 0);
+    H5Dclose(d);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    H5Fclose(f);
+    check_refused(path, "dataset /PartType0/Coordinates stores 0 bytes for 48000000000 bytes");
+  }
+  SUBCASE("an array attribute where a string is expected") {
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t g = H5Gopen2(f, "Header/RunInfo", H5P_DEFAULT);
+    const hid_t type = H5Tcopy(H5T_C_S1);
+    H5Tset_size(type, 4);
+    const hsize_t many = 1000;
+    const hid_t space = H5Screate_simple(1, &many, nullptr);
+    const std::string text(4 * many, 'x');
+    const hid_t attr = H5Acreate2(g, "list", type, space, H5P_DEFAULT, H5P_DEFAULT);
+    REQUIRE(H5Awrite(attr, type, text.data()) >= 0);
+    H5Aclose(attr);
+    H5Sclose(space);
+    H5Tclose(type);
+    H5Gclose(g);
+    H5Fclose(f);
+    check_refused(path, "attribute /Header/RunInfo/list has 1000 strings, expected 1");
+  }
+}
+
+namespace {
+
+// A snapshot of ~1 MB: more than the small file systems below hold.
+Snapshot big_snapshot() { return make_snapshot(5000); }
+
+void check_disk_full_child(const ChildOutcome& c, const std::string& path) {
+  INFO("child message: " << c.message << "; its stderr: " << c.stderr_text);
+  CHECK(c.exited);  // no signal (it was SIGSEGV inside HDF5's exit handler)
+  CHECK(c.signal == 0);
+  CHECK(c.status == 0);
+  CHECK(c.message.rfind("snapshot " + path + ": ", 0) == 0);
+  CHECK(c.stderr_text.empty());
+  CHECK_FALSE(fs::exists(path + ".tmp"));
+  CHECK_FALSE(fs::exists(path));
+}
+
+}  // namespace
+
+TEST_CASE("snapshot: a full disk fails cleanly, keeps earlier files, and the process exits normally") {
+  ScratchDir dir;
+  const std::string full = dir.file("full");
+  TmpfsMount mount(full, "256k");
+  if (!mount.mounted) {
+    // Not root: the file size limit gives the same failure (EFBIG) on any disk.
+    WARN_MESSAGE(false, "cannot mount a tmpfs (" << std::strerror(mount.error)
+                                                 << "): the full disk is played by RLIMIT_FSIZE");
+    const std::string path = dir.file("snap_0001.h5");
+    const ChildOutcome c = run_in_child(dir.file("child.stderr"), [&] {
+      ::signal(SIGXFSZ, SIG_IGN);
+      const rlimit limit{64 * 1024, 64 * 1024};
+      ::setrlimit(RLIMIT_FSIZE, &limit);
+      return write_error(path, big_snapshot());
+    });
+    check_disk_full_child(c, path);
+    CHECK(c.message.find(std::strerror(EFBIG)) != std::string::npos);
+    return;
+  }
+  const Snapshot earlier = make_snapshot(20);
+  const std::string kept = snapshot_name(full, 0), path = snapshot_name(full, 1);
+  write_snapshot(kept, earlier);
+  struct statvfs before {};
+  REQUIRE(::statvfs(full.c_str(), &before) == 0);
+
+  SUBCASE("the disk fills up during the write") {
+    const ChildOutcome c = run_in_child(dir.file("child.stderr"), [&] {
+      std::string message = write_error(path, big_snapshot());
+      // The process carries on: HDF5 still works after the failure.
+      if (const std::string again = write_error(dir.file("after.h5"), make_snapshot(3)); !again.empty())
+        message += " | then: " + again;
+      return message;
+    });
+    check_disk_full_child(c, path);
+    CHECK(c.message.find("No space left on device (the disk is full)") != std::string::npos);
+    CHECK(c.message.find("then:") == std::string::npos);
+    CHECK(read_snapshot(dir.file("after.h5")).num_particles() == 3);
+  }
+  SUBCASE("the disk is full before the write begins") {
+    {
+      std::ofstream fill(full + "/filler", std::ios::binary);
+      const std::string block(4096, 'f');
+      while (fill.write(block.data(), static_cast<std::streamsize>(block.size()))) {
+      }
+    }
+    const ChildOutcome c = run_in_child(dir.file("child.stderr"),
+                                        [&] { return write_error(path, make_snapshot(3)); });
+    check_disk_full_child(c, path);
+    CHECK(c.message.find("No space left on device (the disk is full)") != std::string::npos);
+    fs::remove(full + "/filler");
+  }
+  SUBCASE("a file size limit (EFBIG) instead of a full disk") {
+    const ChildOutcome c = run_in_child(dir.file("child.stderr"), [&] {
+      ::signal(SIGXFSZ, SIG_IGN);
+      const rlimit limit{64 * 1024, 64 * 1024};
+      ::setrlimit(RLIMIT_FSIZE, &limit);
+      return write_error(path, big_snapshot());
+    });
+    check_disk_full_child(c, path);
+    CHECK(c.message.find("File too large (the file size limit is reached)") != std::string::npos);
+  }
+  // The earlier snapshot is untouched, and the failed write's space is free again.
+  const Snapshot back = read_snapshot(kept);
+  CHECK(same_bits(back.coordinates, earlier.coordinates));
+  CHECK(same_bits(back.solver_state, earlier.solver_state));
+  struct statvfs after {};
+  REQUIRE(::statvfs(full.c_str(), &after) == 0);
+  CHECK(after.f_bfree == before.f_bfree);
+  CHECK(std::distance(fs::directory_iterator(full), fs::directory_iterator()) == 1);
 }
 
 TEST_CASE("snapshot: names are dir/snap_NNNN.h5") {
@@ -277,6 +701,11 @@ TEST_CASE("snapshot: h5py sees the GADGET layout") {
       "assert f['Restart/State'].shape == (6 * (2 + 6 + 1),)\n"
       "assert f['Header/SolverStats'].attrs['steps'] == 1234.0\n"
       "assert f['Header/RunInfo'].attrs['code'].decode() == 'spmode'\n"
+      "import zlib\n"
+      "assert h['CaseCRC32'].dtype == np.uint32 and h['CaseCRC32'] == zlib.crc32(h['Case'])\n"
+      "for d in list(p.values()) + [f['Restart/State']]:\n"
+      "    assert d.fletcher32 and d.chunks is not None, d.name\n"
+      "    assert d.attrs['CRC32'] == zlib.crc32(d[()].astype(d.dtype.newbyteorder('<')).tobytes()), d.name\n"
       "print('h5py layout ok')\n";
   const std::string script_path = dir.file("check.py");
   std::ofstream(script_path) << script;
@@ -292,4 +721,45 @@ TEST_CASE("snapshot: h5py sees the GADGET layout") {
   INFO("h5py said: " << output);
   CHECK(status == 0);
   CHECK(output.find("h5py layout ok") != std::string::npos);
+}
+
+TEST_CASE("snapshot: tools/compare_snapshots.py compares two snapshot folders") {
+  const std::string py = python_with_h5py();
+  if (py.empty()) {
+    WARN_MESSAGE(false, "no python3 with h5py found: the compare_snapshots.py check did not run");
+    return;
+  }
+  ScratchDir dir;
+  const std::string a = dir.file("a"), b = dir.file("b");
+  fs::create_directories(a);
+  fs::create_directories(b);
+  // Without make_snapshot's NaN: the script counts a NaN as differing from itself
+  // (np.array_equal without equal_nan), so identical files with a NaN would "differ".
+  const auto without_nan = [](Snapshot s) {
+    s.divb_err[0] = 0.25;
+    return s;
+  };
+  Snapshot s = without_nan(make_snapshot(6));
+  for (const std::string& d : {a, b}) {
+    write_snapshot(snapshot_name(d, 0), s);
+    write_snapshot(snapshot_name(d, 1), without_nan(make_snapshot(3)));
+  }
+  const auto compare = [&] {
+    const std::string cmd = py + " " SPMODE_SOURCE_DIR "/tools/compare_snapshots.py " + a + " " + b + " 2>&1";
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    REQUIRE(pipe != nullptr);
+    std::string output;
+    char buf[256];
+    while (std::fgets(buf, sizeof buf, pipe)) output += buf;
+    CHECK(::pclose(pipe) == 0);
+    return output;
+  };
+  // 12 datasets in each snapshot: 11 particle fields and the state.
+  CHECK(compare().find("2 files, 24 datasets, 0 differ") != std::string::npos);
+  s.masses[2] *= 1.5;
+  write_snapshot(snapshot_name(b, 0), s);
+  const std::string output = compare();
+  INFO(output);
+  CHECK(output.find("2 files, 24 datasets, 1 differ") != std::string::npos);
+  CHECK(output.find("snap_0000.h5:PartType0/Masses") != std::string::npos);
 }
