@@ -181,6 +181,10 @@ std::string one_line(std::string text) {
   return text;
 }
 
+// Whether a read_snapshot is under way: then an error HDF5 describes only in its own words
+// (an address past the end of the file, a bad version number) comes from damage, mostly.
+thread_local bool reading = false;
+
 std::string describe(const Hdf5Error& e) {
   if (e.data_checksum) return "checksum mismatch: the file is damaged";
   if (e.truncated)
@@ -188,7 +192,8 @@ std::string describe(const Hdf5Error& e) {
            std::to_string(e.stored_eof) + " bytes)";
   if (e.metadata_checksum) return "metadata checksum mismatch: the file is damaged";
   if (e.sys_errno != 0) return system_error_text(e.sys_errno);
-  if (!e.innermost.empty()) return "HDF5: " + one_line(e.innermost);
+  if (!e.innermost.empty())
+    return "HDF5: " + one_line(e.innermost) + (reading ? " (is the file damaged?)" : "");
   return "";
 }
 
@@ -1001,6 +1006,12 @@ Snapshot read_snapshot(const std::string& path) {
     throw error("cannot open the file" + (reason.empty() ? "" : ": " + reason));
   }
   if (is_hdf5 == 0) throw error(not_hdf5_reason(path, static_cast<std::uintmax_t>(st.st_size)));
+  struct Reading {
+    Reading() { reading = true; }
+    ~Reading() { reading = false; }
+    Reading(const Reading&) = delete;
+    Reading& operator=(const Reading&) = delete;
+  } flag;
   try {
     return read_file(path);
   } catch (const Failure& e) {

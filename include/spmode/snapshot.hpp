@@ -21,6 +21,14 @@
 //   /Restart/Derivative  the integrator's cached derivative (attribute CourantDt), when
 //                        restart_derivative is not empty; /Restart/PreviousDerivative
 //                        (attribute PreviousDt) the one of the step before, likewise
+//
+// Checksums: every non-empty dataset is chunked (whole rows, ~1 MiB a chunk) with HDF5's
+// Fletcher-32 filter, which HDF5 (and h5py) verify on every read, and has an attribute
+// CRC32 (uint32: zlib's crc32 of its values as little-endian bytes). /Header CaseCRC32 is
+// the CRC-32 of the Case text; /Restart/State RestartCRC32 that of the restart scalars
+// (Time, Dimension, NumParticles, HasEnergy, StepSize, StepCount, then CourantDt and
+// PreviousDt where their datasets exist; src/snapshot.cpp has the byte order). Reading
+// verifies each that is present, so files without them (other codes') still read.
 #include <array>
 #include <cstdint>
 #include <map>
@@ -74,9 +82,11 @@ struct Snapshot {
   std::size_t num_particles() const { return masses.size(); }
 };
 
-// Writes `path` atomically: the file is written as "<path>.tmp" and renamed; on any
-// failure the temporary is removed and std::runtime_error names the path and the step.
-// Field sizes are checked against n first.
+// Writes `path` atomically: the file is written as "<path>.tmp", synced and renamed; on any
+// failure the temporary is removed and std::runtime_error names the path and the step
+// ("snapshot PATH: cannot write dataset /PartType0/Coordinates: No space left on device
+// (the disk is full)"); files already there are untouched and HDF5 stays usable. Field
+// sizes are checked against n first.
 void write_snapshot(const std::string& path, const Snapshot& snapshot);
 
 // The restart arrays of a snapshot, borrowed: write_snapshot(path, snapshot, restart)
@@ -90,7 +100,10 @@ struct RestartArrays {
 void write_snapshot(const std::string& path, const Snapshot& snapshot, const RestartArrays& restart);
 
 // Reads a snapshot written by write_snapshot (or a GADGET-style file with the same
-// names); std::runtime_error names the path and the missing or malformed item.
+// names). Anything else, damaged or hostile, gets one std::runtime_error line "snapshot
+// PATH: ..." naming what is wrong: truncated (X of Y bytes), a checksum mismatch (the
+// dataset, or metadata), what is missing, a shape or stored size that does not fit; sizes
+// are checked before anything is allocated, and HDF5 prints nothing.
 Snapshot read_snapshot(const std::string& path);
 
 // dir/snap_NNNN.h5 (index zero-padded to 4 digits; wider indices are written in full).
