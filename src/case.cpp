@@ -5,14 +5,19 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
-#include <fstream>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <numbers>
 #include <set>
 #include <sstream>
 #include <utility>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <toml++/toml.h>
 
@@ -101,7 +106,7 @@ std::string fmt_string(std::string_view s) {
       case '\t': out += "\\t"; break;
       case '\r': out += "\\r"; break;
       default:
-        if (static_cast<unsigned char>(c) < 0x20) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {  // TOML forbids them raw
           char buf[8];
           std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
           out += buf;
@@ -125,34 +130,101 @@ std::string fmt_array(const T& values, std::size_t count, F&& fmt) {
   return s + "]";
 }
 
-// ---- Reading with validation ------------------------------------------------------
+// ---- Short messages -----------------------------------------------------------------
+
+// Values and keys in messages are cut after this many bytes of their text.
+constexpr std::size_t kShownBytes = 60;
+
+std::size_t utf8_characters(std::string_view s) {
+  std::size_t n = 0;
+  for (char c : s) n += (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+  return n;
+}
+
+constexpr std::string_view kEllipsis = "\xE2\x80\xA6";  // U+2026, in UTF-8
+
+// `s` cut after about kShownBytes bytes (never inside a UTF-8 sequence), or "" if short.
+std::string_view shown_part(std::string_view s) {
+  if (s.size() <= kShownBytes) return s;
+  std::size_t cut = kShownBytes;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;
+  return s.substr(0, cut);
+}
+
+// Free text (a file name, an override, a parser's message) for a one-line message: cut
+// like a value, control characters shown as '?'.
+std::string clip(std::string_view s, std::size_t max = kShownBytes) {
+  std::string out;
+  const std::string_view part = s.size() <= max ? s : shown_part(s.substr(0, max + 1));
+  for (char c : part) out += static_cast<unsigned char>(c) < 0x20 || c == 0x7f ? '?' : c;
+  if (part.size() < s.size())
+    out += std::string(kEllipsis) + " (" + std::to_string(utf8_characters(s)) + " characters)";
+  return out;
+}
+
+// A string value in a message: "abc" or, when long, "abc…" (N characters).
+std::string fmt_string_short(std::string_view s) {
+  const std::string_view part = shown_part(s);
+  if (part.size() == s.size()) return fmt_string(s);
+  return fmt_string(std::string(part) + std::string(kEllipsis)) + " (" +
+         std::to_string(utf8_characters(s)) + " characters)";
+}
+
+// A key in a message: bare when TOML allows it bare, else quoted (so a key holding dots,
+// quotes or newlines reads unambiguously on one line), and cut when long.
+std::string fmt_key(std::string_view key) {
+  const bool bare =
+      !key.empty() &&
+      key.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") ==
+          std::string_view::npos;
+  if (bare && key.size() <= kShownBytes) return std::string(key);
+  return fmt_string_short(key);
+}
 
 // A value as the message shows it: strings in double quotes, arrays [a, b], tables
-// { key = value, ... } (shortened when long).
-std::string repr(const toml::node& node) {
-  if (auto s = node.as_string()) return fmt_string(s->get());
-  if (auto arr = node.as_array()) {
-    std::string out = "[";
-    for (std::size_t i = 0; i < arr->size(); ++i) out += (i ? ", " : "") + repr(*arr->get(i));
-    return out + "]";
-  }
-  if (auto table = node.as_table()) {
-    std::string out = "{";
-    bool first = true;
-    for (const auto& [k, v] : *table) {
-      out += (first ? " " : ", ") + std::string(k.str()) + " = " + repr(v);
-      first = false;
-      if (out.size() > 60) {
-        out += ", ...";
+// { key = value, ... }, appended to `out` and cut (", ...") once `out` passes `limit`
+// bytes, so a huge array or a long string gives a short message.
+void append_repr(std::string& out, const toml::node& node, std::size_t limit) {
+  if (auto s = node.as_string()) {
+    out += fmt_string_short(s->get());
+  } else if (auto arr = node.as_array()) {
+    out += "[";
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      if (i) out += ", ";
+      if (out.size() > limit) {
+        out += "... (" + std::to_string(arr->size()) + " entries)";
         break;
       }
+      append_repr(out, *arr->get(i), limit);
     }
-    return out + " }";
+    out += "]";
+  } else if (auto table = node.as_table()) {
+    out += "{";
+    bool first = true;
+    for (const auto& [k, v] : *table) {
+      out += first ? " " : ", ";
+      if (out.size() > limit) {
+        out += "...";
+        break;
+      }
+      out += fmt_key(k.str()) + " = ";
+      append_repr(out, v, limit);
+      first = false;
+    }
+    out += " }";
+  } else if (auto f = node.as_floating_point()) {
+    out += fmt_double(f->get());
+  } else {
+    std::ostringstream os;
+    node.visit([&](const auto& v) { os << v; });
+    out += clip(os.str());
   }
-  if (auto f = node.as_floating_point()) return fmt_double(f->get());
-  std::ostringstream os;
-  node.visit([&](const auto& v) { os << v; });
-  return os.str();
+}
+
+std::string repr(const toml::node& node) {
+  std::string out;
+  append_repr(out, node, kShownBytes);
+  return out;
 }
 
 std::string fmt_bound(double x) {
@@ -162,14 +234,37 @@ std::string fmt_bound(double x) {
 }
 
 struct Context {
-  std::string source_name;
-  std::set<std::string> overridden;  // dotted paths set (or created) by --set
+  std::string source_name;  // as messages show it (clipped)
+  // Dotted paths set (or tables created) by --set, each with its override's text.
+  std::map<std::string, std::string> overridden;
 
+  // The override a path or one of its parent tables came from (nullptr: from the file).
+  // The longest match wins: a key set by one override in a table another one created.
+  const std::string* override_of(const std::string& path) const {
+    const std::string* found = nullptr;
+    std::size_t found_size = 0;
+    for (const auto& [p, text] : overridden)
+      if ((path == p || (path.size() > p.size() && path.compare(0, p.size(), p) == 0 &&
+                         path[p.size()] == '.')) &&
+          (!found || p.size() > found_size)) {
+        found = &text;
+        found_size = p.size();
+      }
+    return found;
+  }
+  bool from_override(const std::string& path) const { return override_of(path) != nullptr; }
+
+  // Where a value came from: "file:line", or "--set section.key=value" for an override.
   std::string where(const std::string& path, const toml::node* node) const {
-    if (overridden.count(path)) return "--set";
+    if (const std::string* text = override_of(path)) return "--set " + clip(*text);
     if (node && node->source().begin.line > 0)
       return source_name + ":" + std::to_string(node->source().begin.line);
     return source_name;
+  }
+  // The same for a value cited in another key's message: "line 12" or "--set ...".
+  std::string cite(const std::string& path, const toml::node* node) const {
+    if (const std::string* text = override_of(path)) return "--set " + clip(*text);
+    return "line " + std::to_string(node ? node->source().begin.line : 0);
   }
 };
 
@@ -206,7 +301,7 @@ class Section {
       : ctx_(ctx), table_(table), table_node_(table_node), path_(std::move(path)) {}
 
   const std::string& path() const { return path_; }
-  std::string key_path(std::string_view key) const { return path_ + "." + std::string(key); }
+  std::string key_path(std::string_view key) const { return path_ + "." + fmt_key(key); }
 
   // The node of a key (nullptr when absent); marks the key as known.
   const toml::node* node(std::string_view key) {
@@ -218,10 +313,9 @@ class Section {
   std::string where(std::string_view key) {
     return ctx_.where(key_path(key), node(key));
   }
-  int line(std::string_view key) {
-    const toml::node* n = node(key);
-    return n ? static_cast<int>(n->source().begin.line) : 0;
-  }
+  // Where another key's message cites this key: "line 12" or "--set ...".
+  std::string cite(std::string_view key) { return ctx_.cite(key_path(key), node(key)); }
+  bool from_override(std::string_view key) const { return ctx_.from_override(key_path(key)); }
 
   [[noreturn]] void fail(std::string_view key, const std::string& allowed) {
     const toml::node* n = node(key);
@@ -377,28 +471,32 @@ void read_physics(Section s, CaseConfig& c) {
   p.xi_policy = s.enumeration("xi_policy", p.xi_policy, kXiPolicies);
   p.xi = s.number("xi", p.xi, {0.0, 2.0});
   if (p.xi_policy != XiPolicy::constant && s.has("xi"))
-    s.fail("xi", "not allowed with physics.xi_policy = \"beta_ramp\" (line " +
-                     std::to_string(s.line("xi_policy")) +
-                     "), which sets xi from beta; remove one of them");
+    s.fail("xi", "not allowed with physics.xi_policy = \"beta_ramp\" (" +
+                     s.cite("xi_policy") + "), which sets xi from beta; remove one of them");
   p.eos = s.enumeration("eos", p.eos, kEos);
   p.cs = s.number("cs", p.cs, kPositive);
+  // Pressures and speeds use cs^2, which must neither overflow nor underflow.
+  if (!(p.cs * p.cs > 0.0 && std::isfinite(p.cs * p.cs)))
+    s.fail("cs", "must be a number > 0 whose square cs^2 = " + fmt_double(p.cs * p.cs) +
+                     " is a positive finite number");
   p.gamma = s.number("gamma", p.gamma, {1.0, 10.0, true, false});
 
   PhysicsExtra& x = c.physics_extra;
   x.beta = s.opt_number("beta", kPositive);
   x.b0 = s.opt_number("b0", kNonNegative);
   if (x.beta && x.b0)
-    s.fail("b0", "not allowed together with physics.beta (line " +
-                     std::to_string(s.line("beta")) + "); give the field by one of them");
+    s.fail("b0", "not allowed together with physics.beta (" + s.cite("beta") +
+                     "); give the field by one of them");
   if (auto d = s.opt_vector("b_direction", 3, kAny)) {
     x.b_direction = {(*d)[0], (*d)[1], (*d)[2]};
-    if (std::hypot(x.b_direction[0], x.b_direction[1], x.b_direction[2]) == 0.0)
-      s.fail("b_direction", "must be a non-zero 3-vector");
+    const double norm = std::hypot(x.b_direction[0], x.b_direction[1], x.b_direction[2]);
+    if (!(norm > 0.0 && std::isfinite(norm)))
+      s.fail("b_direction", "must be a non-zero 3-vector of finite length");
   }
   x.b_angle = s.opt_number("b_angle", kAny);
   if (x.b_angle && s.has("b_direction"))
-    s.fail("b_angle", "not allowed together with physics.b_direction (line " +
-                          std::to_string(s.line("b_direction")) + "); give one of them");
+    s.fail("b_angle", "not allowed together with physics.b_direction (" +
+                          s.cite("b_direction") + "); give one of them");
   x.units = s.enumeration("units", x.units, kUnits);
   x.skin_fraction = s.number("skin_fraction", x.skin_fraction, {0.0, 1.0});
 
@@ -424,6 +522,10 @@ void read_shock_state(Section s, ShockState& state, const CaseConfig& c) {
   state.rho = s.number("rho", state.rho, kPositive);
   if (c.physics.eos == EosKind::isothermal) {
     const double p_iso = c.physics.cs * c.physics.cs * state.rho;
+    // The resolved case writes p, so it must read back (and the scheme needs it > 0).
+    if (!(p_iso > 0.0 && std::isfinite(p_iso)))
+      s.fail("rho", "gives the isothermal pressure cs^2 rho = " + fmt_double(p_iso) +
+                        ", which is not a positive finite number");
     if (auto p = s.opt_number("p", kPositive)) {
       if (std::abs(*p - p_iso) > 1e-12 * p_iso)
         s.fail("p", "must equal cs^2 rho = " + fmt_bound(p_iso) +
@@ -472,7 +574,17 @@ void read_scene(Section s, CaseConfig& c) {
 
   if (!s.has("n")) s.missing("n", Section::integer_range(2, 100000000));
   sc.n = static_cast<int>(s.integer("n", 0, 2, 100000000));
+  // Finite corners can still give an infinite length (box_max - box_min overflows), and a
+  // tiny box a zero spacing; both would make the particle counts below meaningless.
+  const char* box_key = s.has("box_max") ? "box_max" : "box_min";
+  for (std::size_t d = 0; d < dim; ++d)
+    if (!std::isfinite(sc.length(static_cast<int>(d))))
+      s.fail(box_key, "the box length along axis " + std::to_string(d) +
+                          " (box_max - box_min) is not a finite number");
   sc.dx = sc.length(0) / sc.n;
+  if (!(sc.dx > 0.0))
+    s.fail("n", "gives the spacing dx = Lx / n = " + fmt_double(sc.dx) +
+                    "; the box is too small for a positive spacing");
   sc.counts = {1, 1, 1};
   sc.counts[0] = sc.n;
   for (std::size_t d = 1; d < dim; ++d) {
@@ -481,6 +593,11 @@ void read_scene(Section s, CaseConfig& c) {
       s.fail(s.has("box_max") ? "box_max" : "n",
              "the box length along axis " + std::to_string(d) + " is below one spacing dx = " +
                  fmt_double(sc.dx));
+    // Checked before the conversion to int, which a larger count would overflow.
+    if (!(count <= 1e9))
+      s.fail(s.has("box_max") ? "box_max" : "n",
+             "gives " + fmt_bound(count) + " particles along axis " + std::to_string(d) +
+                 "; at most 1e9 are allowed");
     sc.counts[d] = static_cast<int>(count);
   }
   if (static_cast<double>(sc.counts[0]) * sc.counts[1] * sc.counts[2] > 1e9)
@@ -577,37 +694,57 @@ void read_output(Section s, CaseConfig& c) {
     if (dir->empty()) s.fail("dir", "must be a non-empty string (a directory)");
     o.dir = *dir;
   }
-  const char* first = nullptr;
-  for (const char* key : {"count", "interval", "times"}) {
-    if (!s.has(key)) continue;
-    if (first)
-      s.fail(key, std::string("not allowed together with output.") + first + " (line " +
-                      std::to_string(s.line(first)) +
-                      "); give one of output.count, output.interval, output.times");
-    first = key;
-  }
-  o.count = static_cast<int>(s.integer("count", o.count, 1, 1000000));
-  if (s.has("count")) o.schedule = OutputSchedule::count;
-  if (auto v = s.opt_number("interval", kPositive)) {
-    o.interval = *v;
+  // The schedule: one of count, interval, times. One given by --set replaces the file's
+  // (whose schedule keys are then dropped unread); two in the file, or two by --set, are an
+  // error.
+  std::vector<const char*> in_file, by_set;
+  for (const char* key : {"count", "interval", "times"})
+    if (s.has(key)) (s.from_override(key) ? by_set : in_file).push_back(key);
+  for (const auto* keys : {&in_file, &by_set})
+    if (keys->size() > 1)
+      s.fail((*keys)[1], std::string("not allowed together with output.") + (*keys)[0] + " (" +
+                             s.cite((*keys)[0]) +
+                             "); give one of output.count, output.interval, output.times");
+  const char* schedule_key = !by_set.empty() ? by_set[0] : !in_file.empty() ? in_file[0] : "";
+  const std::string_view key = schedule_key;
+  constexpr int kMaxSnapshots = 1000000;
+  if (key == "count") {
+    o.count = static_cast<int>(s.integer("count", o.count, 1, kMaxSnapshots));
+    o.schedule = OutputSchedule::count;
+  } else if (key == "interval") {
+    o.interval = *s.opt_number("interval", kPositive);
+    // output_times() lists every multiple of the interval up to t_end.
+    if (c.scene.t_end / o.interval > kMaxSnapshots)
+      s.fail("interval", "gives " + fmt_bound(std::floor(c.scene.t_end / o.interval)) +
+                             " snapshots up to t_end = " + fmt_bound(c.scene.t_end) +
+                             "; at most " + std::to_string(kMaxSnapshots) + " are allowed");
     o.schedule = OutputSchedule::interval;
-  }
-  if (const toml::node* n = s.node("times")) {
-    const std::string allowed = "must be a non-empty array of strictly increasing numbers in [0, t_end = " +
+  } else if (key == "times") {
+    const toml::node* n = s.node("times");
+    const std::string allowed = "must be a non-empty array of at most " +
+                                std::to_string(kMaxSnapshots) +
+                                " strictly increasing numbers in [0, t_end = " +
                                 fmt_bound(c.scene.t_end) + "]";
     auto arr = n->as_array();
-    if (!arr || arr->empty()) s.fail("times", allowed);
+    if (!arr || arr->empty() || arr->size() > static_cast<std::size_t>(kMaxSnapshots))
+      s.fail("times", allowed);
     o.times.clear();
-    for (const auto& e : *arr) {
-      double x;
+    // A long list is shown cut, so the message names the first bad entry.
+    const auto bad_entry = [&](std::size_t i, const toml::node& e) {
+      s.fail("times", allowed + " (entry " + std::to_string(i + 1) + " = " + repr(e) +
+                          " breaks this)");
+    };
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      const toml::node& e = *arr->get(i);
+      double x = 0.0;
       if (auto f = e.as_floating_point())
         x = f->get();
-      else if (auto i = e.as_integer())
-        x = static_cast<double>(i->get());
+      else if (auto integer = e.as_integer())
+        x = static_cast<double>(integer->get());
       else
-        s.fail("times", allowed);
+        bad_entry(i, e);
       if (!(x >= 0.0 && x <= c.scene.t_end) || (!o.times.empty() && !(x > o.times.back())))
-        s.fail("times", allowed);
+        bad_entry(i, e);
       o.times.push_back(x);
     }
     o.schedule = OutputSchedule::times;
@@ -630,6 +767,134 @@ void read_output(Section s, CaseConfig& c) {
   s.finish();
 }
 
+// ---- Nesting ------------------------------------------------------------------------
+
+// The 1-based line where `text` (TOML) first nests deeper than `limit`, or 0. Depth counts
+// the tables, arrays and inline tables around a value, from `base` for the document's
+// root: [a.b] is a table at depth 2, a key x in it and `a.b.x = 1` are at depth 3, the
+// entries of x = [[1]] at 4 and 5. It reads the text's structure only (strings, comments,
+// headers, keys, brackets), in one pass and without recursion, so it runs before the
+// parser: toml++ builds dotted keys and headers of any depth, and the tree it builds is
+// destroyed recursively (20 000 levels overflowed the stack), as are repr() and messages.
+// Input that is not TOML can be miscounted; the parser then rejects it before it reads
+// past the miscounted place.
+int line_exceeding_nesting(std::string_view text, int base, int limit) {
+  const std::size_t n = text.size();
+  std::size_t i = 0;
+  int line = 1;
+  enum class Mode { statement, key, value } mode = Mode::statement;
+  int table_depth = base;  // depth of the table the last [header] opened
+  int depth = base;        // key: the depth of the key read; value: of the value to read
+  struct Open {
+    char bracket;  // '[' or '{'
+    int depth;     // depth of the array or inline table
+  };
+  std::vector<Open> open;
+
+  // Steps over the string at text[i]: "...", '...', """...""" or '''...'''.
+  const auto skip_string = [&] {
+    const char q = text[i];
+    const std::string_view triple = q == '"' ? "\"\"\"" : "'''";
+    const bool multi = text.substr(i, 3) == triple;
+    i += multi ? 3 : 1;
+    while (i < n) {
+      const char c = text[i];
+      if (c == '\n') {
+        if (!multi) return;  // unterminated: the parser stops here
+        ++line;
+      } else if (c == '\\' && q == '"') {
+        if (i + 1 < n && text[i + 1] == '\n') ++line;
+        ++i;
+      } else if (c == q && !multi) {
+        ++i;
+        return;
+      } else if (c == q && text.substr(i, 3) == triple) {
+        i += 3;
+        for (int extra = 0; extra < 2 && i < n && text[i] == q; ++extra) ++i;  // """a"""""
+        return;
+      }
+      ++i;
+    }
+  };
+
+  while (i < n) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      ++i;
+      if (open.empty()) mode = Mode::statement;
+      continue;
+    }
+    if (c == '#') {
+      while (i < n && text[i] != '\n') ++i;
+      continue;
+    }
+    switch (mode) {
+      case Mode::statement:
+        if (c == ' ' || c == '\t' || c == '\r') {
+          ++i;
+        } else if (c == '[') {
+          // [a.b] or [[a.b]]: each dotted part a table; an array of tables adds its array.
+          ++i;
+          const bool array = i < n && text[i] == '[';
+          int parts = 1;
+          while (i < n && text[i] != ']' && text[i] != '\n') {
+            if (text[i] == '"' || text[i] == '\'') {
+              skip_string();
+            } else {
+              parts += text[i] == '.';
+              ++i;
+            }
+          }
+          table_depth = base + parts + (array ? 1 : 0);
+          if (table_depth > limit) return line;
+          mode = Mode::value;  // the rest of the line: the parser allows only a comment
+          depth = table_depth;
+          if (i < n && text[i] == ']') ++i;
+          if (array && i < n && text[i] == ']') ++i;
+        } else {
+          mode = Mode::key;
+          depth = table_depth + 1;
+          if (depth > limit) return line;
+        }
+        break;
+      case Mode::key:
+        if (c == '"' || c == '\'') {
+          skip_string();
+          break;
+        }
+        if (c == '.' && ++depth > limit) return line;
+        if (c == '=') mode = Mode::value;
+        if (c == '}' && !open.empty()) {  // {} or a trailing comma
+          depth = open.back().depth;
+          open.pop_back();
+          mode = Mode::value;
+        }
+        ++i;
+        break;
+      case Mode::value:
+        if (c == '"' || c == '\'') {
+          skip_string();
+          break;
+        }
+        if (c == '[' || c == '{') {
+          open.push_back({c, depth});
+          if (++depth > limit) return line;
+          if (c == '{') mode = Mode::key;
+        } else if ((c == ']' || c == '}') && !open.empty()) {
+          depth = open.back().depth;
+          open.pop_back();
+        } else if (c == ',' && !open.empty()) {
+          depth = open.back().depth + 1;
+          if (open.back().bracket == '{') mode = Mode::key;
+        }
+        ++i;
+        break;
+    }
+  }
+  return 0;
+}
+
 // ---- Overrides --------------------------------------------------------------------
 
 std::string trim(std::string_view s) {
@@ -639,12 +904,43 @@ std::string trim(std::string_view s) {
   return std::string(s.substr(b, e - b + 1));
 }
 
+// True when `s` is valid UTF-8 without control characters (tab aside), i.e. text a TOML
+// basic string can hold after escaping only quotes and backslashes.
+bool plain_text(std::string_view s) {
+  for (std::size_t i = 0; i < s.size();) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x80) {
+      if ((c < 0x20 && c != '\t') || c == 0x7f) return false;
+      ++i;
+      continue;
+    }
+    // Lead byte: the sequence's length and the smallest code point it may encode.
+    const int len = c >= 0xF0 && c <= 0xF4 ? 4 : c >= 0xE0 ? 3 : c >= 0xC2 && c < 0xE0 ? 2 : 0;
+    if (len == 0 || i + len > s.size()) return false;
+    std::uint32_t cp = c & (0x7F >> len);
+    for (int k = 1; k < len; ++k) {
+      const auto b = static_cast<unsigned char>(s[i + k]);
+      if ((b & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (b & 0x3F);
+    }
+    if ((len == 3 && cp < 0x800) || (len == 4 && (cp < 0x10000 || cp > 0x10FFFF)) ||
+        (cp >= 0xD800 && cp <= 0xDFFF))
+      return false;
+    i += len;
+  }
+  return true;
+}
+
 void apply_override(toml::table& root, const std::string& text, Context& ctx) {
+  const std::string shown = "--set " + clip(text);
+  if (text.size() > kMaxCaseFileBytes)
+    throw CaseError(shown + ": longer than " + std::to_string(kMaxCaseFileBytes) +
+                    " bytes, the limit of a case file");
   const auto eq = text.find('=');
   const std::string key = eq == std::string::npos ? std::string() : trim(text.substr(0, eq));
   const std::string value = eq == std::string::npos ? std::string() : trim(text.substr(eq + 1));
   if (key.empty() || value.empty())
-    throw CaseError("--set " + text + ": expected section.key=value, e.g. physics.xi=0.5");
+    throw CaseError(shown + ": expected section.key=value, e.g. physics.xi=0.5");
 
   std::vector<std::string> parts;
   for (std::size_t start = 0;;) {
@@ -655,22 +951,36 @@ void apply_override(toml::table& root, const std::string& text, Context& ctx) {
   }
   for (const auto& part : parts) {
     if (part.empty() || part.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") != std::string::npos)
-      throw CaseError("--set " + text + ": key \"" + key +
-                      "\" must be dotted names of letters, digits, _ and -");
+      throw CaseError(shown + ": key " + fmt_string_short(key) +
+                      " must be dotted names of letters, digits, _ and -");
   }
   if (parts.size() < 2)
-    throw CaseError("--set " + text + ": key \"" + key +
-                    "\" must name a section and a key, e.g. physics.xi");
+    throw CaseError(shown + ": key \"" + key + "\" must name a section and a key, e.g. physics.xi");
+  const int depth = static_cast<int>(parts.size());
+  if (depth > kMaxCaseNesting)
+    throw CaseError(shown + ": key nests " + std::to_string(depth) + " tables deep; at most " +
+                    std::to_string(kMaxCaseNesting) + " levels are allowed");
 
   // The value as TOML; a bare word that is not TOML (spm, wendland2) is a string.
+  const std::string document = "v = " + value;
+  if (line_exceeding_nesting(document, depth - 1, kMaxCaseNesting) != 0)
+    throw CaseError(shown + ": the value nests deeper than " + std::to_string(kMaxCaseNesting) +
+                    " levels (arrays, inline tables)");
   toml::table parsed;
   try {
-    parsed = toml::parse("v = " + value, std::string_view("--set"));
+    parsed = toml::parse(document, std::string_view("--set"));
   } catch (const toml::parse_error&) {
     if (value.find_first_of("\"'[]{}=#\n") != std::string::npos)
-      throw CaseError("--set " + text + ": value " + value + " is not a valid TOML value");
+      throw CaseError(shown + ": value " + clip(value) + " is not a valid TOML value");
+    // The resolved case writes the word back as a TOML string, which must read back.
+    if (!plain_text(value))
+      throw CaseError(shown + ": value " + clip(value) +
+                      " is neither TOML nor plain text (control characters or invalid UTF-8)");
     parsed.insert_or_assign("v", value);
   }
+  // "1\nother = 2" parses, but is not one value.
+  if (parsed.size() != 1 || !parsed.get("v"))
+    throw CaseError(shown + ": value " + clip(value) + " is not a single TOML value");
 
   toml::table* table = &root;
   std::string path;
@@ -680,22 +990,21 @@ void apply_override(toml::table& root, const std::string& text, Context& ctx) {
     if (!next) {
       table->insert_or_assign(parts[i], toml::table{});
       next = table->get(parts[i]);
-      ctx.overridden.insert(path);
+      ctx.overridden.emplace(path, text);
     }
     if (!next->is_table())
-      throw CaseError("--set " + text + ": " + path + " is not a table, so " + key +
-                      " cannot be set");
+      throw CaseError(shown + ": " + path + " is not a table, so " + key + " cannot be set");
     table = next->as_table();
   }
   parsed.get("v")->visit([&](const auto& v) { table->insert_or_assign(parts.back(), v); });
-  ctx.overridden.insert(key);
+  ctx.overridden.insert_or_assign(key, text);
 }
 
 CaseConfig build(const toml::table& root, Context& ctx, const std::string& source_name) {
   CaseConfig c;
   c.source_path = source_name;
   for (const auto& [k, v] : root) {
-    const std::string key(k.str());
+    const std::string key = fmt_key(k.str());
     if (key != "scene" && key != "physics" && key != "integrator" && key != "output")
       throw CaseError(ctx.where(key, &v) + ": " + key + " = " + repr(v) +
                       ": unknown section; allowed sections: scene, physics, integrator, output");
@@ -708,15 +1017,35 @@ CaseConfig build(const toml::table& root, Context& ctx, const std::string& sourc
     return Section(ctx, n ? n->as_table() : nullptr, n, name);
   };
   if (!root.get("scene"))
-    throw CaseError(source_name + ": [scene] is missing: it is required (with dim, n, t_end, ic)");
+    throw CaseError(ctx.source_name + ": [scene] is missing: it is required (with dim, n, t_end, ic)");
   read_physics(section("physics"), c);
   read_scene(section("scene"), c);
   read_integrator(section("integrator"), c);
   read_output(section("output"), c);
 
+  // Derived scales that overflow or underflow (e.g. cs = 1e200, beta = 1e-320) would reach
+  // the run as inf or 0, and a resolved case holding them would not read back.
+  const auto field = c.background_field();
+  if (!std::isfinite(std::hypot(field[0], field[1], field[2]))) {
+    Section physics = section("physics");
+    const double magnitude = c.physics_extra.beta
+                                 ? std::sqrt(2.0 * c.background_pressure() / *c.physics_extra.beta)
+                                 : c.physics_extra.b0.value_or(0.0) * c.field_to_code();
+    physics.fail(physics.has("beta") ? "beta" : "b0",
+                 "gives the background field |B0| = " + fmt_double(magnitude) +
+                     ", which is not a finite number");
+  }
   const auto defaults = default_atol(c);
-  for (int b = 0; b < kNumBlocks; ++b)
-    if (!c.atol_given[b]) c.integrator.atol[b] = defaults[b];
+  for (int b = 0; b < kNumBlocks; ++b) {
+    if (c.atol_given[b]) continue;
+    if (!(defaults[b] > 0.0 && std::isfinite(defaults[b])))
+      throw CaseError(ctx.source_name + ": integrator.atol." + std::string(kBlockNames[b]) +
+                      ": its default (rtol * eps * scale, docs/case-files.md) is " +
+                      fmt_double(defaults[b]) +
+                      ", not a positive finite number; the case's scales overflow or "
+                      "underflow, so give integrator.atol." + std::string(kBlockNames[b]));
+    c.integrator.atol[b] = defaults[b];
+  }
   return c;
 }
 
@@ -817,7 +1146,8 @@ std::string CaseConfig::resolved_toml() const {
   const auto arr = [&](const std::array<double, 3>& a, std::size_t n) {
     return fmt_array(a, n, fmt_double);
   };
-  o << "# Resolved case (every default filled in) from " << source_path << "\n\n";
+  // (clip(): a newline in the path would end the comment and put the rest in the TOML)
+  o << "# Resolved case (every default filled in) from " << clip(source_path, 4096) << "\n\n";
   o << "[scene]\n";
   o << "dim = " << scene.dim << "\n";
   o << "box_min = " << arr(scene.box_min, dim) << "\n";
@@ -916,28 +1246,65 @@ std::string CaseConfig::resolved_toml() const {
   return o.str();
 }
 
+CaseError::CaseError(const std::string& message)
+    : std::runtime_error(message.size() <= kMaxCaseMessageBytes
+                             ? message
+                             : message.substr(0, kMaxCaseMessageBytes - kCutMarker.size()) +
+                                   std::string(kCutMarker)) {}
+
 CaseConfig parse_case(std::string_view toml_text, const std::string& source_name,
                       const std::vector<std::string>& overrides) {
   Context ctx;
-  ctx.source_name = source_name;
+  ctx.source_name = clip(source_name, 200);
+  if (toml_text.size() > kMaxCaseFileBytes)
+    throw CaseError(ctx.source_name + ": larger than " + std::to_string(kMaxCaseFileBytes) +
+                    " bytes: not a case file");
+  if (const int line = line_exceeding_nesting(toml_text, 0, kMaxCaseNesting))
+    throw CaseError(ctx.source_name + ":" + std::to_string(line) + ": nested deeper than " +
+                    std::to_string(kMaxCaseNesting) +
+                    " levels (tables, dotted keys, arrays, inline tables); a case needs at most 5");
   toml::table root;
   try {
     root = toml::parse(toml_text, std::string_view(source_name));
   } catch (const toml::parse_error& e) {
-    throw CaseError(source_name + ":" + std::to_string(e.source().begin.line) +
-                    ": TOML syntax error: " + std::string(e.description()));
+    throw CaseError(ctx.source_name + ":" + std::to_string(e.source().begin.line) +
+                    ": TOML syntax error: " + clip(e.description(), 200));
   }
   for (const auto& text : overrides) apply_override(root, text, ctx);
   return build(root, ctx, source_name);
 }
 
 CaseConfig load_case(const std::string& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw CaseError(path + ": cannot open the case file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw CaseError(path + ": cannot read the case file");
-  return parse_case(text.str(), path, overrides);
+  const std::string shown = clip(path, 200);
+  const auto failed = [&](const std::string& what) {
+    return CaseError(shown + ": " + what + " (" + std::strerror(errno) + ")");
+  };
+  // A FIFO blocks here until it has a writer, as for any reader (cat, shells).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw failed("cannot open the case file");
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw failed("cannot read the case file");
+  if (S_ISDIR(st.st_mode)) throw CaseError(shown + ": is a directory, not a case file");
+  // At most one byte more than the limit, so /dev/zero or an endless pipe ends at once.
+  std::string text;
+  text.resize(kMaxCaseFileBytes + 1);
+  std::size_t got = 0;
+  while (got < text.size()) {
+    const ssize_t r = ::read(fd, text.data() + got, text.size() - got);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw failed("cannot read the case file");
+    if (r == 0) break;
+    got += static_cast<std::size_t>(r);
+  }
+  if (got > kMaxCaseFileBytes)
+    throw CaseError(shown + ": larger than " + std::to_string(kMaxCaseFileBytes) +
+                    " bytes: not a case file");
+  text.resize(got);
+  return parse_case(text, path, overrides);
 }
 
 }  // namespace spmode

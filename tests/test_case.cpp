@@ -2,9 +2,17 @@
 // good files give the expected values and defaults; overrides; resolved_toml round trip.
 #include <doctest/doctest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "spmode/case.hpp"
@@ -327,18 +335,18 @@ TEST_CASE("case: overrides apply and are validated and name --set") {
   }
   SUBCASE("an out-of-range override") {
     const std::string msg = error_of(kBase, {"physics.xi=5"});
-    CHECK(msg == "--set: physics.xi = 5: must be a number in [0, 2]");
+    CHECK(msg == "--set physics.xi=5: physics.xi = 5: must be a number in [0, 2]");
   }
   SUBCASE("a bad enum override") {
     const std::string msg = error_of(kBase, {"physics.kernel=foo"});
-    CHECK(msg.rfind("--set: physics.kernel = \"foo\": must be one of", 0) == 0);
+    CHECK(msg.rfind("--set physics.kernel=foo: physics.kernel = \"foo\": must be one of", 0) == 0);
   }
   SUBCASE("an unknown key") {
     const std::string msg = error_of(kBase, {"physics.colour=red"});
-    CHECK(msg.rfind("--set: physics.colour = \"red\": unknown key", 0) == 0);
+    CHECK(msg.rfind("--set physics.colour=red: physics.colour = \"red\": unknown key", 0) == 0);
   }
   SUBCASE("an unknown section") {
-    CHECK(error_of(kBase, {"solver.rtol=1e-3"}).rfind("--set: solver", 0) == 0);
+    CHECK(error_of(kBase, {"solver.rtol=1e-3"}).rfind("--set solver.rtol=1e-3: solver", 0) == 0);
   }
   SUBCASE("malformed overrides") {
     CHECK(error_of(kBase, {"physics.xi"}).find("expected section.key=value") !=
@@ -392,4 +400,319 @@ TEST_CASE("case: resolved_toml re-parses to the same configuration") {
     CHECK(b.scene.shock_tube.left.B == a.scene.shock_tube.left.B);
     CHECK(b.scene.noise.seed == a.scene.noise.seed);
   }
+}
+
+// ---- Hostile input ----------------------------------------------------------------
+
+namespace {
+
+// The message must be one short line (the contract of every CaseError).
+void check_short(const std::string& msg) {
+  INFO("message: " << msg.substr(0, 2000));
+  CHECK(!msg.empty());
+  CHECK(msg.size() <= kMaxCaseMessageBytes);
+  CHECK(msg.find(CaseError::kCutMarker) == std::string::npos);  // cut by the reader, not the backstop
+  CHECK(msg.find('\n') == std::string::npos);
+}
+
+std::string load_error(const std::string& path) {
+  try {
+    load_case(path);
+  } catch (const CaseError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string write_temp(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() / name;
+  std::ofstream(path, std::ios::binary) << text;
+  return path.string();
+}
+
+}  // namespace
+
+TEST_CASE("case: nesting beyond kMaxCaseNesting is refused before parsing, on its line") {
+  SUBCASE("20000 levels of [a.a.a...] (crashed the parser's tree and repr())") {
+    std::string header = "[a";
+    for (int i = 1; i < 20000; ++i) header += ".a";
+    const std::string msg = error_of(kBase + header + "]\nx = 1\n");
+    check_short(msg);
+    CHECK(msg.rfind("x.toml:6: nested deeper than 10 levels", 0) == 0);
+  }
+  SUBCASE("dotted keys, arrays and inline tables count too") {
+    CHECK(error_of(kBase + "a.a.a.a.a.a.a.a.a.a.a = 1\n").rfind("x.toml:6: nested deeper", 0) == 0);
+    CHECK(error_of(kBase + "[output]\ntimes = [[[[[[[[[[0]]]]]]]]]]\n")
+              .rfind("x.toml:7: nested deeper", 0) == 0);
+    CHECK(error_of(kBase + "[scene.shock_tube]\nleft = { v = { a = { b = { c = { d = { e = { f = {} } } } } } } }\n")
+              .rfind("x.toml:7: nested deeper", 0) == 0);
+  }
+  SUBCASE("up to the limit the schema's own checks speak") {
+    // Ten levels: [a...] is a table at depth 10 (an unknown section, not too deep).
+    std::string header = "[a";
+    for (int i = 1; i < 10; ++i) header += ".a";
+    CHECK(error_of(kBase + header + "]\n").find("unknown section") != std::string::npos);
+    // Dots and brackets inside strings and comments are not structure.
+    CHECK(error_of(kBase + "\"a.a.a.a.a.a.a.a.a.a.a.a\" = 1\n")
+              .rfind("x.toml:6: scene.\"a.a.a.a.a.a.a.a.a.a.a.a\" = 1: unknown key", 0) == 0);
+    CHECK(parse_case(kBase + "# [[[[[[[[[[[[ a.a.a.a.a.a.a.a.a.a.a\n[output]\n"
+                             "dir = \"[[[[[[[[[[[[{{{{{{{ a.a.a.a.a.a.a.a.a.a.a\"\n",
+                     "x.toml")
+              .output.dir == "[[[[[[[[[[[[{{{{{{{ a.a.a.a.a.a.a.a.a.a.a");
+    const std::string msg = error_of(
+        kBase + "[output]\nfields = ['''a.b.c.d.e.f.g.h.i.j.k''', \"\"\"\n[[[[[[[[[[[[\"\"\"]\n");
+    CHECK(msg.rfind("x.toml:7: output.fields = [\"a.b.c.d.e.f.g.h.i.j.k\", ", 0) == 0);
+  }
+}
+
+TEST_CASE("case: long values, keys and arrays are cut in messages") {
+  SUBCASE("a 900 000-character string") {
+    const std::string msg = error_of(scene_with("ic", "ic = \"" + std::string(900000, 'q') + "\""));
+    check_short(msg);
+    CHECK(msg.rfind("x.toml:5: scene.ic = \"" + std::string(60, 'q') + "\xE2\x80\xA6\" (900000 characters): must be one of", 0) == 0);
+  }
+  SUBCASE("a cut never splits a UTF-8 character") {
+    const std::string msg = error_of(scene_with("ic", "ic = \"a" + std::string(100, '\0') + "\""));
+    check_short(msg);
+    std::string e;  // 'a' and 59 bytes, then the cut: é is two bytes, so only 29 of them fit
+    for (int i = 0; i < 29; ++i) e += "\xC3\xA9";
+    const std::string msg2 = error_of(scene_with("ic", "ic = \"a" + e + "\xC3\xA9\xC3\xA9\""));
+    CHECK(msg2.find("\"a" + e + "\xE2\x80\xA6\" (32 characters)") != std::string::npos);
+  }
+  SUBCASE("a long key, and keys that need quotes") {
+    const std::string msg = error_of(kBase + "\"" + std::string(100000, 'k') + "\" = 1\n");
+    check_short(msg);
+    CHECK(msg.find("(100000 characters) = 1: unknown key") != std::string::npos);
+    CHECK(error_of(kBase + "\"a\\nb\" = 1\n").rfind("x.toml:6: scene.\"a\\nb\" = 1: unknown key", 0) == 0);
+    CHECK(error_of(kBase + "\"é\" = 1\n").rfind("x.toml:6: scene.\"é\" = 1: unknown key", 0) == 0);
+    CHECK(error_of(kBase + "ключ = 1\n").rfind("x.toml:6: TOML syntax error", 0) == 0);  // not bare in TOML 1.0
+  }
+  SUBCASE("a 100 000-entry array") {
+    std::string arr = "[0";
+    for (int i = 1; i < 100000; ++i) arr += ", 0";
+    const std::string msg = error_of(scene_with("n", "n = " + arr + "]"));
+    check_short(msg);
+    CHECK(msg.find("... (100000 entries)]: must be an integer") != std::string::npos);
+  }
+  SUBCASE("a long override and a long file name") {
+    const std::string msg = error_of(kBase, {"physics.kernel=" + std::string(500000, 'w')});
+    check_short(msg);
+    CHECK(msg.rfind("--set physics.kernel=www", 0) == 0);
+    try {
+      parse_case("[scene\n", std::string(5000, 'f') + "\n.toml");
+      FAIL("no error");
+    } catch (const CaseError& e) {
+      check_short(e.what());
+    }
+  }
+  SUBCASE("the backstop cuts any CaseError at kMaxCaseMessageBytes") {
+    const CaseError e(std::string(5000, 'm'));
+    CHECK(std::string(e.what()).size() == kMaxCaseMessageBytes);
+    CHECK(std::string(e.what()).ends_with(CaseError::kCutMarker));
+    CHECK(std::string(CaseError("short").what()) == "short");
+  }
+}
+
+TEST_CASE("case: load_case reads at most kMaxCaseFileBytes + 1 bytes and names bad paths") {
+  const std::string too_large = ": larger than 1048576 bytes: not a case file";
+  for (const char* device : {"/dev/zero", "/dev/urandom"}) {
+    CAPTURE(device);
+    const auto t0 = std::chrono::steady_clock::now();
+    CHECK(load_error(device) == std::string(device) + too_large);
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5));
+  }
+  SUBCASE("a FIFO fed more than the limit ends at limit + 1 bytes") {
+    const auto fifo = std::filesystem::temp_directory_path() /
+                      ("spmode_case_fifo_" + std::to_string(::getpid()));
+    std::filesystem::remove(fifo);
+    REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+    // The writer writes exactly limit + 1 bytes, all of which the reader takes, so it never
+    // writes to a closed pipe.
+    std::thread writer([&] {
+      std::ofstream out(fifo, std::ios::binary);
+      out << "# " << std::string(kMaxCaseFileBytes - 1, '#');
+    });
+    const std::string msg = load_error(fifo.string());
+    writer.join();
+    std::filesystem::remove(fifo);
+    CHECK(msg == fifo.string() + too_large);
+  }
+  SUBCASE("a file of exactly the limit is read") {
+    const std::string path = write_temp("spmode_case_limit.toml",
+                                        kBase + "#" + std::string(kMaxCaseFileBytes - kBase.size() - 2, 'c') + "\n");
+    CHECK(std::filesystem::file_size(path) == kMaxCaseFileBytes);
+    CHECK(load_case(path).scene.n == 16);
+    std::ofstream(path, std::ios::app) << "\n";
+    CHECK(load_error(path) == path + too_large);
+    std::filesystem::remove(path);
+  }
+  SUBCASE("a directory, a missing file") {
+    const std::string dir = std::filesystem::temp_directory_path().string();
+    CHECK(load_error(dir) == dir + ": is a directory, not a case file");
+    CHECK(load_error("/nonexistent/case.toml") ==
+          "/nonexistent/case.toml: cannot open the case file (No such file or directory)");
+  }
+  SUBCASE("an unreadable file") {
+    const std::string path = write_temp("spmode_case_unreadable.toml", kBase);
+    std::filesystem::permissions(path, std::filesystem::perms::none);
+    if (::access(path.c_str(), R_OK) == 0) {
+      MESSAGE("running as a user that reads any file (root): the permission check is skipped");
+    } else {
+      CHECK(load_error(path) == path + ": cannot open the case file (Permission denied)");
+    }
+    std::filesystem::remove(path);
+  }
+  SUBCASE("binary garbage and NUL bytes are TOML errors") {
+    std::string garbage = kBase;
+    garbage += std::string("x = 1\0\0\0", 8);
+    CHECK(error_of(garbage).rfind("x.toml:6: TOML syntax error", 0) == 0);
+    std::string bytes;
+    for (int i = 0; i < 4096; ++i) bytes += static_cast<char>((i * 7919) % 256);
+    const std::string msg = error_of(bytes);
+    check_short(msg);
+    CHECK(msg.find("TOML syntax error") != std::string::npos);
+  }
+}
+
+TEST_CASE("case: --set messages say the value came from the command line") {
+  SUBCASE("the override's text is the source") {
+    CHECK(error_of(kBase, {"physics.xi=abc"}) ==
+          "--set physics.xi=abc: physics.xi = \"abc\": must be a number in [0, 2]");
+  }
+  SUBCASE("a key cited from another message: line of the file or the override") {
+    const std::string beta_file = kBase + "[physics]\nbeta = 1.0\n";
+    CHECK(error_of(beta_file, {"physics.b0=1"}) ==
+          "--set physics.b0=1: physics.b0 = 1: not allowed together with physics.beta (line 7); "
+          "give the field by one of them");
+    CHECK(error_of(kBase + "[physics]\nb0 = 1.0\n", {"physics.beta=1"}) ==
+          "x.toml:7: physics.b0 = 1.0: not allowed together with physics.beta (--set "
+          "physics.beta=1); give the field by one of them");
+    CHECK(error_of(kBase + "[physics]\nxi = 0.5\n", {"physics.xi_policy=beta_ramp"})
+              .find("(--set physics.xi_policy=beta_ramp)") != std::string::npos);
+    CHECK(error_of(kBase, {"physics.b_angle=1", "physics.b_direction=[1,0,0]"})
+              .find("(--set physics.b_direction=[1,0,0])") != std::string::npos);
+  }
+  SUBCASE("keys inside an overridden table come from the override too") {
+    CHECK(error_of(kBase, {"scene.shock_tube.left={rho=-1}"})
+              .rfind("--set scene.shock_tube.left={rho=-1}: scene.shock_tube.left.rho = -1: must be", 0) == 0);
+    CHECK(error_of(kBase, {"integrator.atol.speed=1"})
+              .rfind("--set integrator.atol.speed=1: integrator.atol.speed = 1: unknown key", 0) == 0);
+  }
+  SUBCASE("no message cites line 0") {
+    for (const auto& o : std::vector<std::string>{"physics.beta=1", "physics.b0=1", "output.count=3",
+                                                  "output.interval=0.5", "physics.xi_policy=beta_ramp"}) {
+      const std::string msg = error_of(kBase + "[physics]\nbeta = 1\nb0 = 1\n", {o});
+      CAPTURE(o);
+      CHECK(msg.find("line 0") == std::string::npos);
+    }
+  }
+  SUBCASE("values that are not one TOML value or not plain text") {
+    CHECK(error_of(kBase, {"physics.xi=1\nphysics = 2"}).find("not a single TOML value") !=
+          std::string::npos);
+    CHECK(error_of(kBase, {"output.dir=\xff\xfe"}).find("neither TOML nor plain text") !=
+          std::string::npos);
+    CHECK(error_of(kBase, {"output.dir=a\x01" "b"}).find("neither TOML nor plain text") !=
+          std::string::npos);
+    CHECK(error_of(kBase, {"output.times=[[[[[[[[[[0]]]]]]]]]]"}).find("nests deeper than 10") !=
+          std::string::npos);
+    CHECK(error_of(kBase, {"a.b.c.d.e.f.g.h.i.j.k=1"}).find("at most 10 levels") != std::string::npos);
+    CHECK(error_of(kBase, {"output.dir=" + std::string(kMaxCaseFileBytes + 1, 'd')})
+              .find("longer than 1048576 bytes") != std::string::npos);
+    // A bare word with non-ASCII text is a string that reads back.
+    const CaseConfig c = parse_case(kBase, "x.toml", {"output.dir=out/é run"});
+    CHECK(c.output.dir == "out/é run");
+    CHECK(parse_case(c.resolved_toml(), "x.toml").output.dir == "out/é run");
+  }
+}
+
+TEST_CASE("case: a schedule key given by --set replaces the file's schedule") {
+  const std::string pulse = SPMODE_SOURCE_DIR "/cases/pulse1d.toml";
+  SUBCASE("times replaces the shipped case's count (the documented example)") {
+    const CaseConfig c = load_case(pulse, {"output.times=[0,0.3]"});
+    CHECK(c.output.schedule == OutputSchedule::times);
+    CHECK(c.output.times == std::vector<double>{0.0, 0.3});
+    CHECK(c.resolved_toml().find("count =") == std::string::npos);
+    CHECK(c.output.output_times(c.scene.t_end) == std::vector<double>{0.0, 0.3, 0.6});
+  }
+  SUBCASE("interval and count replace each other") {
+    const CaseConfig c = parse_case(kBase + "[output]\ncount = 4\n", "x.toml", {"output.interval=0.25"});
+    CHECK(c.output.schedule == OutputSchedule::interval);
+    CHECK(c.output.interval == 0.25);
+    const CaseConfig d = parse_case(kBase + "[output]\ntimes = [0.5]\n", "x.toml", {"output.count=2"});
+    CHECK(d.output.schedule == OutputSchedule::count);
+    CHECK(d.output.count == 2);
+    // The file's dropped key is not read: a bad one does not matter.
+    CHECK(parse_case(kBase + "[output]\ntimes = \"bad\"\n", "x.toml", {"output.count=2"}).output.count == 2);
+  }
+  SUBCASE("two in the file, or two by --set, stay an error") {
+    CHECK(error_of(kBase + "[output]\ncount = 4\ninterval = 0.1\n", {"output.times=[0.5]"}) ==
+          "x.toml:8: output.interval = 0.1: not allowed together with output.count (line 7); "
+          "give one of output.count, output.interval, output.times");
+    CHECK(error_of(kBase, {"output.count=4", "output.times=[0.5]"}) ==
+          "--set output.times=[0.5]: output.times = [0.5]: not allowed together with "
+          "output.count (--set output.count=4); give one of output.count, output.interval, "
+          "output.times");
+  }
+}
+
+TEST_CASE("case: huge, negative and non-finite numbers give errors, not overflow") {
+  struct Bad {
+    std::string text;
+    std::string piece;  // a piece of the message
+  };
+  const std::vector<Bad> bad = {
+      {scene_with("n", "n = 9223372036854775807"), "scene.n = 9223372036854775807: must be an integer in [2, 100000000]"},
+      {scene_with("n", "n = -9223372036854775808"), "must be an integer in [2, 100000000]"},
+      {scene_with("n", "n = 9223372036854775808"), "TOML syntax error"},
+      {scene_with("n", "n = 1e400"), "x.toml:3: TOML syntax error"},  // toml++ refuses it
+      {scene_with("n", "n = 2.5"), "scene.n = 2.5: must be an integer"},
+      {scene_with("t_end", "t_end = inf"), "scene.t_end = inf: must be a number > 0"},
+      {scene_with("t_end", "t_end = -inf"), "scene.t_end = -inf: must be a number > 0"},
+      {scene_with("t_end", "t_end = -nan"), "must be a number > 0"},
+      // n^dim: 1e8 along x in 3D is 1e24 particles.
+      {"[scene]\ndim = 3\nn = 100000000\nt_end = 1\nic = \"uniform\"\n", "at most 1e9 are allowed"},
+      {"[scene]\ndim = 2\nn = 2\nbox_max = [2, 1e300]\nt_end = 1\nic = \"uniform\"\n",
+       "particles along axis 1; at most 1e9 are allowed"},
+      {"[scene]\ndim = 1\nn = 2\nbox_min = [-1.5e308]\nbox_max = [1.5e308]\nt_end = 1\nic = \"uniform\"\n",
+       "box length along axis 0 (box_max - box_min) is not a finite number"},
+      {"[scene]\ndim = 1\nn = 100000000\nbox_min = [0]\nbox_max = [5e-324]\nt_end = 1\nic = \"uniform\"\n",
+       "the box is too small for a positive spacing"},
+      {kBase + "[output]\ninterval = 1e-300\n", "snapshots up to t_end = 1; at most 1000000 are allowed"},
+      {kBase + "[output]\ntimes = [0, 0.5, 0.25, 1]\n", "(entry 3 = 0.25 breaks this)"},
+      {kBase + "[output]\ntimes = [0, nan]\n", "(entry 2 = nan breaks this)"},
+      {kBase + "[physics]\ncs = 1e200\n", "physics.cs = 1e+200: must be a number > 0 whose square cs^2 = inf"},
+      {kBase + "[physics]\ncs = 1e-200\n", "cs^2 = 0.0 is a positive finite number"},
+      {scene_with("", "rho0 = 1e-300") + "[physics]\nb0 = 1e10\n",
+       "x.toml: integrator.atol.velocity: its default (rtol * eps * scale, docs/case-files.md) is inf"},
+      {kBase + "[physics]\nbeta = 1e-320\n", "physics.beta = 1e-320: gives the background field |B0| = inf"},
+      {kBase + "[physics]\nb_direction = [1.5e308, 1.5e308, 0]\n", "of finite length"},
+      {scene_with("ic", "ic = \"shock_tube\"") + "[physics]\ncs = 1e100\n[scene.shock_tube]\nleft = { rho = 1e160 }\n",
+       "gives the isothermal pressure cs^2 rho = inf"},
+      {kBase + "[physics]\nxi = 1\nxi = 1\n", "TOML syntax error"},  // duplicate key
+  };
+  for (const auto& b : bad) {
+    CAPTURE(b.text);
+    const std::string msg = error_of(b.text);
+    CAPTURE(msg);
+    check_short(msg);
+    CHECK(msg.find(b.piece) != std::string::npos);
+  }
+  SUBCASE("a 100 000-entry output.times (near the file size limit) is read in linear time") {
+    std::string times = "[0";
+    for (int i = 1; i < 100000; ++i) {
+      times += ',';
+      times += std::to_string(i);
+      times += "e-6";
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const CaseConfig c = parse_case(kBase + "[output]\ntimes = " + times + "]\n", "x.toml");
+    CHECK(c.output.times.size() == 100000);
+    CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20));
+  }
+}
+
+TEST_CASE("case: resolved_toml survives a file name holding a newline") {
+  const CaseConfig c = parse_case(kBase, "evil\n[physics]\nxi = 7\n.toml");
+  const CaseConfig again = parse_case(c.resolved_toml(), "again.toml");
+  CHECK(again.physics.xi == c.physics.xi);
 }

@@ -6,6 +6,7 @@
 // command-line override), the key, the offending value, and what is allowed, e.g.
 //   cases/x.toml:12: physics.kernel = "foo": must be one of cubic, quintic, gaussian, wendland2, wendland4
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <stdexcept>
@@ -19,8 +20,21 @@
 
 namespace spmode {
 
+// Limits on hostile or mistaken input (docs/case-files.md, "Limits"): a case file is at
+// most kMaxCaseFileBytes (load_case reads at most one byte more, so /dev/zero or an endless
+// pipe ends at once); tables, arrays and inline tables nest at most kMaxCaseNesting deep
+// (the schema needs 5: scene.shock_tube.left.v[0]); a CaseError message is at most
+// kMaxCaseMessageBytes (long values and keys are cut, e.g. "aaaa…" (10485760 characters)).
+inline constexpr std::size_t kMaxCaseFileBytes = std::size_t{1} << 20;
+inline constexpr int kMaxCaseNesting = 10;
+inline constexpr std::size_t kMaxCaseMessageBytes = 1024;
+
 struct CaseError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  // A message longer than kMaxCaseMessageBytes is cut there and ends in kCutMarker (a
+  // backstop: the reader shortens values and keys itself, and the tests treat the marker
+  // as a failure).
+  explicit CaseError(const std::string& message);
+  static constexpr std::string_view kCutMarker = " [message cut]";
 };
 
 enum class Lattice { cubic, close_packed };  // close_packed: 3D only
