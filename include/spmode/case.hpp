@@ -2,7 +2,7 @@
 // Case files: the TOML schema of a run, its validation, and the resolved (all defaults
 // filled) form stored in every snapshot. Every key is documented in docs/case-files.md.
 //
-// A bad case gives ONE CaseError whose message names where (file:line, or "--set" for a
+// A bad case gives ONE CaseError whose message names where (file:line, or "--set k=v" for a
 // command-line override), the key, the offending value, and what is allowed, e.g.
 //   cases/x.toml:12: physics.kernel = "foo": must be one of cubic, quintic, gaussian, wendland2, wendland4
 #include <array>
@@ -171,7 +171,9 @@ const std::vector<std::string>& snapshot_field_names();
 std::array<double, kNumBlocks> default_atol(const CaseConfig& config);
 
 // Overrides are "section.key=value" (value as TOML; bare words are strings), validated
-// like the file and reported with "--set" as their source.
+// like the file and reported with "--set section.key=value" as their source; a schedule
+// key (output.count, interval, times) replaces the file's schedule. load_case reads at
+// most kMaxCaseFileBytes + 1 bytes; every error is a CaseError.
 CaseConfig load_case(const std::string& path, const std::vector<std::string>& overrides = {});
 CaseConfig parse_case(std::string_view toml_text, const std::string& source_name,
                       const std::vector<std::string>& overrides = {});
