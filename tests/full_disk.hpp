@@ -1,8 +1,8 @@
 #pragma once
 // A full disk for tests: a directory on a tmpfs of a few KiB (mounted when the tests run
 // as root, as CI does), or, where mounting is not allowed, a file-size limit
-// (RLIMIT_FSIZE, with SIGXFSZ ignored: writes past it fail with EFBIG) set in a child
-// process. Either way the code under test meets a write() that fails part-way, in a
+// (RLIMIT_FSIZE, with SIGXFSZ ignored: writes past it fail with EFBIG; it limits each
+// file, not their sum, so a test gives the per-file size it needs) set in a child process. Either way the code under test meets a write() that fails part-way, in a
 // child process, so the parent can check that it ended cleanly (exit status, no signal).
 #include <signal.h>
 #include <sys/mount.h>
@@ -19,7 +19,8 @@ namespace spmode_test {
 
 class FullDisk {
  public:
-  FullDisk(const std::string& name, std::size_t bytes) : limit_(bytes) {
+  FullDisk(const std::string& name, std::size_t bytes, std::size_t file_limit = 0)
+      : limit_(file_limit > 0 ? file_limit : bytes) {
     dir_ = std::filesystem::temp_directory_path() / ("spmode_full_disk_" + std::to_string(::getpid()) + "_" + name);
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "full_disk.hpp"
 #include "spmode/case.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/pulse_analysis.hpp"
@@ -338,6 +339,40 @@ count = 50
     CHECK(good.time > 0.0);
     CHECK(good.time < 5.0);
   }
+}
+
+TEST_CASE("a full disk stops spmode run with exit 1 and the earlier snapshots intact") {
+  // cases/pulse1d.toml writes ~110 KB snapshots: a 300 KB disk takes two of the seven
+  // (without the mount, a 100 KB file limit takes none). The program must say the disk
+  // is full, exit with 1 (not a signal: HDF5 once crashed in its exit handler here),
+  // leave no .tmp file, and keep the written snapshots whole.
+  spmode_test::FullDisk disk("run", 300 * 1024, 100 * 1024);
+  const fs::path out = disk.dir() / "out";
+  const fs::path log = scratch("full_disk_log.txt");
+  const std::string command = std::string(SPMODE_BINARY) + " run " + SPMODE_SOURCE_DIR +
+                              "/cases/pulse1d.toml --quiet --no-progress --out " + out.string() + " > " +
+                              log.string() + " 2>&1";
+  const int status = disk.run_in_child([&] { return WEXITSTATUS(std::system(command.c_str())); });
+  std::ifstream in(log);
+  std::stringstream text;
+  text << in.rdbuf();
+  INFO(text.str());
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 1);
+  if (disk.mounted()) CHECK(text.str().find("No space left on device (the disk is full)") != std::string::npos);
+  else CHECK(text.str().find("File too large") != std::string::npos);
+  int written = 0;
+  for (const auto& e : fs::directory_iterator(out)) {
+    const std::string name = e.path().filename().string();
+    CHECK(name.find(".tmp") == std::string::npos);
+    if (name.rfind("snap_", 0) == 0) {
+      CHECK_NOTHROW(read_snapshot(e.path().string()));  // whole, checksums verified
+      ++written;
+    }
+  }
+  CHECK(written >= (disk.mounted() ? 1 : 0));
+  CHECK(written < 7);
+  fs::remove(log);
 }
 
 TEST_CASE("CVODE refuses a fixed step it would ignore") {
