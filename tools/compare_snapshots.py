@@ -42,11 +42,14 @@ def main(a_dir, b_dir):
                 print(f"compare_snapshots: {name}:{key}: shapes {x.shape} and {y.shape}")
                 return 1
             compared += 1
-            if np.array_equal(x, y):
+            if x.dtype == y.dtype and x.tobytes() == y.tobytes():  # bitwise: NaN and -0 too
                 continue
             differing += 1
-            scale = float(np.max(np.abs(x))) or 1.0
-            rel = float(np.max(np.abs(x.astype(float) - y.astype(float)))) / scale
+            xf, yf = x.astype(float), y.astype(float)
+            both_nan = np.isnan(xf) & np.isnan(yf)
+            diff = np.where(both_nan, 0.0, np.abs(xf - yf))  # NaN where only one is NaN
+            scale = float(np.nanmax(np.abs(xf))) if xf.size and not np.all(np.isnan(xf)) else 1.0
+            rel = float("inf") if np.any(np.isnan(diff)) else float(np.max(diff)) / (scale or 1.0)
             if rel > worst:
                 worst, where = rel, f"{name}:{key}"
     print(f"{len(names)} files, {compared} datasets, {differing} differ; "
