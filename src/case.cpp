@@ -774,10 +774,10 @@ void read_output(Section s, CaseConfig& c) {
 // root: [a.b] is a table at depth 2, a key x in it and `a.b.x = 1` are at depth 3, the
 // entries of x = [[1]] at 4 and 5. It reads the text's structure only (strings, comments,
 // headers, keys, brackets), in one pass and without recursion, so it runs before the
-// parser: toml++ builds dotted keys and headers of any depth, and the tree it builds is
-// destroyed recursively (20 000 levels overflowed the stack), as are repr() and messages.
-// Input that is not TOML can be miscounted; the parser then rejects it before it reads
-// past the miscounted place.
+// parser: toml++ 3.3 builds dotted keys and headers of any depth and then walks the tree
+// recursively (update_region_ends() overflowed the stack at 500 000 levels, which fit in a
+// 1 MiB file), and so did our repr() for a message at 20 000 levels. Input that is not
+// TOML can be miscounted; the parser then rejects it before it reads past that place.
 int line_exceeding_nesting(std::string_view text, int base, int limit) {
   const std::size_t n = text.size();
   std::size_t i = 0;

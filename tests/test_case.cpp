@@ -440,6 +440,13 @@ TEST_CASE("case: nesting beyond kMaxCaseNesting is refused before parsing, on it
     check_short(msg);
     CHECK(msg.rfind("x.toml:6: nested deeper than 10 levels", 0) == 0);
   }
+  SUBCASE("500 000 levels, as many as fit in a file (overflowed the stack inside toml++)") {
+    std::string header = "[a";
+    while (header.size() < kMaxCaseFileBytes - 2) header += ".a";
+    const std::string msg = error_of(header + "]");
+    check_short(msg);
+    CHECK(msg.rfind("x.toml:1: nested deeper than 10 levels", 0) == 0);
+  }
   SUBCASE("dotted keys, arrays and inline tables count too") {
     CHECK(error_of(kBase + "a.a.a.a.a.a.a.a.a.a.a = 1\n").rfind("x.toml:6: nested deeper", 0) == 0);
     CHECK(error_of(kBase + "[output]\ntimes = [[[[[[[[[[0]]]]]]]]]]\n")

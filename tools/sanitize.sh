@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Builds spmode and its tests with AddressSanitizer and UndefinedBehaviorSanitizer (in
+# build-sanitize, -O1 -g, benchmarks off) and runs ctest rooms under them; any sanitizer
+# report fails the script. A report ends the process that finds it (halt_on_error,
+# -fno-sanitize-recover=all), which fails its room; ASan also writes its reports to files
+# in build-sanitize/sanitizer-reports, which must stay empty, so that one from a child
+# process (the run room's spmode commands) fails the script even where the test expected
+# the child to fail. (GCC 12's UBSan, linked with ASan, ignores log_path and reports only
+# on stderr: a UBSan report in such a child is seen only by the test that reads its output.)
+#
+#   tools/sanitize.sh            every room
+#   tools/sanitize.sh case run   the rooms named (test_ prefix optional)
+#
+# Measured on the 2-core development VM while other builds shared it (load average 3-5,
+# under which the plain Release build took 17 min instead of 6): the first build 1396 s
+# (23 min; later builds are incremental), the 19 rooms side by side (-j2) 240 s, of which
+# test_neighbours 207 s, test_shocktubes 177 s, test_grid_mhd 19 s, test_studies 15 s,
+# test_integrators 14 s, test_case_fuzz 11 s (its default 10 s), test_gspm 8 s, test_run
+# 6 s, the other 11 rooms under 4 s each (test_case 1.4 s, test_snapshot 1.4 s). On an idle
+# machine the build should scale like the Release one (an estimate, not measured idle):
+# about 8 min, so build and all rooms fit in about 15 min.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# No argument: every room (they fit, see above); else the rooms named.
+rooms=()
+for r in "$@"; do rooms+=("${r#test_}"); done
+
+# float-cast-overflow: GCC's -fsanitize=undefined leaves out conversions of NaN or
+# out-of-range doubles to integers, which are undefined too (scene counts, indices).
+flags="-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all -fno-omit-frame-pointer"
+build=build-sanitize
+reports="$PWD/$build/sanitizer-reports"
+
+start=$SECONDS
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g -DNDEBUG" \
+  -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_C_FLAGS="$flags" \
+  -DCMAKE_EXE_LINKER_FLAGS="$flags" -DCMAKE_SHARED_LINKER_FLAGS="$flags" \
+  -DSPMODE_BUILD_BENCH=OFF -DSPMODE_BUILD_TESTS=ON >/dev/null
+cmake --build "$build" -j"$(nproc)" --target spmode spmode_tests
+echo "== sanitize: build took $((SECONDS - start)) s"
+
+rm -rf "$reports"
+mkdir -p "$reports"
+# halt_on_error / -fno-sanitize-recover: the first report ends the process; log_path: one
+# file per process that ASan reports in (asan.<pid>), checked below.
+export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:strict_init_order=1:check_initialization_order=1:detect_stack_use_after_return=0:log_path=$reports/asan"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+
+filter=()
+if [[ ${#rooms[@]} -gt 0 ]]; then
+  pattern=$(printf 'test_%s|' "${rooms[@]}")
+  filter=(-R "^(${pattern%|})\$")
+fi
+start=$SECONDS
+status=0
+ctest --test-dir "$build" --output-on-failure --timeout 1200 -j"$(nproc)" "${filter[@]}" || status=$?
+echo "== sanitize: rooms took $((SECONDS - start)) s"
+
+if compgen -G "$reports/*" >/dev/null; then
+  echo "== sanitize: sanitizer reports:"
+  for f in "$reports"/*; do
+    echo "---- $f"
+    cat "$f"
+  done
+  exit 1
+fi
+exit "$status"
