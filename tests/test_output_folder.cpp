@@ -15,6 +15,7 @@
 #include <sstream>
 #include <string>
 
+#include "shell_command.hpp"
 #include "spmode/case.hpp"
 #include "spmode/output_folder.hpp"
 #include "spmode/run.hpp"
@@ -31,21 +32,7 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-struct Command {
-  int status;
-  std::string output;  // stdout and stderr
-};
-
-Command shell(const std::string& command) {
-  Command c{0, ""};
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) c.output += buffer;
-  const int rc = pclose(pipe);
-  c.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return c;
-}
+using spmode_test::shell;
 
 // A cheap 1D case: 32 particles, 4 outputs.
 const std::string kCase = R"(

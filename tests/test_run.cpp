@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "full_disk.hpp"
+#include "shell_command.hpp"
 #include "spmode/case.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/pulse_analysis.hpp"
@@ -30,21 +31,7 @@ fs::path scratch(const std::string& name) {
   return p;
 }
 
-struct Command {
-  int status;
-  std::string output;  // stdout and stderr
-};
-
-Command shell(const std::string& command) {
-  Command c{0, ""};
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  REQUIRE(pipe != nullptr);
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof buffer, pipe)) c.output += buffer;
-  const int rc = pclose(pipe);
-  c.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  return c;
-}
+using spmode_test::shell;
 
 // A small 1D standing slow wave along B (beta = 0.5): cheap enough for many runs.
 std::string wave_case(const std::string& method, const std::string& extra = "") {

@@ -47,6 +47,8 @@ mkdir -p "$reports"
 # file per process that ASan reports in (asan.<pid>), checked below.
 export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:strict_init_order=1:check_initialization_order=1:detect_stack_use_after_return=0:log_path=$reports/asan"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+# Leaks inside HDF5 itself on damaged files are not ours to free (tools/lsan.supp).
+export LSAN_OPTIONS="suppressions=$PWD/tools/lsan.supp:print_suppressions=0"
 
 filter=()
 if [[ ${#rooms[@]} -gt 0 ]]; then
