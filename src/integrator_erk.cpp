@@ -168,13 +168,7 @@ class ErkIntegrator final : public Integrator {
         const double c = rhs_.courant_dt();
         if (std::isfinite(c) && c > 0.0 && current_fixed_h_ > c * (1.0 + kSnapFraction))
           fail(t, t_out, "STEP_ABOVE_COURANT_LIMIT",
-               "the fixed step " + detail::format_time(current_fixed_h_) +
-                   (current_fixed_h_ != options_.fixed_dt
-                        ? " (fixed_dt = " + detail::format_time(options_.fixed_dt) + " cut at the output time)"
-                        : "") +
-                   " is above the Courant limit h/v_sig = " + detail::format_time(c) +
-                   " of the last evaluated state (a fixed step must stay below it; fixed_dt = 0 "
-                   "steps adaptively)");
+               detail::courant_limit_reason(current_fixed_h_, options_.fixed_dt, c));
       }
       if (cap_first_step_) first_step_cap(t, y);
       if (h_retry > 0.0) check(ERKStepSetInitStep(m, h_retry), "SetInitStep");

@@ -68,6 +68,17 @@ inline double min_step(const IntegratorOptions& options, double t, double t_out)
 
 std::string format_time(double t);
 
+// A fixed step above the Courant limit h/v_sig (RightHandSide::courant_dt, no CFL factor)
+// is unstable: the reason an integrator with fixed steps stops before taking one.
+// `step` is the step about to be taken, `fixed_dt` the option (they differ when the step
+// was cut at the output time).
+inline std::string courant_limit_reason(double step, double fixed_dt, double limit) {
+  return "the fixed step " + format_time(step) +
+         (step != fixed_dt ? " (fixed_dt = " + format_time(fixed_dt) + " cut at the output time)" : "") +
+         " is above the Courant limit h/v_sig = " + format_time(limit) +
+         " (a fixed step must stay below it; fixed_dt = 0 steps by the Courant or error control)";
+}
+
 // A 64-bit fingerprint of a state's bits (and its length), so that an integrator can tell
 // whether the caller changed y between two advance_to calls without keeping a copy of it
 // (72 bytes per particle in 3D MHD). Two different states share a fingerprint with

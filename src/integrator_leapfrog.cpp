@@ -76,13 +76,7 @@ class LeapfrogIntegrator final : public Integrator {
       // A fixed step above the Courant limit of the current state is unstable: stop, as
       // the adaptive integrators do when they cannot go on (the run keeps its last good state).
       if (!cfl_step && std::isfinite(dt_cfl_) && dt_cfl_ > 0.0 && dt > dt_cfl_ * (1.0 + kSnapFraction))
-        fail(t, t_out, "STEP_ABOVE_COURANT_LIMIT",
-             "the fixed step " + detail::format_time(dt) +
-                 (dt != options_.fixed_dt
-                      ? " (fixed_dt = " + detail::format_time(options_.fixed_dt) + " cut at the output time)"
-                      : "") +
-                 " is above the Courant limit h/v_sig = " + detail::format_time(dt_cfl_) +
-                 " of the current state (a fixed step must stay below it; fixed_dt = 0 steps by cfl)");
+        fail(t, t_out, "STEP_ABOVE_COURANT_LIMIT", detail::courant_limit_reason(dt, options_.fixed_dt, dt_cfl_));
       int retries = 0;
       while (true) {
         const int rc = try_step(t, dt, y);

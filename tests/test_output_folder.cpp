@@ -16,6 +16,7 @@
 #include <string>
 
 #include "shell_command.hpp"
+#include "wave_case.hpp"
 #include "spmode/case.hpp"
 #include "spmode/output_folder.hpp"
 #include "spmode/run.hpp"
@@ -34,27 +35,7 @@ fs::path scratch(const std::string& name) {
 
 using spmode_test::shell;
 
-// A cheap 1D case: 32 particles, 4 outputs.
-const std::string kCase = R"(
-[scene]
-dim = 1
-box_min = [0.0]
-box_max = [1.0]
-n = 32
-t_end = 0.4
-ic = "wave"
-[scene.wave]
-mode = "slow"
-kx_index = 2
-amplitude = 1e-3
-[physics]
-beta = 0.5
-xi = 0.5
-[integrator]
-method = "leapfrog"
-[output]
-count = 4
-)";
+const std::string kCase = spmode_test::wave_case("leapfrog");
 
 std::string read_file(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -14,6 +14,7 @@
 
 #include "full_disk.hpp"
 #include "shell_command.hpp"
+#include "wave_case.hpp"
 #include "spmode/case.hpp"
 #include "spmode/scene.hpp"
 #include "spmode/pulse_analysis.hpp"
@@ -32,31 +33,8 @@ fs::path scratch(const std::string& name) {
 }
 
 using spmode_test::shell;
+using spmode_test::wave_case;
 
-// A small 1D standing slow wave along B (beta = 0.5): cheap enough for many runs.
-std::string wave_case(const std::string& method, const std::string& extra = "") {
-  return R"(
-[scene]
-dim = 1
-box_min = [0.0]
-box_max = [1.0]
-n = 32
-t_end = 0.4
-ic = "wave"
-[scene.wave]
-mode = "slow"
-kx_index = 2
-amplitude = 1e-3
-standing = true
-[physics]
-beta = 0.5
-xi = 0.5
-[integrator]
-method = ")" + method + "\"\n" + extra + R"(
-[output]
-count = 4
-)";
-}
 
 RunResult run_text(const std::string& text, const fs::path& dir, const std::string& restart = "") {
   CaseConfig c = parse_case(text, "test.toml");
