@@ -10,6 +10,8 @@
 // stack into one line: truncated, damaged (which dataset, or metadata), or what is missing.
 #include "spmode/snapshot.hpp"
 
+#include "crc32.hpp"
+
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
@@ -33,75 +35,6 @@
 namespace spmode {
 
 namespace {
-
-// ---- CRC-32 ------------------------------------------------------------------------
-// The IEEE 802.3 CRC-32 (zlib's crc32, Python's zlib.crc32), eight bytes per step.
-
-using CrcTables = std::array<std::array<std::uint32_t, 256>, 8>;
-
-const CrcTables& crc_tables() {
-  static const CrcTables tables = [] {
-    CrcTables t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xedb88320u ^ (c >> 1) : c >> 1;
-      t[0][i] = c;
-    }
-    for (std::uint32_t i = 0; i < 256; ++i)
-      for (std::size_t s = 1; s < 8; ++s) t[s][i] = (t[s - 1][i] >> 8) ^ t[0][t[s - 1][i] & 0xffu];
-    return t;
-  }();
-  return tables;
-}
-
-class Crc32 {
- public:
-  void update(const void* data, std::size_t size) {
-    const CrcTables& t = crc_tables();
-    const auto* p = static_cast<const unsigned char*>(data);
-    std::uint32_t c = state_;
-    const auto word = [](const unsigned char* q) {
-      return std::uint32_t{q[0]} | std::uint32_t{q[1]} << 8 | std::uint32_t{q[2]} << 16 |
-             std::uint32_t{q[3]} << 24;
-    };
-    for (; size >= 8; p += 8, size -= 8) {
-      const std::uint32_t lo = c ^ word(p), hi = word(p + 4);
-      c = t[7][lo & 0xffu] ^ t[6][(lo >> 8) & 0xffu] ^ t[5][(lo >> 16) & 0xffu] ^ t[4][lo >> 24] ^
-          t[3][hi & 0xffu] ^ t[2][(hi >> 8) & 0xffu] ^ t[1][(hi >> 16) & 0xffu] ^ t[0][hi >> 24];
-    }
-    for (; size > 0; ++p, --size) c = t[0][(c ^ *p) & 0xffu] ^ (c >> 8);
-    state_ = c;
-  }
-  // A number as its little-endian bytes (the file's byte order, whatever the host's).
-  template <class T>
-  void add(T x) {
-    unsigned char bytes[sizeof(T)];
-    std::memcpy(bytes, &x, sizeof bytes);
-    if constexpr (std::endian::native == std::endian::big) std::reverse(bytes, bytes + sizeof bytes);
-    update(bytes, sizeof bytes);
-  }
-  std::uint32_t value() const { return ~state_; }
-
- private:
-  std::uint32_t state_ = 0xffffffffu;
-};
-
-// CRC-32 of values as the file stores them (little-endian).
-template <class T>
-std::uint32_t crc_of(std::span<const T> values) {
-  Crc32 crc;
-  if constexpr (std::endian::native == std::endian::little)
-    crc.update(values.data(), values.size_bytes());
-  else
-    for (const T& x : values) crc.add(x);
-  return crc.value();
-}
-
-std::uint32_t crc_of_text(const std::string& text) {
-  Crc32 crc;
-  crc.update(text.data(), text.size());
-  return crc.value();
-}
 
 // The restart scalars, in a fixed order, as 8-byte little-endian numbers; CourantDt and
 // PreviousDt count only where their dataset exists (a flag byte says which).
