@@ -2,12 +2,12 @@
 #include "spmode/run.hpp"
 
 #include <algorithm>
-#include <optional>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <span>
 #include <sstream>
 #include <utility>
@@ -180,25 +180,6 @@ void check_restart_case(const CaseConfig& config, const std::string& snapshot_ca
   }
 }
 
-}  // namespace
-
-std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
-  for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
-    const std::size_t w = layout.width(b), off = layout.offset(b);
-    for (std::size_t i = 0; i < layout.block_size(b); ++i)
-      if (!std::isfinite(y[off + i])) {
-        const std::size_t a = i / w;
-        std::ostringstream s;
-        s << "non-finite " << block_quantity(b) << " component " << i % w << " = " << y[off + i]
-          << " at particle " << a << " (position " << position_of(layout, y, a) << ")";
-        return s.str();
-      }
-  }
-  return std::nullopt;
-}
-
-namespace {
-
 // What a run removes from its folder once every check has passed.
 struct FolderPlan {
   std::vector<std::string> remove;  // names in the folder
@@ -268,6 +249,21 @@ double energy_scale(const GlobalDiagnostics& d, const CaseConfig& config, std::s
 }
 
 }  // namespace
+
+std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
+  for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+    const std::size_t w = layout.width(b), off = layout.offset(b);
+    for (std::size_t i = 0; i < layout.block_size(b); ++i)
+      if (!std::isfinite(y[off + i])) {
+        const std::size_t a = i / w;
+        std::ostringstream s;
+        s << "non-finite " << block_quantity(b) << " component " << i % w << " = " << y[off + i]
+          << " at particle " << a << " (position " << position_of(layout, y, a) << ")";
+        return s.str();
+      }
+  }
+  return std::nullopt;
+}
 
 RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();

@@ -8,7 +8,7 @@
 # the child to fail. (GCC 12's UBSan, linked with ASan, ignores log_path and reports only
 # on stderr: a UBSan report in such a child is seen only by the test that reads its output.)
 #
-#   tools/sanitize.sh            every room
+#   tools/sanitize.sh            every room but test_memory_estimate (below)
 #   tools/sanitize.sh case run   the rooms named (test_ prefix optional)
 #
 # Measured on the 2-core development VM while other builds shared it (load average 3-5,
@@ -50,7 +50,10 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # Leaks inside HDF5 itself on damaged files are not ours to free (tools/lsan.supp).
 export LSAN_OPTIONS="suppressions=$PWD/tools/lsan.supp:print_suppressions=0"
 
-filter=()
+# Every room but test_memory_estimate, which measures the release program's peak RSS:
+# ASan's shadow memory and quarantine multiply it, so its bounds do not apply here (the
+# Release suite runs it).
+filter=(-E '^test_memory_estimate$')
 if [[ ${#rooms[@]} -gt 0 ]]; then
   pattern=$(printf 'test_%s|' "${rooms[@]}")
   filter=(-R "^(${pattern%|})\$")
