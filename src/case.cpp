@@ -663,6 +663,34 @@ void read_scene(Section s, CaseConfig& c) {
   s.finish();
 }
 
+// Which [integrator] keys a method uses: table by ERK alone; rtol and atol by the error
+// control (adaptive ERK, CVODE, BDF); cfl by the Courant-capped steps (adaptive ERK, the
+// leapfrog without fixed_dt); fixed_dt by ERK and the leapfrog; max_steps and min_dt by all.
+bool integrator_uses(const IntegratorOptions& in, std::string_view key) {
+  const bool fixed = in.fixed_dt > 0.0;
+  if (key == "table") return in.method == Method::erk;
+  if (key == "rtol" || key == "atol") return in.method != Method::leapfrog && !(in.method == Method::erk && fixed);
+  if (key == "cfl") return (in.method == Method::erk || in.method == Method::leapfrog) && !fixed;
+  if (key == "fixed_dt") return in.method == Method::erk || in.method == Method::leapfrog;
+  return true;
+}
+
+// An [integrator] key the chosen method does not use is an error, not silently ignored.
+// One exception: keys from the file that a --set of method or fixed_dt made unused
+// (switching the integrator on the command line leaves the file's tuning of the other
+// method unused, which is the intent). fixed_dt > 0 with CVODE is the integrator's own
+// error (integrator_common.cpp); fixed_dt = 0 there is harmless.
+void check_integrator_keys_used(Section& s, const IntegratorOptions& in) {
+  const bool fixed = in.fixed_dt > 0.0;
+  const std::string method = std::string(to_string(in.method)) + (fixed ? " with fixed_dt > 0" : "");
+  const bool switched = s.from_override("method") || s.from_override("fixed_dt");
+  for (const char* key : {"table", "rtol", "atol", "cfl"}) {
+    if (!s.has(key) || integrator_uses(in, key)) continue;
+    if (switched && !s.from_override(key)) continue;
+    s.fail(key, "is not used by method = " + method + "; remove it, or choose a method that uses it");
+  }
+}
+
 void read_integrator(Section s, CaseConfig& c) {
   IntegratorOptions& in = c.integrator;
   in.method = s.enumeration("method", in.method, kMethods);
@@ -685,6 +713,7 @@ void read_integrator(Section s, CaseConfig& c) {
   in.fixed_dt = s.number("fixed_dt", in.fixed_dt, kNonNegative);
   in.max_steps = static_cast<long>(s.integer("max_steps", in.max_steps, 1, kIntMax));
   in.min_dt = s.number("min_dt", in.min_dt, {0.0, 1.0, true, true});
+  check_integrator_keys_used(s, in);
   s.finish();
 }
 
@@ -1218,14 +1247,17 @@ std::string CaseConfig::resolved_toml() const {
 
   o << "\n[integrator]\n";
   o << "method = " << fmt_string(to_string(integrator.method)) << "\n";
-  o << "table = " << fmt_string(integrator.table) << "\n";
-  o << "rtol = " << fmt_double(integrator.rtol) << "\n";
-  o << "atol = {";
-  for (int b = 0; b < kNumBlocks; ++b)
-    o << (b ? ", " : " ") << kBlockNames[b] << " = " << fmt_double(integrator.atol[b]);
-  o << " }\n";
-  o << "cfl = " << fmt_double(integrator.cfl) << "\n";
-  o << "fixed_dt = " << fmt_double(integrator.fixed_dt) << "\n";
+  // Only the keys the method uses (a re-read would refuse the others).
+  if (integrator_uses(integrator, "table")) o << "table = " << fmt_string(integrator.table) << "\n";
+  if (integrator_uses(integrator, "rtol")) {
+    o << "rtol = " << fmt_double(integrator.rtol) << "\n";
+    o << "atol = {";
+    for (int b = 0; b < kNumBlocks; ++b)
+      o << (b ? ", " : " ") << kBlockNames[b] << " = " << fmt_double(integrator.atol[b]);
+    o << " }\n";
+  }
+  if (integrator_uses(integrator, "cfl")) o << "cfl = " << fmt_double(integrator.cfl) << "\n";
+  if (integrator_uses(integrator, "fixed_dt")) o << "fixed_dt = " << fmt_double(integrator.fixed_dt) << "\n";
   o << "max_steps = " << integrator.max_steps << "\n";
   o << "min_dt = " << fmt_double(integrator.min_dt) << "\n";
 

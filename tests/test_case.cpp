@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -562,10 +563,23 @@ TEST_CASE("case: load_case reads at most kMaxCaseFileBytes + 1 bytes and names b
   SUBCASE("an unreadable file") {
     const std::string path = write_temp("spmode_case_unreadable.toml", kBase);
     std::filesystem::permissions(path, std::filesystem::perms::none);
-    if (::access(path.c_str(), R_OK) == 0) {
-      MESSAGE("running as a user that reads any file (root): the permission check is skipped");
+    const std::string expected = path + ": cannot open the case file (Permission denied)";
+    if (::access(path.c_str(), R_OK) != 0) {
+      CHECK(load_error(path) == expected);
     } else {
-      CHECK(load_error(path) == path + ": cannot open the case file (Permission denied)");
+      // Root reads any file: the check runs in a child that gives up root (uid nobody)
+      // and reports through its exit code (0: the expected message).
+      std::fflush(nullptr);
+      const pid_t child = ::fork();
+      REQUIRE(child >= 0);
+      if (child == 0) {
+        if (::setgid(65534) != 0 || ::setuid(65534) != 0) ::_exit(2);
+        ::_exit(load_error(path) == expected ? 0 : 1);
+      }
+      int status = -1;
+      ::waitpid(child, &status, 0);
+      REQUIRE(WIFEXITED(status));
+      CHECK(WEXITSTATUS(status) == 0);
     }
     std::filesystem::remove(path);
   }
@@ -722,4 +736,42 @@ TEST_CASE("case: resolved_toml survives a file name holding a newline") {
   const CaseConfig c = parse_case(kBase, "evil\n[physics]\nxi = 7\n.toml");
   const CaseConfig again = parse_case(c.resolved_toml(), "again.toml");
   CHECK(again.physics.xi == c.physics.xi);
+}
+
+TEST_CASE("case: an integrator key the method does not use is an error, unless --set switched") {
+  // Each key a method would ignore, given in the file with that method: one message that
+  // names the key and the method.
+  const std::vector<std::pair<std::string, std::string>> bad{
+      {"method = \"leapfrog\"\ntable = \"bogacki_shampine\"\n", "integrator.table"},
+      {"method = \"leapfrog\"\nrtol = 1e-8\n", "integrator.rtol"},
+      {"method = \"leapfrog\"\natol = { velocity = 1e-9 }\n", "integrator.atol"},
+      {"method = \"leapfrog\"\nfixed_dt = 1e-3\ncfl = 0.2\n", "integrator.cfl"},
+      {"method = \"erk\"\nfixed_dt = 1e-3\nrtol = 1e-8\n", "integrator.rtol"},
+      {"method = \"cvode\"\ncfl = 0.2\n", "integrator.cfl"},
+      {"method = \"bdf\"\ntable = \"dormand_prince\"\n", "integrator.table"},
+  };
+  for (const auto& [lines, key] : bad) {
+    CAPTURE(lines);
+    const std::string msg = error_of(kBase + "[integrator]\n" + lines);
+    CHECK(msg.find(key) != std::string::npos);
+    CHECK(msg.find("is not used by method = ") != std::string::npos);
+  }
+  // The keys a method uses are fine.
+  CHECK(error_of(kBase + "[integrator]\nmethod = \"erk\"\ntable = \"bogacki_shampine\"\nrtol = 1e-8\ncfl = 0.2\n") == "");
+  CHECK(error_of(kBase + "[integrator]\nmethod = \"leapfrog\"\ncfl = 0.2\n") == "");
+  CHECK(error_of(kBase + "[integrator]\nmethod = \"cvode\"\nrtol = 1e-8\natol = { velocity = 1e-9 }\n") == "");
+  // Switching the method (or to a fixed step) on the command line leaves the file's tuning
+  // of the other method unused: allowed. Naming an unused key on the command line is not.
+  const std::string erk_file = kBase + "[integrator]\nmethod = \"erk\"\ntable = \"dormand_prince\"\nrtol = 1e-6\ncfl = 0.3\n";
+  CHECK(error_of(erk_file, {"integrator.method=\"leapfrog\""}) == "");
+  CHECK(error_of(erk_file, {"integrator.fixed_dt=1e-3"}) == "");
+  const std::string msg = error_of(erk_file, {"integrator.method=\"leapfrog\"", "integrator.rtol=1e-3"});
+  CHECK(msg.find("--set integrator.rtol=1e-3") != std::string::npos);
+  // The resolved case lists only the keys the method uses, so it reads back.
+  const CaseConfig switched = parse_case(erk_file, "x.toml", {"integrator.method=\"leapfrog\""});
+  const std::string resolved = switched.resolved_toml();
+  CHECK(resolved.find("table =") == std::string::npos);
+  CHECK(resolved.find("rtol =") == std::string::npos);
+  CHECK(resolved.find("cfl = 0.3") != std::string::npos);
+  CHECK(parse_case(resolved, "x.toml").resolved_toml() == resolved);
 }
