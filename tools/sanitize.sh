@@ -63,6 +63,14 @@ status=0
 ctest --test-dir "$build" --output-on-failure --timeout 1200 -j"$(nproc)" "${filter[@]}" || status=$?
 echo "== sanitize: rooms took $((SECONDS - start)) s"
 
+# A process forked from a threaded one (the full-disk tests' children) inherits the
+# parent's thread list; LeakSanitizer, at the child's exit, then writes this one warning
+# line about threads that no longer exist. A file holding nothing else is no report.
+benign='Running thread [0-9]* was not suspended. False leaks are possible.'
+for f in "$reports"/*; do
+  [[ -e "$f" ]] || continue
+  if ! grep -qv -e "$benign" -e '^$' "$f"; then rm -f "$f"; fi
+done
 if compgen -G "$reports/*" >/dev/null; then
   echo "== sanitize: sanitizer reports:"
   for f in "$reports"/*; do
