@@ -6,23 +6,16 @@
 # in build-sanitize/sanitizer-reports, which must stay empty, so that one from a child
 # process (the run room's spmode commands) fails the script even where the test expected
 # the child to fail. (GCC 12's UBSan, linked with ASan, ignores log_path and reports only
-# on stderr: a UBSan report in such a child is seen only by the test that reads its output.)
+# on stderr: tests/shell_command.hpp fails a test whose child's output holds one.)
 #
 #   tools/sanitize.sh            every room but test_memory_estimate (below)
 #   tools/sanitize.sh case run   the rooms named (test_ prefix optional)
 #
-# Measured on the 2-core development VM while other builds shared it (load average 3-5,
-# under which the plain Release build took 17 min instead of 6): the first build 1396 s
-# (23 min; later builds are incremental), the 19 rooms side by side (-j2) 240 s, of which
-# test_neighbours 207 s, test_shocktubes 177 s, test_grid_mhd 19 s, test_studies 15 s,
-# test_integrators 14 s, test_case_fuzz 11 s (its default 10 s), test_gspm 8 s, test_run
-# 6 s, the other 11 rooms under 4 s each (test_case 1.4 s, test_snapshot 1.4 s). On an idle
-# machine the build should scale like the Release one (an estimate, not measured idle):
-# about 8 min, so build and all rooms fit in about 15 min.
+# Its build and run times are in docs/reliability.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# No argument: every room (they fit, see above); else the rooms named.
+# No argument: every room but one (below); else the rooms named.
 rooms=()
 for r in "$@"; do rooms+=("${r#test_}"); done
 
