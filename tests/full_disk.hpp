@@ -10,6 +10,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
+
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -26,6 +28,7 @@ class FullDisk {
     std::filesystem::create_directories(dir_);
     const std::string options = "size=" + std::to_string(bytes);
     mounted_ = ::mount("tmpfs", dir_.c_str(), "tmpfs", 0, options.c_str()) == 0;
+    if (!mounted_) mount_error_ = errno;
   }
   ~FullDisk() {
     if (mounted_) ::umount2(dir_.c_str(), MNT_DETACH);
@@ -37,6 +40,7 @@ class FullDisk {
 
   const std::filesystem::path& dir() const { return dir_; }
   bool mounted() const { return mounted_; }
+  int mount_error() const { return mount_error_; }  // errno of the failed mount, else 0
 
   // Runs f in a child process on the full disk; returns the child's wait status. Without
   // the mount, the child's files are limited to the disk's size instead (EFBIG).
@@ -62,6 +66,7 @@ class FullDisk {
   std::filesystem::path dir_;
   std::size_t limit_;
   bool mounted_ = false;
+  int mount_error_ = 0;
 };
 
 }  // namespace spmode_test

@@ -6,7 +6,6 @@
 #include <fcntl.h>
 #include <hdf5.h>
 #include <signal.h>
-#include <sys/mount.h>
 #include <sys/resource.h>
 #include <sys/statvfs.h>
 #include <sys/wait.h>
@@ -21,6 +20,7 @@
 #include <limits>
 #include <string>
 
+#include "full_disk.hpp"
 #include "spmode/snapshot.hpp"
 
 using namespace spmode;
@@ -161,24 +161,6 @@ void check_refused(const std::string& path, const std::string& expected) {
   CHECK(r.stderr_text.empty());
   CHECK(H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL) == 0);
 }
-
-// A tmpfs of `size` mounted on dir (needs root, as in CI); unmounted on destruction.
-struct TmpfsMount {
-  std::string dir;
-  bool mounted = false;
-  int error = 0;
-  TmpfsMount(std::string d, const std::string& size) : dir(std::move(d)) {
-    fs::create_directories(dir);
-    const std::string options = "size=" + size;
-    mounted = ::mount("tmpfs", dir.c_str(), "tmpfs", 0, options.c_str()) == 0;
-    if (!mounted) error = errno;
-  }
-  ~TmpfsMount() {
-    if (mounted) ::umount2(dir.c_str(), MNT_DETACH);
-  }
-  TmpfsMount(const TmpfsMount&) = delete;
-  TmpfsMount& operator=(const TmpfsMount&) = delete;
-};
 
 // Runs f in a forked child whose stderr goes to stderr_path; the child then exits with
 // exit(0), through the atexit handlers (where HDF5 once crashed after a failed write).
@@ -591,11 +573,11 @@ void check_disk_full_child(const ChildOutcome& c, const std::string& path) {
 
 TEST_CASE("snapshot: a full disk fails cleanly, keeps earlier files, and the process exits normally") {
   ScratchDir dir;
-  const std::string full = dir.file("full");
-  TmpfsMount mount(full, "256k");
-  if (!mount.mounted) {
+  const spmode_test::FullDisk disk("snapshot", 256 * 1024);
+  const std::string full = disk.dir().string();
+  if (!disk.mounted()) {
     // Not root: the file size limit gives the same failure (EFBIG) on any disk.
-    WARN_MESSAGE(false, "cannot mount a tmpfs (" << std::strerror(mount.error)
+    WARN_MESSAGE(false, "cannot mount a tmpfs (" << std::strerror(disk.mount_error())
                                                  << "): the full disk is played by RLIMIT_FSIZE");
     const std::string path = dir.file("snap_0001.h5");
     const ChildOutcome c = run_in_child(dir.file("child.stderr"), [&] {

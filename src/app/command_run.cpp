@@ -150,9 +150,10 @@ int info_command(int argc, char** argv) {
               format_bytes(memory.bytes()).c_str(), memory.particles,
               format_bytes(memory.bytes_per_particle).c_str(), format_bytes(memory.fixed_bytes).c_str(),
               available ? format_bytes(*available).c_str() : "unknown");
-  if (available && memory.bytes() > *available && !args.ignore_memory) {
-    std::printf("# spmode run would refuse this case (more than the available memory); the scene "
-                "was not built (--ignore-memory-limit builds it)\n");
+  try {
+    check_memory_fits(memory, args.ignore_memory);
+  } catch (const MemoryLimitError& e) {
+    std::printf("# spmode run would refuse this case: %s\n# the scene was not built\n", e.what());
     return 0;
   }
   // Cost from the scene the run would build: its particles, the Courant step of its
