@@ -20,10 +20,13 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(tomlplusplus REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 
-# The library: every src/*.cpp (one concept per file); the program lives in src/app.
-file(GLOB SPMODE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+# The library: every .cpp under src/<layer>/ (one concept per file, docs/architecture.md);
+# the program lives in src/app. Private headers are named from src/ ("sph/...").
+file(GLOB_RECURSE SPMODE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
+list(FILTER SPMODE_SOURCES EXCLUDE REGEX "/src/app/")
 add_library(spmode_lib STATIC ${SPMODE_SOURCES})
 target_include_directories(spmode_lib PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_include_directories(spmode_lib PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_include_directories(spmode_lib SYSTEM PUBLIC ${HDF5_C_INCLUDE_DIRS})
 target_compile_options(spmode_lib PUBLIC -Wall -Wextra -Wpedantic)
 target_link_libraries(spmode_lib PUBLIC
@@ -34,15 +37,26 @@ target_link_libraries(spmode_lib PUBLIC
 file(GLOB SPMODE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/app/*.cpp)
 add_executable(spmode ${SPMODE_APP_SOURCES})
 target_link_libraries(spmode PRIVATE spmode_lib)
+target_include_directories(spmode PRIVATE ${CMAKE_SOURCE_DIR}/src)
+
+# The studies' shared runs, fits and theory (bench/studies): outside the library, used by
+# the study programs and their tests.
+if(SPMODE_BUILD_TESTS OR SPMODE_BUILD_BENCH)
+  file(GLOB SPMODE_STUDY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/studies/*.cpp)
+  add_library(spmode_studies STATIC ${SPMODE_STUDY_SOURCES})
+  target_include_directories(spmode_studies PUBLIC ${CMAKE_SOURCE_DIR}/bench)
+  target_link_libraries(spmode_studies PUBLIC spmode_lib)
+endif()
 target_compile_definitions(spmode PRIVATE SPMODE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 if(SPMODE_BUILD_TESTS)
   find_package(doctest REQUIRED)
   include(CTest)
   file(GLOB SPMODE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*.cpp)
-  add_executable(spmode_tests ${SPMODE_TEST_SOURCES})
-  target_link_libraries(spmode_tests PRIVATE spmode_lib doctest::doctest)
-  # (src/ too: a few private kernels, the AVX-512 list sort, are tested on their own)
+  # (with the dispersion sub-command, whose flag checks are tested directly)
+  add_executable(spmode_tests ${SPMODE_TEST_SOURCES} ${CMAKE_SOURCE_DIR}/src/app/command_dispersion.cpp)
+  target_link_libraries(spmode_tests PRIVATE spmode_lib spmode_studies doctest::doctest)
+  # (src/ too: a few private parts, the AVX-512 list sort, are tested on their own)
   target_include_directories(spmode_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_compile_definitions(spmode_tests PRIVATE
     SPMODE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SPMODE_BINARY="$<TARGET_FILE:spmode>")
@@ -69,6 +83,7 @@ if(SPMODE_BUILD_BENCH)
   foreach(src ${SPMODE_BENCH_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE spmode_lib)
+    target_link_libraries(${name} PRIVATE spmode_lib spmode_studies)
+    target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
   endforeach()
 endif()

@@ -37,8 +37,8 @@
 #include <string>
 #include <vector>
 
-#include "spmode/box.hpp"
-#include "spmode/neighbours.hpp"
+#include "spmode/core/box.hpp"
+#include "spmode/neighbours/neighbours.hpp"
 
 using namespace spmode;
 
@@ -61,7 +61,7 @@ struct Particles {
   }
 };
 
-// The start of cases/pulse3d_close_packed.toml as src/scene.cpp builds it: close-packed
+// The start of cases/pulse3d_close_packed.toml as src/setup/scene.cpp builds it: close-packed
 // 34 x 20 x 20 in [-2, 2] x [-1, -1 + 20 dy] x [-1, -1 + 20 dz] (dx = 4/34), periodic,
 // h = 1.2 (V/N)^(1/3),
 // and bench_pulse3d's skin 0.1 * 2 h: 68 listed neighbours per particle.

@@ -31,11 +31,11 @@
 #include <vector>
 
 #include "bench_clock.hpp"
-#include "spmode/case.hpp"
-#include "spmode/integrators.hpp"
-#include "spmode/run.hpp"
-#include "spmode/scene.hpp"
-#include "spmode/schemes/spm.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/integrators/integrators.hpp"
+#include "spmode/run/run.hpp"
+#include "spmode/setup/scene.hpp"
+#include "spmode/schemes/spm/spm.hpp"
 
 using namespace spmode;
 using spmode::bench::cpu_now;

@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <string>
 
-#include "spmode/snapshot.hpp"
+#include "spmode/io/snapshot.hpp"
 
 using namespace spmode;
 

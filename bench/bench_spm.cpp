@@ -30,9 +30,9 @@
 #include <vector>
 
 #include "bench_clock.hpp"
-#include "spmode/kernels.hpp"
-#include "spmode/scheme.hpp"
-#include "spmode/schemes/spm.hpp"
+#include "spmode/kernels/kernels.hpp"
+#include "spmode/core/scheme.hpp"
+#include "spmode/schemes/spm/spm.hpp"
 
 using namespace spmode;
 using spmode::bench::cpu_now;

@@ -1,5 +1,5 @@
 // Writes the 1D grid MHD reference solution of a standard shock tube as CSV
-// (include/spmode/grid_mhd.hpp, docs/riemann.md):
+// (include/spmode/analysis/grid_mhd.hpp, docs/riemann.md):
 //   reference_shocktube --problem briowu|rj2a|rj1a|briowu_iso --cells N --out file.csv
 // Columns: x, rho, vx, vy, vz, by, bz, p (code units, mu0 = 1) at the problem's end time.
 #include <cstdio>
@@ -8,7 +8,7 @@
 #include <iostream>
 #include <string>
 
-#include "spmode/grid_mhd.hpp"
+#include "spmode/analysis/grid_mhd.hpp"
 
 int main(int argc, char** argv) {
   std::string problem = "briowu", out;

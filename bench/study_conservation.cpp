@@ -9,7 +9,7 @@
 #include <cmath>
 #include <iostream>
 
-#include "spmode/study_runs.hpp"
+#include "studies/study_runs.hpp"
 #include "study_common.hpp"
 
 using namespace spmode;

@@ -9,8 +9,8 @@
 #include <iostream>
 #include <numbers>
 
-#include "spmode/kernels.hpp"
-#include "spmode/study_runs.hpp"
+#include "spmode/kernels/kernels.hpp"
+#include "studies/study_runs.hpp"
 #include "study_common.hpp"
 
 using namespace spmode;

@@ -7,8 +7,8 @@
 // the M4 h/dx = 1.2, beta = 0.1 runs).
 #include <iostream>
 
-#include "spmode/kernels.hpp"
-#include "spmode/study_runs.hpp"
+#include "spmode/kernels/kernels.hpp"
+#include "studies/study_runs.hpp"
 #include "study_common.hpp"
 
 using namespace spmode;

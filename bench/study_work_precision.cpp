@@ -6,7 +6,7 @@
 // writes DIR/work_precision.csv.
 #include <iostream>
 
-#include "spmode/study_runs.hpp"
+#include "studies/study_runs.hpp"
 #include "study_common.hpp"
 
 using namespace spmode;

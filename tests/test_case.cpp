@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "spmode/case.hpp"
+#include "spmode/io/case.hpp"
 
 using namespace spmode;
 

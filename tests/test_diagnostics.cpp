@@ -5,7 +5,7 @@
 #include <cmath>
 #include <vector>
 
-#include "spmode/diagnostics.hpp"
+#include "spmode/run/diagnostics.hpp"
 
 using namespace spmode;
 

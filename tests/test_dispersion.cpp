@@ -7,7 +7,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "spmode/dispersion.hpp"
+#include "app/commands.hpp"
+#include "spmode/analysis/dispersion.hpp"
 
 using namespace spmode;
 
@@ -218,13 +219,13 @@ TEST_CASE("dispersion: bad input gives one clear error") {
   CHECK_THROWS_AS(linearised_dispersion(tilted, LinearisationOptions{}), std::invalid_argument);
 
   const char* bad_flag[] = {"dispersion", "--kernel", "nope"};
-  CHECK(dispersion_command(3, const_cast<char**>(bad_flag)) != 0);
+  CHECK(spmode::app::dispersion(3, const_cast<char**>(bad_flag)) != 0);
   const char* bad_value[] = {"dispersion", "--hfact", "1.2x"};
-  CHECK(dispersion_command(3, const_cast<char**>(bad_value)) != 0);
+  CHECK(spmode::app::dispersion(3, const_cast<char**>(bad_value)) != 0);
   const char* missing[] = {"dispersion", "--beta"};
-  CHECK(dispersion_command(2, const_cast<char**>(missing)) != 0);
+  CHECK(spmode::app::dispersion(2, const_cast<char**>(missing)) != 0);
   const char* unknown[] = {"dispersion", "--frobnicate"};
-  CHECK(dispersion_command(2, const_cast<char**>(unknown)) != 0);
+  CHECK(spmode::app::dispersion(2, const_cast<char**>(unknown)) != 0);
 }
 
 TEST_CASE("the linearised RHS works with variable h and differs from fixed h by the grad-h terms") {

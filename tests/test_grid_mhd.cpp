@@ -1,4 +1,4 @@
-// Tests for the 1D grid MHD reference solver (include/spmode/grid_mhd.hpp): convergence to
+// Tests for the 1D grid MHD reference solver (include/spmode/analysis/grid_mhd.hpp): convergence to
 // the exact Sod and isothermal solutions, conservation with periodic boundaries, Brio-Wu
 // self-convergence, the B_x-only degenerate HLLD case, bad input.
 #include <doctest/doctest.h>
@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include "spmode/grid_mhd.hpp"
-#include "spmode/riemann.hpp"
+#include "spmode/analysis/grid_mhd.hpp"
+#include "spmode/schemes/gspm/riemann.hpp"
 
 using namespace spmode;
 

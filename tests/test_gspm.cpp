@@ -9,9 +9,9 @@
 #include <numbers>
 #include <string>
 
-#include "spmode/dispersion.hpp"
-#include "spmode/riemann.hpp"
-#include "spmode/schemes/gspm.hpp"
+#include "spmode/analysis/dispersion.hpp"
+#include "spmode/schemes/gspm/riemann.hpp"
+#include "spmode/schemes/gspm/gspm.hpp"
 #include "test_spm_support.hpp"
 
 using namespace spmode;

@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "spmode/integrators.hpp"
-#include "spmode/ode.hpp"
+#include "spmode/integrators/integrators.hpp"
+#include "integrators/ode.hpp"
 
 using namespace spmode;
 
@@ -536,7 +536,7 @@ TEST_CASE("a non-finite state is an IntegrationError naming block and particle")
 
 TEST_CASE("ERK and CVODE give the same bits on 1 and 2 threads with threaded vector operations") {
   // 6000 nonlinear oscillators: 42 000 state entries, above the 32 768 from which the
-  // N_Vector operations run on the OpenMP team (src/threaded_vector_ops.cpp).
+  // N_Vector operations run on the OpenMP team (src/integrators/threaded_vector_ops.cpp).
   OscillatorRhs rhs(6000, 0.5, true);
   REQUIRE(rhs.layout().size() > 32768);
   IntegratorOptions cvode = erk_options(1e-6);

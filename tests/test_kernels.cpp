@@ -1,4 +1,4 @@
-// Tests for the SPH kernels (include/spmode/kernels.hpp, METHOD.md §5): normalisation,
+// Tests for the SPH kernels (include/spmode/kernels/kernels.hpp, METHOD.md §5): normalisation,
 // second moments, analytic derivatives, continuity/support, Fourier transforms, dispatch.
 #include <doctest/doctest.h>
 
@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "spmode/kernels.hpp"
+#include "spmode/kernels/kernels.hpp"
 
 using namespace spmode;
 
@@ -97,7 +97,7 @@ double exact_moment(KernelKind kind, int dim, int n) {
   return NAN;
 }
 
-// ---- Quadratures local to the test (independent of src/kernels.cpp) ----
+// ---- Quadratures local to the test (independent of src/kernels/kernels.cpp) ----
 
 // 24-point Gauss-Legendre nodes/weights on [-1, 1] by Newton iteration (Golub-Welsch free).
 struct GL24 {

@@ -13,9 +13,9 @@
 #include <string>
 #include <vector>
 
-#include "spmode/case.hpp"
-#include "spmode/memory_estimate.hpp"
-#include "spmode/run.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/run/memory_estimate.hpp"
+#include "spmode/run/run.hpp"
 
 using namespace spmode;
 namespace fs = std::filesystem;

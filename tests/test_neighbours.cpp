@@ -19,13 +19,13 @@
 #include <stdexcept>
 #include <vector>
 
-#include "binning_avx512.hpp"
-#include "build_arena.hpp"
-#include "neighbour_rows_avx512.hpp"
-#include "row_blocks.hpp"
-#include "sort_list_avx512.hpp"
-#include "spmode/box.hpp"
-#include "spmode/neighbours.hpp"
+#include "neighbours/simd/binning_avx512.hpp"
+#include "neighbours/build_arena.hpp"
+#include "neighbours/simd/neighbour_rows_avx512.hpp"
+#include "neighbours/row_blocks.hpp"
+#include "neighbours/simd/sort_list_avx512.hpp"
+#include "spmode/core/box.hpp"
+#include "spmode/neighbours/neighbours.hpp"
 
 using namespace spmode;
 
@@ -590,7 +590,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
   }
 }
 
-// Above 65 536 particles (kParallelBinningMin in src/neighbours.cpp) the binning's loops
+// Above 65 536 particles (kParallelBinningMin in src/neighbours/neighbours.cpp) the binning's loops
 // run in parallel too: the cell lists of 1 and 2 threads, periodic and open, equal the k-d
 // tree's (the k-d tree is checked against brute force above; brute force is too slow here).
 TEST_CASE("NeighbourList: identical lists for any thread count where the binning is parallel") {

@@ -17,10 +17,10 @@
 
 #include "shell_command.hpp"
 #include "wave_case.hpp"
-#include "spmode/case.hpp"
-#include "spmode/output_folder.hpp"
-#include "spmode/run.hpp"
-#include "spmode/snapshot.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/io/output_folder.hpp"
+#include "spmode/run/run.hpp"
+#include "spmode/io/snapshot.hpp"
 
 using namespace spmode;
 namespace fs = std::filesystem;

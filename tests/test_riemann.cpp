@@ -1,4 +1,4 @@
-// Tests for the pairwise MHD Riemann solver (include/spmode/riemann.hpp, METHOD.md §3):
+// Tests for the pairwise MHD Riemann solver (include/spmode/schemes/gspm/riemann.hpp, METHOD.md §3):
 // exact isothermal/adiabatic single waves built analytically here, symmetric cases,
 // mirror symmetry, uniform states, method of characteristics by hand, robustness.
 #include <doctest/doctest.h>
@@ -7,7 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "spmode/riemann.hpp"
+#include "spmode/schemes/gspm/riemann.hpp"
 
 using namespace spmode;
 

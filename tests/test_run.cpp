@@ -15,11 +15,11 @@
 #include "full_disk.hpp"
 #include "shell_command.hpp"
 #include "wave_case.hpp"
-#include "spmode/case.hpp"
-#include "spmode/scene.hpp"
-#include "spmode/pulse_analysis.hpp"
-#include "spmode/run.hpp"
-#include "spmode/snapshot.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/setup/scene.hpp"
+#include "spmode/analysis/pulse_analysis.hpp"
+#include "spmode/run/run.hpp"
+#include "spmode/io/snapshot.hpp"
 
 using namespace spmode;
 namespace fs = std::filesystem;

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "spmode/case.hpp"
-#include "spmode/scene.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/setup/scene.hpp"
 
 using namespace spmode;
 

@@ -9,13 +9,13 @@
 #include <string>
 #include <vector>
 
-#include "spmode/case.hpp"
-#include "spmode/diagnostics.hpp"
-#include "spmode/grid_mhd.hpp"
-#include "spmode/integrators.hpp"
-#include "spmode/scene.hpp"
-#include "spmode/schemes/gspm.hpp"
-#include "spmode/schemes/spm.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/run/diagnostics.hpp"
+#include "spmode/analysis/grid_mhd.hpp"
+#include "spmode/integrators/integrators.hpp"
+#include "spmode/setup/scene.hpp"
+#include "spmode/schemes/gspm/gspm.hpp"
+#include "spmode/schemes/spm/spm.hpp"
 
 using namespace spmode;
 

@@ -21,7 +21,7 @@
 #include <string>
 
 #include "full_disk.hpp"
-#include "spmode/snapshot.hpp"
+#include "spmode/io/snapshot.hpp"
 
 using namespace spmode;
 namespace fs = std::filesystem;

@@ -31,7 +31,7 @@
 #include <string>
 #include <vector>
 
-#include "spmode/snapshot.hpp"
+#include "spmode/io/snapshot.hpp"
 
 using namespace spmode;
 namespace fs = std::filesystem;

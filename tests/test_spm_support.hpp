@@ -10,10 +10,10 @@
 #include <random>
 #include <vector>
 
-#include "spmode/box.hpp"
-#include "spmode/kernels.hpp"
-#include "spmode/scheme.hpp"
-#include "spmode/schemes/spm.hpp"
+#include "spmode/core/box.hpp"
+#include "spmode/kernels/kernels.hpp"
+#include "spmode/core/scheme.hpp"
+#include "spmode/schemes/spm/spm.hpp"
 
 namespace spm_test {
 

@@ -3,8 +3,8 @@
 
 #include <string>
 
-#include "spmode/case.hpp"
-#include "spmode/stability_check.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/run/stability_check.hpp"
 
 using namespace spmode;
 

@@ -10,7 +10,7 @@
 #include <sstream>
 #include <string>
 
-#include "spmode/study_runs.hpp"
+#include "studies/study_runs.hpp"
 
 using namespace spmode;
 

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "full_disk.hpp"
-#include "spmode/timeseries.hpp"
+#include "spmode/io/timeseries.hpp"
 
 using namespace spmode;
 namespace fs = std::filesystem;

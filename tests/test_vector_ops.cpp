@@ -1,4 +1,4 @@
-// The threaded N_Vector operations (src/threaded_vector_ops.cpp) against SUNDIALS' serial
+// The threaded N_Vector operations (src/integrators/threaded_vector_ops.cpp) against SUNDIALS' serial
 // vector: element-wise results bit for bit (their special cases included), sums to
 // round-off, every result the same for 1 and 2 threads; and an integration that gives the
 // same bits on 1 and 2 threads when the vector operations run threaded.
@@ -12,7 +12,7 @@
 
 #include <nvector/nvector_serial.h>
 
-#include "spmode/ode.hpp"
+#include "integrators/ode.hpp"
 
 using namespace spmode;
 

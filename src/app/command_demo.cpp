@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "spmode/case.hpp"
-#include "spmode/pulse_analysis.hpp"
-#include "spmode/run.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/analysis/pulse_analysis.hpp"
+#include "spmode/run/run.hpp"
 
 namespace spmode::app {
 

@@ -7,13 +7,13 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "spmode/case.hpp"
-#include "spmode/kernels.hpp"
-#include "spmode/memory_estimate.hpp"
-#include "spmode/run.hpp"
-#include "spmode/scene.hpp"
-#include "spmode/scheme.hpp"
-#include "spmode/stability_check.hpp"
+#include "spmode/io/case.hpp"
+#include "spmode/kernels/kernels.hpp"
+#include "spmode/run/memory_estimate.hpp"
+#include "spmode/run/run.hpp"
+#include "spmode/setup/scene.hpp"
+#include "spmode/core/scheme.hpp"
+#include "spmode/run/stability_check.hpp"
 
 namespace spmode::app {
 

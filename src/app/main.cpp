@@ -5,7 +5,7 @@
 #include <string>
 
 #include "commands.hpp"
-#include "spmode/run.hpp"
+#include "spmode/run/run.hpp"
 
 namespace {
 

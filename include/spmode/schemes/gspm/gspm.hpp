@@ -1,0 +1,84 @@
+#pragma once
+// Godunov SPM (GSPM; Iwasaki & Inutsuka 2011, Inutsuka 2002; METHOD.md §3, docs/gspm.md).
+//
+// Density by summation with W(h) (fixed h, or variable h with Omega as in SPM). For each
+// pair (a, b) a 1D MHD Riemann problem is solved along the pair axis (riemann.hpp) with
+// a on the left and b on the right (normal n = (r_b - r_a)/|r_ab| = -e_ab), from first-
+// order (particle values) or second-order (midpoint states limited with limited_slope)
+// states. With G_ab = V2_ab(h_a)/Omega_a dW(r, s h_a)/dr + V2_ab(h_b)/Omega_b dW(r, s h_b)/dr,
+// s = sqrt(2) (default) or 1 (GspmOptions::force_kernel):
+//
+//   dv_a/dt      = sum_b m_b (T.e_ab)*_ab G_ab  -  xi_a B_a sum_b m_b (Bbar_ab.e_ab) G_ab
+//   d(B_a/rho_a)/dt = -1/(Omega_a rho_a^2) sum_b m_b w_ab (B_a.e_ab) dW(r, h_a)/dr
+//                 w_ab = (v_a - v_b) + [2 (vbar_ab - v*_ab)]_t   (the consistent variant of
+//                 METHOD.md §3's sum m_b B_n (v* - v_a) G_ab: density kernel, Riemann
+//                 upwinding of the transverse velocity only, so B_n/rho follows the
+//                 summation density and xi = 1/2 cancels the force along B exactly)
+//   du_a/dt      = sum_b m_b (T.n)*_ab . (v_a - v*_ab) G_ab - d(B_a^2/2rho_a)/dt   (adiabatic)
+//                 (the work of the interface stress relative to v_a, minus the magnetic
+//                 energy change (|b|^2/2) drho/dt + B.d(B/rho)/dt of the induction above:
+//                 E = sum m (v^2/2 + u + B^2/2rho) is conserved per RHS at xi = 0, the pair
+//                 flux (T.e_ab)*.v* G_ab being antisymmetric; docs/gspm.md §5)
+//
+// (T.e_ab)* = -(T.n)* from riemann_stress, v* = v_n* n + v_t*, Bbar = (B_a + B_b)/2, and
+// V2_ab the interpolated squared specific volume (point, linear, cubic: PhysicsOptions::
+// gspm_interpolation). Only the B/rho induction form is offered (setup error otherwise).
+// The artificial viscosity/resistivity keys of PhysicsOptions are ignored: the Riemann
+// solver is the dissipation (so one case file can switch physics.scheme spm <-> gspm).
+//
+// OpenMP over particles in gather form (each particle writes only its own outputs):
+// bit-identical results for any thread count. Neighbour lists with a skin (NeighbourList).
+#include <cstddef>
+#include <memory>
+#include <string>
+
+#include "spmode/core/rhs.hpp"
+#include "spmode/core/scheme.hpp"
+
+namespace spmode {
+
+enum class GspmForceKernel {
+  sqrt2_h,  // W(r, sqrt(2) h): the convolution of two W(h) (exact for a Gaussian), Inutsuka 2002
+  h,        // W(r, h): the density kernel itself
+};
+
+struct GspmOptions {
+  GspmForceKernel force_kernel = GspmForceKernel::sqrt2_h;  // the choice: docs/gspm.md §3
+  // Test/verification only: O(N^2) neighbour search on every evaluation.
+  bool brute_force_neighbours = false;
+};
+
+// Counters of the last evaluate(), for benchmarks and diagnostics.
+struct GspmCounters {
+  std::size_t riemann_solves = 0;    // pair solves: one per unordered pair in the force support
+  std::size_t neighbour_builds = 0;  // list builds so far
+  bool threaded = false;             // the passes ran in OpenMP regions (enough work for it)
+};
+
+class GspmRhs : public RightHandSide {
+ public:
+  virtual const GspmCounters& counters() const = 0;
+};
+
+// Throws std::invalid_argument for a bad setup (validate_setup, plus GSPM's own keys:
+// gspm_order must be 1 or 2, gspm_interpolation point|linear|cubic, induction b_over_rho).
+std::unique_ptr<GspmRhs> make_gspm(const SchemeSetup& setup, const GspmOptions& options = {});
+
+// The factory entry for make_rhs (scheme.hpp): make_gspm with the default options.
+std::unique_ptr<RightHandSide> make_gspm_rhs(const SchemeSetup& setup);
+
+// V^2_ab: the squared specific volume V = 1/rho interpolated along the pair axis and
+// averaged over the product of two kernels of width h (Inutsuka 2002; Gaussian moments,
+// variance h^2/4 about the pair midpoint). va, vb: V at a and b; dva, dvb: dV/ds along
+// n = (r_b - r_a)/r at a and b (cubic only); r = |r_ab|.
+//   point : va^2 (the a-side term; the b-side term uses vb^2)
+//   linear: D^2 + C^2 h^2/4,  C = (vb - va)/r, D = (va + vb)/2
+//   cubic : Hermite cubic V(s) = D + C s + B s^2 + A s^3 through (va, dva), (vb, dvb) at
+//           s = -r/2, +r/2; E[V^2] = D^2 + (C^2 + 2BD) s2 + 3(B^2 + 2AC) s2^2 + 15 A^2 s2^3,
+//           s2 = h^2/4 (always >= 0: the mean of a square).
+enum class VolumeInterpolation { point, linear, cubic };
+VolumeInterpolation volume_interpolation_from_name(const std::string& name);  // throws
+double interpolated_v2(VolumeInterpolation kind, double va, double vb, double dva, double dvb,
+                       double r, double h);
+
+}  // namespace spmode

@@ -1,0 +1,126 @@
+// Memory estimate of a run from its case (memory_estimate.hpp), and the machine's free
+// memory. The model's coefficients are calibrated upper bounds of measured peak RSS
+// (tests/test_memory_estimate.cpp runs the spmode program and compares).
+#include "spmode/run/memory_estimate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <utility>
+
+#include "spmode/kernels/kernels.hpp"
+
+namespace spmode {
+
+namespace {
+
+// Particles as build_scene makes them (scene.cpp), in double so that no count overflows.
+double scene_particles(const SceneConfig& s) {
+  if (s.ic == InitialCondition::shock_tube) {
+    // n on the left of x0; the right spacing from rho_L dx_L = rho_R dx_R.
+    const auto& st = s.shock_tube;
+    const double dx_left = (st.x0 - s.box_min[0]) / s.n;
+    const double dx_right = dx_left * st.left.rho / st.right.rho;
+    double count = s.n + (s.box_max[0] - st.x0) / dx_right + 1;
+    for (int d = 1; d < s.dim; ++d) count *= std::max(1.0, std::round(s.length(d) / dx_left));
+    return count;
+  }
+  if (s.lattice == Lattice::close_packed) {
+    // Rows dy = dx sqrt(3)/2 and layers dz = dx sqrt(6)/3, rounded to even counts.
+    const double dx = s.length(0) / s.n;
+    auto even = [](double len, double d) { return std::max(2.0, 2 * std::round(len / d / 2.0)); };
+    return s.n * even(s.length(1), dx * std::sqrt(3.0) / 2) * even(s.length(2), dx * std::sqrt(6.0) / 3);
+  }
+  return static_cast<double>(s.counts[0]) * s.counts[1] * s.counts[2];
+}
+
+// Stages of the ERK tables (integrator_erk.cpp's list; the largest for a name not there).
+double erk_stages(const std::string& table) {
+  static const std::pair<const char*, int> kStages[] = {
+      {"heun_euler", 2},   {"bogacki_shampine", 4}, {"ark324l2sa", 4}, {"zonneveld", 5},
+      {"ark436l2sa", 6},   {"ark437l2sa", 7},       {"sayfy_aburub", 6}, {"cash_karp", 6},
+      {"fehlberg", 6},     {"dormand_prince", 7},   {"ark548l2sa", 8}, {"ark548l2sab", 8},
+      {"verner", 8},       {"fehlberg78", 13},      {"knoth_wolke", 3}};
+  for (const auto& [name, stages] : kStages)
+    if (table == name) return stages;
+  return 13;
+}
+
+// State vectors the integrator and the run driver hold at once (the driver's y and its
+// last good copy included), in units of one ODE state.
+double state_copies(const IntegratorOptions& o) {
+  switch (o.method) {
+    case Method::leapfrog: return 7;
+    case Method::erk: return erk_stages(o.table) + 14;  // stages, y, error and work vectors
+    case Method::cvode: return 19;  // Adams up to order 12: 13 history vectors and work
+    case Method::bdf: return 26;    // BDF order 5 and SPGMR's Krylov basis
+  }
+  return 26;
+}
+
+}  // namespace
+
+MemoryEstimate estimate_run_memory(const CaseConfig& c) {
+  MemoryEstimate e;
+  e.particles = scene_particles(c.scene);
+  const int dim = c.scene.dim;
+  const double state = 8.0 * (dim + 6 + (c.physics.eos == EosKind::adiabatic ? 1 : 0));
+  // Listed neighbours: the ball of the kernel support plus the list skin, in spacings.
+  const double R = kernel_support(c.physics.kernel) * c.physics.hfact * (1 + c.physics_extra.skin_fraction);
+  const double ball = dim == 1 ? 2 * R : dim == 2 ? std::numbers::pi * R * R : 4.0 / 3.0 * std::numbers::pi * R * R * R;
+  double per = state * state_copies(c.integrator);
+  per += 8.0 * ball + 240;                             // lists (index and build buffers), fields
+  if (c.physics.scheme == Scheme::gspm) per += 400;    // gradients and pair states
+  if (c.output.snapshots) per += 160;                   // a snapshot's copy of the fields
+  e.bytes_per_particle = per;
+  e.fixed_bytes = 64.0 * 1024 * 1024;
+  return e;
+}
+
+std::optional<double> available_memory_bytes() {
+  std::optional<double> available;
+  {
+    std::ifstream in("/proc/meminfo");
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("MemAvailable:", 0) == 0) {
+        std::istringstream s(line.substr(13));
+        double kib = 0;
+        if (s >> kib) available = kib * 1024.0;
+      }
+  }
+  for (const char* path : {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"}) {
+    std::ifstream in(path);
+    double limit = 0;
+    if (in >> limit && limit > 0 && limit < 1e18) available = available ? std::min(*available, limit) : limit;
+  }
+  return available;
+}
+
+std::string format_bytes(double bytes) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"};
+  int u = 0;
+  while (bytes >= 1024.0 && u < 6) bytes /= 1024.0, ++u;
+  char buffer[48];
+  std::snprintf(buffer, sizeof buffer, "%.3g %s", bytes, units[u]);
+  return buffer;
+}
+
+void check_memory_fits(const MemoryEstimate& estimate, bool ignore) {
+  if (ignore) return;
+  const auto available = available_memory_bytes();
+  if (!available) return;
+  if (estimate.bytes() <= *available) return;
+  char particles[32];
+  std::snprintf(particles, sizeof particles, "%.4g", estimate.particles);
+  throw MemoryLimitError("the case needs about " + format_bytes(estimate.bytes()) + " (" + particles +
+                         " particles at " + format_bytes(estimate.bytes_per_particle) +
+                         " each), more than the " + format_bytes(*available) +
+                         " of memory available: refused before building anything (a smaller "
+                         "scene.n, or --ignore-memory-limit to run it anyway)");
+}
+
+}  // namespace spmode

@@ -1,0 +1,468 @@
+// The run driver (run.hpp): outputs at the case's times, blow-up handling, restart.
+#include "spmode/run/run.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <sstream>
+#include <utility>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+#include "spmode/run/memory_estimate.hpp"
+#include "spmode/io/output_folder.hpp"
+#include "spmode/io/progress.hpp"
+#include "spmode/io/snapshot.hpp"
+#include "spmode/run/stability_check.hpp"
+#include "spmode/io/timeseries.hpp"
+
+namespace spmode {
+
+namespace {
+
+const char* block_quantity(Block b) {
+  switch (b) {
+    case Block::position: return "position";
+    case Block::velocity: return "velocity";
+    case Block::magnetic: return "magnetic field";
+    case Block::energy: return "internal energy";
+  }
+  return "?";
+}
+
+std::string position_of(const StateLayout& layout, const std::vector<double>& y, std::size_t a) {
+  std::ostringstream s;
+  s << "(";
+  for (int d = 0; d < layout.dim; ++d) s << (d ? ", " : "") << y[a * layout.dim + d];
+  s << ")";
+  return s.str();
+}
+
+// Everything a snapshot needs from the current state (fields from an evaluate of it).
+Snapshot make_snapshot(const CaseConfig& config, const Scene& scene, RightHandSide& rhs,
+                       const std::vector<double>& y, double t, const Integrator& integrator,
+                       int index) {
+  const IntegratorStats& stats = integrator.stats();
+  const StateLayout& L = rhs.layout();
+  const ParticleFields& f = rhs.fields();
+  Snapshot s;
+  s.time = t;
+  s.dim = L.dim;
+  for (int d = 0; d < 3; ++d) {
+    s.box_min[d] = scene.setup.box_min[d];
+    s.box_size[d] = d < L.dim ? scene.setup.box_max[d] - scene.setup.box_min[d] : 0.0;
+    s.periodic[d] = scene.setup.periodic[d];
+  }
+  const std::size_t n = L.n;
+  s.coordinates.assign(3 * n, 0.0);
+  for (std::size_t a = 0; a < n; ++a)
+    for (int d = 0; d < L.dim; ++d) {
+      double x = y[a * L.dim + d];
+      if (scene.setup.periodic[d]) {  // wrapped into the box, as viewers expect
+        const double lo = scene.setup.box_min[d], len = scene.setup.box_max[d] - lo;
+        x = lo + std::fmod(std::fmod(x - lo, len) + len, len);
+      }
+      s.coordinates[3 * a + d] = x;
+    }
+  const double* v = y.data() + L.offset(Block::velocity);
+  s.velocities.assign(v, v + 3 * n);
+  s.masses.assign(rhs.masses().begin(), rhs.masses().end());
+  s.smoothing_length = f.h;
+  s.density = f.rho;
+  s.magnetic_field.resize(3 * n);
+  for (std::size_t a = 0; a < n; ++a) {
+    const auto b = magnetic_field(L, config.physics, y, f.rho, a);
+    for (int c = 0; c < 3; ++c) s.magnetic_field[3 * a + c] = b[c];
+  }
+  s.pressure = f.pressure;
+  s.divb = f.divb;
+  s.divb_err = f.divb_err;
+  if (L.has_energy) {
+    const double* u = y.data() + L.offset(Block::energy);
+    s.internal_energy.assign(u, u + n);
+  }
+  s.ids.resize(n);
+  for (std::size_t a = 0; a < n; ++a) s.ids[a] = a + 1;
+  // output.fields: the optional per-particle fields not asked for are left out (the
+  // required ones, coordinates, velocities, masses and ids, are always written).
+  if (!config.output.fields.empty()) {
+    auto wanted = [&](const char* name) {
+      return std::find(config.output.fields.begin(), config.output.fields.end(), name) !=
+             config.output.fields.end();
+    };
+    if (!wanted("smoothing_length")) s.smoothing_length.clear();
+    if (!wanted("density")) s.density.clear();
+    if (!wanted("magnetic_field")) s.magnetic_field.clear();
+    if (!wanted("pressure")) s.pressure.clear();
+    if (!wanted("divb")) s.divb.clear();
+    if (!wanted("divb_err")) s.divb_err.clear();
+    if (!wanted("internal_energy")) s.internal_energy.clear();
+  }
+  s.case_toml = config.resolved_toml();
+  s.stats = {{"steps", double(stats.steps)},
+             {"rhs_evals", double(stats.rhs_evals)},
+             {"error_test_failures", double(stats.error_test_failures)},
+             {"stability_limited_steps", double(stats.stability_limited_steps)},
+             {"accuracy_limited_steps", double(stats.accuracy_limited_steps)},
+             {"nonlinear_failures", double(stats.nonlinear_failures)},
+             {"wall_s", stats.wall_s},
+             {"last_dt", stats.last_dt},
+             {"output_index", double(index)}};
+  // The restart arrays are not copied: write_snapshot takes them from y and the
+  // integrator (RestartArrays); here only their scalars.
+  s.state_layout = L;
+  s.restart_time = t;
+  s.restart_dt = stats.last_dt;
+  s.restart_step = stats.steps;
+  const IntegratorRestartView restart = integrator.restart_view();
+  s.restart_courant_dt = restart.courant_dt;
+  s.restart_previous_dt = restart.previous_dt;
+  return s;
+}
+
+// Where a failing run is stuck: the particle with the shortest Courant time h / v_sig in
+// the state the integrator reached (or the RHS's own reason if it cannot evaluate it).
+std::string describe_limiting_particle(RightHandSide& rhs, const std::vector<double>& y, double t) {
+  std::vector<double> ydot(y.size());
+  if (rhs.evaluate(t, y.data(), ydot.data()) != 0) return "; at t = " + std::to_string(t) + ": " + rhs.last_error();
+  const ParticleFields& f = rhs.fields();
+  std::size_t worst = 0;
+  double shortest = INFINITY;
+  for (std::size_t a = 0; a < f.h.size() && a < f.vsig.size(); ++a)
+    if (f.vsig[a] > 0 && f.h[a] / f.vsig[a] < shortest) shortest = f.h[a] / f.vsig[a], worst = a;
+  if (!std::isfinite(shortest)) return "";
+  std::ostringstream s;
+  s << "; at t = " << t << " the shortest Courant time h/v_sig = " << shortest << " is particle "
+    << worst << " at " << position_of(rhs.layout(), y, worst) << " (h = " << f.h[worst]
+    << ", v_sig = " << f.vsig[worst] << ", rho = " << f.rho[worst] << ")";
+  return s.str();
+}
+
+// A restart must continue the same scene and physics (the integrator, t_end and outputs
+// may change): the snapshot's resolved case and this one must agree line by line in
+// [scene] (but t_end) and [physics] and their sub-tables.
+void check_restart_case(const CaseConfig& config, const std::string& snapshot_case,
+                        const std::string& path) {
+  CaseConfig stored;
+  try {
+    stored = parse_case(snapshot_case, path + " (its Case attribute)");
+  } catch (const CaseError& e) {
+    throw std::runtime_error(path + ": its stored case does not parse: " + e.what());
+  }
+  auto physical_lines = [](const CaseConfig& c) {
+    CaseConfig copy = c;
+    copy.scene.t_end = 1.0;
+    std::istringstream in(copy.resolved_toml());
+    std::vector<std::string> lines;
+    bool keep = false;
+    for (std::string line; std::getline(in, line);) {
+      if (!line.empty() && line[0] == '[')
+        keep = line.rfind("[scene", 0) == 0 || line.rfind("[physics", 0) == 0;
+      if (keep) lines.push_back(line);
+    }
+    return lines;
+  };
+  const auto mine = physical_lines(config), theirs = physical_lines(stored);
+  for (std::size_t i = 0; i < std::max(mine.size(), theirs.size()); ++i) {
+    const std::string a = i < mine.size() ? mine[i] : "(nothing)";
+    const std::string b = i < theirs.size() ? theirs[i] : "(nothing)";
+    if (a != b)
+      throw std::runtime_error("cannot restart from " + path + ": its case has '" + b +
+                               "' where this case has '" + a +
+                               "' (a restart continues the same scene and physics)");
+  }
+}
+
+// What a run removes from its folder once every check has passed.
+struct FolderPlan {
+  std::vector<std::string> remove;  // names in the folder
+  bool drop_rows = false;           // time-series rows at and after the start time
+};
+
+// A fresh run takes an empty folder, or one whose run files it was told to replace
+// (--overwrite). A restart continues the folder: its outputs from the restart's first
+// index on, last_good.h5 and temporary files go, the earlier snapshots and the file it
+// restarts from stay, and the time series loses the rows at and after the restart time.
+FolderPlan plan_folder(const std::string& dir, const RunOptions& options, int first_index) {
+  const std::vector<std::string> existing = run_files_in(dir);
+  FolderPlan plan;
+  if (!options.restart_from.empty()) {
+    namespace fs = std::filesystem;
+    std::error_code ec;
+    const fs::path from(options.restart_from);
+    const bool from_here = fs::equivalent(from.has_parent_path() ? from.parent_path() : fs::path("."), dir, ec);
+    for (const auto& name : existing) {
+      if (from_here && name == from.filename().string()) continue;
+      if (name == "timeseries.csv") continue;
+      const int i = snapshot_index(name);
+      if (i >= 0 && i < first_index) continue;
+      plan.remove.push_back(name);
+    }
+    plan.drop_rows = true;
+    return plan;
+  }
+  if (existing.empty()) return plan;
+  if (!options.overwrite)
+    throw OutputFolderError("output folder " + dir + " holds the files of an earlier run (" +
+                            describe_run_files(existing) +
+                            "): nothing was changed; give --overwrite to replace them, --restart " + dir +
+                            "/snap_NNNN.h5 to continue that run, or another --out");
+  plan.remove = existing;
+  return plan;
+}
+
+void remove_run_files(const std::string& dir, const std::vector<std::string>& names, const char* why) {
+  if (names.empty()) return;
+  std::vector<std::string> removed;
+  for (const auto& name : names) {
+    std::error_code ec;
+    if (std::filesystem::remove(std::filesystem::path(dir) / name, ec)) removed.push_back(name);
+    else if (ec)
+      throw OutputFolderError("output folder " + dir + ": cannot remove " + name + ": " + ec.message());
+  }
+  if (!removed.empty())
+    std::fprintf(stderr, "spmode: %s: removed %s from %s\n", why, describe_run_files(removed).c_str(),
+                 dir.c_str());
+}
+
+// The total energy of a healthy run never rises by a large part of its own scale: the
+// schemes conserve it (ideal, xi = 0) or dissipate it, and the correction term and the
+// integration error change it by a small fraction. A rise beyond kEnergyRiseLimit times
+// the scale K + M + |T| (+ m_total c_s^2 for an isothermal gas, whose thermal energy
+// sum m c^2 ln rho can be near zero) is a blow-up, whatever integrator took the steps.
+constexpr double kEnergyRiseLimit = 0.5;
+double energy_scale(const GlobalDiagnostics& d, const CaseConfig& config, std::span<const double> masses) {
+  double scale = d.kinetic + d.magnetic + std::abs(d.thermal);
+  if (config.physics.eos == EosKind::isothermal) {
+    double m = 0.0;
+    for (double x : masses) m += x;
+    scale += m * config.physics.cs * config.physics.cs;
+  }
+  return scale;
+}
+
+}  // namespace
+
+std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
+  for (Block b : {Block::position, Block::velocity, Block::magnetic, Block::energy}) {
+    const std::size_t w = layout.width(b), off = layout.offset(b);
+    for (std::size_t i = 0; i < layout.block_size(b); ++i)
+      if (!std::isfinite(y[off + i])) {
+        const std::size_t a = i / w;
+        std::ostringstream s;
+        s << "non-finite " << block_quantity(b) << " component " << i % w << " = " << y[off + i]
+          << " at particle " << a << " (position " << position_of(layout, y, a) << ")";
+        return s.str();
+      }
+  }
+  return std::nullopt;
+}
+
+RunResult run_case(const CaseConfig& config, const RunOptions& options) {
+  const auto wall_start = std::chrono::steady_clock::now();
+  const std::string dir = options.out_dir.empty() ? config.output.dir : options.out_dir;
+  if (options.overwrite && !options.restart_from.empty())
+    throw OutputFolderError("--overwrite and --restart exclude each other: a restart continues "
+                            "its folder (and replaces only the outputs after the restart time)");
+  // Resources before anything is built: a case that cannot fit is refused with its estimate.
+  check_memory_fits(estimate_run_memory(config), options.ignore_memory_limit);
+  // The folder's lock next, so that a second run into a busy folder fails at once. It
+  // removes nothing: the earlier files are judged once the case has been checked.
+  OutputFolder folder(dir, "spmode run " + config.source_path);
+  // A fresh run into a folder of another run's files is refused here, before the build.
+  std::optional<FolderPlan> plan;
+  if (options.restart_from.empty()) plan = plan_folder(dir, options, 0);
+
+  Scene scene = build_scene(config);
+  if (options.restart_from.empty())
+    if (const std::string warning = stability_warning(config); !warning.empty())
+      std::fprintf(stderr, "spmode: %s\n", warning.c_str());
+  auto rhs = make_rhs(scene.setup);
+  const StateLayout& L = rhs->layout();
+  std::vector<double> y = std::move(scene.y0);  // the scene keeps no copy
+  // ... nor of the masses and smoothing lengths, which the scheme holds now.
+  std::vector<double>().swap(scene.setup.masses);
+  std::vector<double>().swap(scene.setup.h0);
+  double t = 0;
+  int index = 0;
+  const auto out_times = config.output.output_times(config.scene.t_end);
+
+  IntegratorRestart resume;
+  if (!options.restart_from.empty()) {
+    Snapshot snap = read_snapshot(options.restart_from);
+    if (!snap.stats.count("output_index") || snap.solver_state.empty())
+      throw std::runtime_error(options.restart_from + ": not a spmode snapshot with restart data");
+    check_restart_case(config, snap.case_toml, options.restart_from);
+    resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
+              std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
+    if (snap.solver_state.size() != L.size())
+      throw std::runtime_error(options.restart_from + ": its state has " +
+                               std::to_string(snap.solver_state.size()) +
+                               " values, this case needs " + std::to_string(L.size()));
+    y = snap.solver_state;
+    t = snap.time;
+    const double index_value = snap.stats.at("output_index");
+    if (!(index_value >= 0 && index_value < 9999) || index_value != std::floor(index_value))
+      throw std::runtime_error(options.restart_from + ": its output index " +
+                               std::to_string(index_value) + " is not a snapshot number");
+    index = static_cast<int>(index_value) + 1;
+    if (!std::isfinite(t) || t > config.scene.t_end * (1 + 1e-12))
+      throw std::runtime_error(options.restart_from + ": its time t = " + std::to_string(t) +
+                               " is past scene.t_end = " + std::to_string(config.scene.t_end) +
+                               ": nothing to continue (raise it, e.g. --set scene.t_end=" +
+                               std::to_string(2 * config.scene.t_end) + ")");
+    if (auto bad = find_non_finite(L, y))
+      throw std::runtime_error(options.restart_from + ": its state is damaged: " + *bad);
+  }
+
+  RunResult result;
+  result.particles = L.n;
+  auto integrator = make_integrator(config.integrator, *rhs, t, y);
+  integrator->resume(resume);
+  result.integrator = integrator->name();
+
+  // The start state must evaluate before a file is touched (a restart state read from a
+  // damaged snapshot fails here, not after the later outputs are gone).
+  auto evaluate_output = [&]() {
+    std::vector<double> ydot(L.size());  // freed before the snapshot's copies are made
+    if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
+      throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) + ": " +
+                               rhs->last_error());
+    return compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
+  };
+  const GlobalDiagnostics start = evaluate_output();
+
+  // Every check passed: the folder's old files go now, and only now.
+  if (!plan) plan = plan_folder(dir, options, index);
+  remove_run_files(dir, plan->remove, options.restart_from.empty() ? "--overwrite" : "restart");
+  std::unique_ptr<TimeSeriesWriter> series;
+  if (config.output.timeseries && plan->drop_rows)
+    if (const int dropped = drop_timeseries_rows_from(dir + "/timeseries.csv", t); dropped > 0)
+      std::fprintf(stderr, "spmode: restart: dropped %d time-series row(s) at and after t = %g\n",
+                   dropped, t);
+  if (config.output.timeseries)
+    series = std::make_unique<TimeSeriesWriter>(
+        dir + "/timeseries.csv",
+        std::vector<std::string>{"vmax", "steps", "rhs_evals", "vrms_x", "vrms_y", "vrms_z"},
+        options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate
+                                     : TimeSeriesWriter::Mode::append);
+
+  ProgressReporter progress(t, config.scene.t_end, options.progress);
+  integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
+
+  // One output's files: the time-series row and, if asked, the snapshot.
+  std::string last_snapshot;  // the snapshot of the last output, "" if it wrote none
+  auto write_output = [&](const GlobalDiagnostics& diag, bool write_snapshot_file) {
+    if (series) {
+      const auto& st = integrator->stats();
+      series->append({t, diag.kinetic, diag.thermal, diag.magnetic, diag.total(),
+                      diag.momentum[0], diag.momentum[1], diag.momentum[2], diag.divb_err_mean,
+                      diag.divb_err_max,
+                      {diag.vmax, double(st.steps), double(st.rhs_evals), diag.vrms[0], diag.vrms[1],
+                       diag.vrms[2]}});
+    }
+    last_snapshot.clear();
+    if (write_snapshot_file && config.output.snapshots) {
+      const std::string path = snapshot_name(dir, index);
+      const IntegratorRestartView cache = integrator->restart_view();
+      write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index),
+                     {y, cache.derivative, cache.previous_derivative});
+      result.snapshots.push_back(path);
+      last_snapshot = path;
+    }
+  };
+
+  std::size_t next = 0;
+  while (next < out_times.size() && out_times[next] <= t + 1e-12 * std::abs(config.scene.t_end))
+    ++next;
+  result.initial = start;
+  result.final = start;
+  if (options.restart_from.empty()) {
+    write_output(start, true);
+    ++index;
+  } else {
+    write_output(start, false);
+    if (next == out_times.size())
+      std::fprintf(stderr, "spmode: restart: %s is at t_end = %g: nothing left to run\n",
+                   options.restart_from.c_str(), config.scene.t_end);
+  }
+  const double e_start = start.total(), e_scale = energy_scale(start, config, rhs->masses());
+  for (; next < out_times.size(); ++next) {
+    // The last good state: the last output's snapshot when it wrote one (a copy of it
+    // becomes last_good.h5), else a copy of y in memory (not beside the integrator's
+    // vectors for the whole run when the snapshot has it).
+    const std::string good_file = last_snapshot;
+    std::vector<double> y_good;
+    if (good_file.empty()) y_good = y;
+    const double t_good = t;
+    auto fail = [&](const std::string& why) {
+      progress.finish();
+      const std::string where = describe_limiting_particle(*rhs, y, t);
+      const std::string path = dir + "/last_good.h5";
+      t = t_good;
+      if (!good_file.empty()) {
+        const std::string tmp = path + ".tmp";
+        std::error_code ec;
+        std::filesystem::copy_file(good_file, tmp, std::filesystem::copy_options::overwrite_existing, ec);
+        if (!ec) std::filesystem::rename(tmp, path, ec);
+        if (ec) {
+          std::error_code ignored;
+          std::filesystem::remove(tmp, ignored);
+          throw RunError(why + where + "; the last good state (t = " + std::to_string(t_good) + ") is in " +
+                             good_file + " (copying it to " + path + " failed: " + ec.message() + ")",
+                         good_file);
+        }
+      } else {
+        y = y_good;
+        std::vector<double> ydot(L.size());
+        if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
+          ydot = {};
+          // The state only: the integrator's cache belongs to a later state.
+          write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1), {y, {}, {}});
+        }
+      }
+      throw RunError(why + where + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
+    };
+    try {
+      integrator->advance_to(out_times[next], y, t);
+    } catch (const IntegrationError& e) {
+      fail(std::string("integration failed: ") + e.what());
+    }
+    if (auto bad = find_non_finite(L, y))
+      fail("blow-up between t = " + std::to_string(t_good) + " and t = " + std::to_string(t) + ": " + *bad);
+    const GlobalDiagnostics diag = evaluate_output();
+    if (!(diag.total() - e_start <= kEnergyRiseLimit * e_scale)) {
+      std::ostringstream why;
+      why << "energy blow-up between t = " << t_good << " and t = " << t << ": the total energy rose from "
+          << e_start << " to " << diag.total() << ", more than " << kEnergyRiseLimit << " x the run's energy scale " << e_scale
+          << " (kinetic + magnetic + |thermal| at the start"
+          << (config.physics.eos == EosKind::isothermal ? " + total mass c_s^2" : "") << ")";
+      fail(why.str());
+    }
+    write_output(diag, true);
+    result.final = diag;
+    ++index;
+  }
+  progress.finish();
+  result.t = t;
+  result.y = y;
+  result.stats = integrator->stats();
+  result.stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  result.neighbours = rhs->neighbour_work();
+  return result;
+}
+
+void configure_allocator_for_runs() {
+#if defined(__GLIBC__)
+  if (!std::getenv("MALLOC_MMAP_THRESHOLD_")) mallopt(M_MMAP_THRESHOLD, 1 << 20);
+#endif
+}
+
+}  // namespace spmode

@@ -1,0 +1,671 @@
+#pragma once
+// Private to the GSPM implementation: the class template Gspm<K, D> behind make_gspm().
+// Equations: include/spmode/schemes/gspm/gspm.hpp, METHOD.md §3 and docs/gspm.md.
+#include <omp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <span>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "spmode/core/box.hpp"
+#include "spmode/kernels/kernels.hpp"
+#include "spmode/neighbours/neighbours.hpp"
+#include "spmode/schemes/gspm/riemann.hpp"
+#include "spmode/schemes/gspm/gspm.hpp"
+#include "spmode/schemes/spm/spm.hpp"  // xi_for (the shared xi policies)
+#include "sph/parallel_threshold.hpp"
+
+namespace spmode::gspm_detail {
+
+using Vec3 = std::array<double, 3>;
+
+// Quantities reconstructed at the pair midpoint (second order), in this order.
+enum Q : int { q_rho = 0, q_vx, q_vy, q_vz, q_bx, q_by, q_bz, q_p, kNumQ };
+
+struct Particle {
+  double x[3] = {0, 0, 0};  // wrapped position
+  double q[kNumQ] = {};     // rho, v, B (physical field), gas pressure
+  double m = 0;             // mass
+  double h = 0, omega = 1;  // smoothing length, grad-h term
+  double cf = 0;            // fast speed sqrt(c^2 + B^2/rho)
+  double xi = 0;            // BOT correction strength
+};
+
+// Plasma beta below which the adiabatic energy equation leaves the exactly conservative
+// form (w = 1 above kBetaExact, 0 below kBetaGas; docs/gspm.md §5).
+inline constexpr double kBetaExact = 0.1;
+inline constexpr double kBetaGas = 0.05;
+
+template <KernelKind K, int D>
+class Gspm final : public GspmRhs {
+  using Kern = Kernel<K, D>;
+
+ public:
+  Gspm(const SchemeSetup& setup, const GspmOptions& options)
+      : physics_(setup.physics),
+        box_(box_of<D>(setup)),
+        masses_(setup.masses),
+        width_(options.force_kernel == GspmForceKernel::sqrt2_h ? std::sqrt(2.0) : 1.0),
+        list_support_(width_ * Kern::support),
+        skin_(setup.skin_fraction * list_support_ * mean_h0(setup)),
+        list_(box_, list_support_, skin_),
+        brute_(options.brute_force_neighbours),
+        interp_(volume_interpolation_from_name(setup.physics.gspm_interpolation)) {
+    layout_ = layout_for(setup);
+    n_ = layout_.n;
+    for (int d = 0; d < D; ++d) {
+      periodic_[d] = box_.periodic[d];
+      period_[d] = periodic_[d] ? box_.length(d) : 0.0;
+      half_period_[d] = periodic_[d] ? 0.5 * box_.length(d) : std::numeric_limits<double>::infinity();
+    }
+    const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
+    for (int d = 0; d < D; ++d)
+      if (periodic_[d] && !(box_.length(d) > 2.0 * (list_support_ * h_max + skin_)))
+        throw std::invalid_argument("GSPM: periodic box length " + std::to_string(box_.length(d)) +
+                                    " in dimension " + std::to_string(d) +
+                                    " must exceed 2 (force support * max h0 + skin) = " +
+                                    std::to_string(2.0 * (list_support_ * h_max + skin_)));
+    riemann_.isothermal = physics_.eos == EosKind::isothermal;
+    riemann_.cs = physics_.cs;
+    riemann_.gamma = physics_.gamma;
+    part_.resize(n_);
+    grad_.assign(n_ * kNumQ * D, 0.0);
+    bad_.assign(n_, 0);
+    fields_.rho.assign(n_, 0.0);
+    fields_.h = setup.h0;
+    fields_.omega.assign(n_, 1.0);
+    fields_.pressure.assign(n_, 0.0);
+    fields_.divb.assign(n_, 0.0);
+    fields_.divb_err.assign(n_, 0.0);
+    fields_.vsig.assign(n_, 0.0);
+    h_built_ = setup.h0;
+  }
+
+  const StateLayout& layout() const override { return layout_; }
+  double courant_dt() const override { return courant_dt_; }
+  const std::string& last_error() const override { return error_; }
+  const ParticleFields& fields() const override { return fields_; }
+  std::span<const double> masses() const override { return masses_; }
+  const GspmCounters& counters() const override { return counters_; }
+  NeighbourWork neighbour_work() const override {
+    return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
+  }
+
+  int evaluate(double /*t*/, const double* y, double* ydot) override {
+    error_.clear();
+    try {
+      return evaluate_impl(y, ydot);
+    } catch (const std::exception& e) {
+      error_ = std::string("GSPM: ") + e.what();
+      return 1;
+    }
+  }
+
+ private:
+
+  // dx = x_a - x_b at its minimum image; returns r^2.
+  double separation(const double* xa, const double* xb, double* dx) const {
+    double r2 = 0.0;
+    for (int d = 0; d < D; ++d) {
+      double delta = xa[d] - xb[d];
+      delta -= delta > half_period_[d] ? period_[d] : 0.0;
+      delta += delta < -half_period_[d] ? period_[d] : 0.0;
+      dx[d] = delta;
+      r2 += delta * delta;
+    }
+    return r2;
+  }
+
+  std::span<const std::uint32_t> neighbours(std::size_t a) const {
+    if (brute_) return {brute_lists_[a].data(), brute_lists_[a].size()};
+    return list_.of(a);
+  }
+
+  std::string where(std::size_t a) const {
+    std::ostringstream os;
+    os.precision(10);
+    os << "particle " << a << " at x = (";
+    for (int d = 0; d < D; ++d) os << (d ? ", " : "") << part_[a].x[d];
+    os << "), h = " << fields_.h[a];
+    return os.str();
+  }
+
+  // Threads only where there is work (parallel_threshold.hpp). At a quarter of SPM's
+  // threshold the RJ1a tube (1600 particles, ~11000 listed + particles) still ran 3.7x
+  // slower on 2 spinning threads than on 1 under load, so GSPM uses the same one.
+  // load() runs before the list update and uses the last evaluation's value.
+  void update_parallel() {
+    parallel_ = detail::enough_work_for_threads(n_, brute_, brute_lists_, list_);
+    counters_.threaded = parallel_;
+  }
+
+  void build_brute(std::span<const double> x) {
+    brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, list_support_, skin_);
+    h_built_ = fields_.h;
+    ++brute_builds_;
+  }
+
+  int evaluate_impl(const double* y, double* ydot) {
+    const std::span<const double> x(y, n_ * D);
+    if (int rc = load(y); rc != 0) return rc;
+    if (brute_) build_brute(x);
+    else if (list_.update(x, fields_.h)) h_built_ = fields_.h;
+    update_parallel();
+    if (physics_.fixed_h) {
+      density_pass_fixed();
+    } else if (int rc = density_variable_h(x); rc != 0) {
+      return rc;
+    }
+    if (int rc = particle_state(y); rc != 0) return rc;
+    if (physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic) gradients();
+    const int rc = force(ydot);
+    counters_.neighbour_builds = brute_ ? brute_builds_ : list_.rebuild_count();
+    return rc;
+  }
+
+  int load(const double* y) {
+    const double* x = y;
+    const double* v = y + layout_.offset(Block::velocity);
+    std::size_t first_bad = n_;
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad)
+    for (std::size_t a = 0; a < n_; ++a) {
+      Particle& P = part_[a];
+      bool ok = true;
+      for (int d = 0; d < D; ++d) {
+        ok = ok && std::isfinite(x[a * D + d]);
+        P.x[d] = box_.wrap(x[a * D + d], d);
+      }
+      for (int k = 0; k < 3; ++k) {
+        P.q[q_vx + k] = v[a * 3 + k];
+        ok = ok && std::isfinite(v[a * 3 + k]);
+      }
+      P.m = masses_[a];
+      if (!ok) first_bad = std::min(first_bad, a);
+    }
+    if (first_bad < n_) {
+      error_ = "GSPM: non-finite position or velocity of particle " + std::to_string(first_bad);
+      return 1;
+    }
+    return 0;
+  }
+
+  // rho_a = sum_b m_b W(r_ab, h_a) (self term included), Omega_a = 1.
+  void density_pass_fixed() {
+#pragma omp parallel for if (parallel_) schedule(static)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const double h = fields_.h[a], hinv = 1.0 / h;
+      double sum = part_[a].m * Kern::f(0.0);
+      for (std::uint32_t b : neighbours(a)) {
+        double dx[D];
+        sum += part_[b].m * Kern::f(std::sqrt(separation(part_[a].x, part_[b].x, dx)) * hinv);
+      }
+      fields_.rho[a] = Kern::sigma * detail::ipow<D>(hinv) * sum;
+      fields_.omega[a] = 1.0;
+    }
+  }
+
+  // Variable h: Newton (bracketed) on rho_sum(h) - m hfact^D / h^D = 0 per particle, as
+  // SPM (docs/spm.md); Omega_a = 1 + h_a/(D rho_a) sum_b m_b dW/dh. Returns 0, 1 (failure,
+  // message set) or 2 (some h outgrew the list: rebuild and redo).
+  int solve_h_pass() {
+    const int max_it = physics_.h_max_iterations;
+    const double tol = physics_.h_tolerance, eta_d = std::pow(physics_.hfact, D);
+    double h_limit = std::numeric_limits<double>::infinity();
+    for (int d = 0; d < D; ++d)
+      if (periodic_[d]) h_limit = std::min(h_limit, (1.0 - 1e-9) * (half_period_[d] - skin_) / list_support_);
+    std::size_t first_bad = n_;
+    int any_short = 0;
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad) reduction(| : any_short)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const Particle& A = part_[a];
+      const double target = A.m * eta_d;  // rho h^D at the solution
+      // The list holds pairs out to list_support h_built + skin; the density needs support h.
+      const double h_cover = (list_support_ * h_built_[a] + skin_) / Kern::support;
+      const double cap = std::min(h_cover, h_limit);
+      double h = fields_.h[a], lo = 0.0, hi = std::numeric_limits<double>::infinity();
+      double rho = 0.0, dsum = 0.0;
+      int status = 1;  // 0 ok, 1 no convergence, 2 Omega <= 0, 3 box limit, 4 list too short
+      for (int it = 0; it < max_it; ++it) {
+        const double hinv = 1.0 / h;
+        double sf = A.m * Kern::f(0.0), sg = A.m * D * Kern::f(0.0);
+        for (std::uint32_t b : neighbours(a)) {
+          double dx[D];
+          const double q = std::sqrt(separation(A.x, part_[b].x, dx)) * hinv;
+          sf += part_[b].m * Kern::f(q);
+          sg += part_[b].m * (D * Kern::f(q) + q * Kern::df(q));
+        }
+        const double norm = Kern::sigma * detail::ipow<D>(hinv);
+        rho = norm * sf;
+        dsum = -norm * hinv * sg;  // sum_b m_b dW/dh
+        const double fval = rho - target * detail::ipow<D>(hinv);
+        const double dfdh = dsum + D * target * detail::ipow<D>(hinv) * hinv;
+        if (fval > 0.0) hi = std::min(hi, h); else lo = std::max(lo, h);
+        double h_new = h - fval / dfdh;
+        if (!(h_new > lo && h_new < hi) || !std::isfinite(h_new))
+          h_new = std::isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * h;
+        if (h_new > cap) {  // trial beyond what the list (or the box) allows: try the cap
+          if (h >= cap) { status = h_cover < h_limit ? 4 : 3; break; }
+          h_new = cap;
+        }
+        const bool done = std::abs(h_new - h) < tol * h;
+        h = h_new;
+        if (done) { status = 0; break; }
+      }
+      if (status == 0) {
+        const double omega = 1.0 + h / (D * rho) * dsum;
+        if (!(omega > 0.0 && std::isfinite(omega))) status = 2;
+        fields_.omega[a] = omega;
+      }
+      fields_.h[a] = h;
+      fields_.rho[a] = rho;
+      bad_[a] = status;
+      if (status == 4) any_short = 1;
+      else if (status != 0) first_bad = std::min(first_bad, a);
+    }
+    if (first_bad < n_) {
+      const int s = bad_[first_bad];
+      error_ = "GSPM variable h: " + where(first_bad) + ": the h-rho iteration " +
+               (s == 1 ? "did not converge in h_max_iterations"
+                : s == 2 ? "gave Omega <= 0"
+                         : "needs support*h + skin beyond half the periodic box");
+      return 1;
+    }
+    return any_short ? 2 : 0;
+  }
+
+  int density_variable_h(std::span<const double> x) {
+    for (int redo = 0;; ++redo) {
+      const int rc = solve_h_pass();
+      if (rc == 1) return 1;
+      bool stale = false;
+      if (brute_) {  // built at these positions: only the growth of h matters (skin rule (S))
+        double dh = 0.0;
+        for (std::size_t a = 0; a < n_; ++a) dh = std::max(dh, fields_.h[a] - h_built_[a]);
+        stale = list_support_ * dh > skin_;
+      } else {
+        stale = list_.needs_rebuild(x, fields_.h);
+      }
+      if (rc == 0 && !stale) return 0;
+      if (redo == 12) {
+        error_ = "GSPM variable h: neighbour list still too short after 12 rebuilds";
+        return 1;
+      }
+      if (brute_) build_brute(x);
+      else { list_.build(x, fields_.h); h_built_ = fields_.h; }
+    }
+  }
+
+  int particle_state(const double* y) {
+    const double* bstate = y + layout_.offset(Block::magnetic);
+    const double* u = layout_.has_energy ? y + layout_.offset(Block::energy) : nullptr;
+    const bool adiabatic = physics_.eos == EosKind::adiabatic;
+    const double cs2 = physics_.cs * physics_.cs, gamma = physics_.gamma;
+    std::size_t first_bad = n_;
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad)
+    for (std::size_t a = 0; a < n_; ++a) {
+      Particle& P = part_[a];
+      const double rho = fields_.rho[a];
+      P.h = fields_.h[a];
+      P.omega = fields_.omega[a];
+      P.q[q_rho] = rho;
+      double pressure = cs2 * rho, c2 = cs2;
+      if (adiabatic) {
+        pressure = (gamma - 1.0) * rho * u[a];  // P = (gamma - 1) rho u
+        c2 = gamma * (gamma - 1.0) * u[a];
+        if (!(u[a] > 0.0 && std::isfinite(u[a]))) first_bad = std::min(first_bad, a);
+      }
+      double b2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        P.q[q_bx + k] = rho * bstate[a * 3 + k];  // B = rho (B/rho)
+        b2 += P.q[q_bx + k] * P.q[q_bx + k];
+      }
+      if (!std::isfinite(b2)) first_bad = std::min(first_bad, a);
+      P.q[q_p] = pressure;
+      P.cf = std::sqrt(c2 + b2 / rho);
+      P.xi = xi_for(physics_, pressure, b2);
+      fields_.pressure[a] = pressure;
+    }
+    if (first_bad < n_) {
+      error_ = "GSPM: " + where(first_bad) +
+               (adiabatic ? " has a non-positive or non-finite internal energy u or non-finite B"
+                          : " has a non-finite magnetic field");
+      return 1;
+    }
+    return 0;
+  }
+
+  // (grad q)_a = 1/(Omega_a rho_a) sum_b m_b (q_b - q_a) grad_a W_ab(h_a) for every q in Q.
+  void gradients() {
+#pragma omp parallel for if (parallel_) schedule(static)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const Particle& A = part_[a];
+      double g[kNumQ][D] = {};
+      for (std::uint32_t b : neighbours(a)) {
+        const Particle& B = part_[b];
+        double dx[D];
+        const double r2 = separation(A.x, B.x, dx);
+        if (r2 == 0.0) continue;
+        const double r = std::sqrt(r2);
+        const double w = B.m * Kern::dWdr(r, A.h) / r;  // m_b dW/dr / r
+        for (int i = 0; i < kNumQ; ++i) {
+          const double dq = (B.q[i] - A.q[i]) * w;
+          for (int d = 0; d < D; ++d) g[i][d] += dq * dx[d];
+        }
+      }
+      const double s = 1.0 / (A.omega * A.q[q_rho]);
+      double* out = grad_.data() + a * kNumQ * D;
+      for (int i = 0; i < kNumQ; ++i)
+        for (int d = 0; d < D; ++d) out[i * D + d] = g[i][d] * s;
+    }
+  }
+
+  // Orthonormal triad (n, t1, t2), n given (unit).
+  static void triad(const Vec3& n, Vec3& t1, Vec3& t2) {
+    const Vec3 ref = std::abs(n[0]) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+    const double rn = ref[0] * n[0] + ref[1] * n[1] + ref[2] * n[2];
+    for (int k = 0; k < 3; ++k) t1[k] = ref[k] - rn * n[k];
+    const double inv = 1.0 / std::sqrt(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
+    for (int k = 0; k < 3; ++k) t1[k] *= inv;
+    t2 = {n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2], n[0] * t1[1] - n[1] * t1[0]};
+  }
+
+  static RiemannSide side(const double* q, const Vec3& n, const Vec3& t1, const Vec3& t2) {
+    RiemannSide s;
+    s.rho = q[q_rho];
+    s.p = q[q_p];
+    const double* v = q + q_vx;
+    const double* b = q + q_bx;
+    s.vn = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
+    s.vt = {v[0] * t1[0] + v[1] * t1[1] + v[2] * t1[2], v[0] * t2[0] + v[1] * t2[1] + v[2] * t2[2]};
+    s.bt = {b[0] * t1[0] + b[1] * t1[1] + b[2] * t1[2], b[0] * t2[0] + b[1] * t2[1] + b[2] * t2[2]};
+    return s;
+  }
+
+  // The Riemann solution of the pair (a, b) with a on the left, in world components:
+  // out[0..2] = (T.n)* (n = (r_b - r_a)/r), out[3..5] = v*. dx = x_a - x_b, r = |dx|.
+  void pair_solution(const Particle& A, const Particle& B, const double* ga, const double* gb,
+                     const double* dx, double r, double* out) const {
+    Vec3 n{0, 0, 0}, t1, t2;
+    for (int d = 0; d < D; ++d) n[d] = -dx[d] / r;
+    triad(n, t1, t2);
+    // Left (a) and right (b) states at the pair midpoint.
+    double qa[kNumQ], qb[kNumQ];
+    for (int i = 0; i < kNumQ; ++i) {
+      qa[i] = A.q[i];
+      qb[i] = B.q[i];
+      if (physics_.gspm_order == 2) {
+        const double dq = B.q[i] - A.q[i];
+        double da = 0.0, db = 0.0;  // (grad q) . (r_b - r_a) = -(grad q) . dx
+        for (int d = 0; d < D; ++d) { da -= ga[i * D + d] * dx[d]; db -= gb[i * D + d] * dx[d]; }
+        qa[i] += 0.5 * limited_slope(dq, da);
+        qb[i] -= 0.5 * limited_slope(dq, db);
+      }
+    }
+    const RiemannSide L = side(qa, n, t1, t2), R = side(qb, n, t1, t2);
+    double bn = 0.0;
+    for (int k = 0; k < 3; ++k) bn += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * n[k];
+    const RiemannStar star = solve_mhd_riemann(L, R, bn, riemann_);
+    const Vec3 tn = riemann_stress(star, bn, n, t1, t2);
+    for (int k = 0; k < 3; ++k) {
+      out[k] = tn[k];
+      out[3 + k] = star.vn * n[k] + star.vt[0] * t1[k] + star.vt[1] * t2[k];
+    }
+  }
+
+  bool in_force_support(const Particle& A, const Particle& B, double r2) const {
+    const double reach = list_support_ * std::max(A.h, B.h);
+    return r2 < reach * reach && r2 != 0.0;
+  }
+
+  // One Riemann solve per unordered pair (a < b, a on the left), stored per list entry
+  // b > a of a's sorted list; the force loop reads it for both partners (b's partner a < b
+  // is found by binary search in a's list). Each pair's solution is computed once, by one
+  // thread, so the gather loop stays bit-identical for any thread count, and the pair
+  // stress is exactly antisymmetric.
+  std::size_t solve_pairs() {
+    const bool need_grad = physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic;
+    upper_offset_.resize(n_ + 1);
+    upper_offset_[0] = 0;
+    for (std::size_t a = 0; a < n_; ++a) {
+      const auto list = neighbours(a);
+      const auto first = std::upper_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a));
+      upper_offset_[a + 1] = upper_offset_[a] + static_cast<std::size_t>(list.end() - first);
+    }
+    if (pair_star_.size() < 6 * upper_offset_[n_]) pair_star_.resize(6 * upper_offset_[n_]);
+    std::size_t solves = 0, first_bad = n_;
+#pragma omp parallel for if (parallel_) schedule(dynamic, 64) reduction(min : first_bad) reduction(+ : solves)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const Particle& A = part_[a];
+      const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
+      const auto list = neighbours(a);
+      const auto first = std::upper_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a));
+      double* slot = pair_star_.data() + 6 * upper_offset_[a];
+      try {
+        for (auto it = first; it != list.end(); ++it, slot += 6) {
+          const Particle& B = part_[*it];
+          double dx[D];
+          const double r2 = separation(A.x, B.x, dx);
+          if (!in_force_support(A, B, r2)) continue;
+          ++solves;
+          const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(*it) * kNumQ * D : nullptr;
+          pair_solution(A, B, ga, gb, dx, std::sqrt(r2), slot);
+        }
+      } catch (const std::exception&) {  // bad reconstructed state
+        first_bad = std::min(first_bad, a);
+        bad_[a] = 5;
+      }
+    }
+    pair_failed_ = first_bad;
+    return solves;
+  }
+
+  // (T.n_ab)* and v*_ab of the pair (a, b) from the stored solutions (n_ab from a to b).
+  const double* stored_pair(std::size_t a, std::uint32_t b, double* mirrored) const {
+    if (b > a) {
+      const auto list = neighbours(a);
+      const std::size_t j = static_cast<std::size_t>(std::lower_bound(list.begin(), list.end(), b) - list.begin());
+      const std::size_t first = static_cast<std::size_t>(
+          std::upper_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a)) - list.begin());
+      return pair_star_.data() + 6 * (upper_offset_[a] + j - first);
+    }
+    const auto list = neighbours(b);
+    const std::size_t j = static_cast<std::size_t>(
+        std::lower_bound(list.begin(), list.end(), static_cast<std::uint32_t>(a)) - list.begin());
+    const std::size_t first = static_cast<std::size_t>(std::upper_bound(list.begin(), list.end(), b) - list.begin());
+    const double* s = pair_star_.data() + 6 * (upper_offset_[b] + j - first);
+    for (int k = 0; k < 3; ++k) {
+      mirrored[k] = -s[k];  // (T.n_ab)* = -(T.n_ba)*: the solver is mirror symmetric
+      mirrored[3 + k] = s[3 + k];
+    }
+    return mirrored;
+  }
+
+  // The pair loop (gather form). Momentum, correction, induction, energy (header comment).
+  int force(double* ydot) {
+    double* xdot = ydot;
+    double* vdot = ydot + layout_.offset(Block::velocity);
+    double* bdot = ydot + layout_.offset(Block::magnetic);
+    double* udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
+    const bool need_grad = physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic;
+    const bool adiabatic = layout_.has_energy;
+    const double width = width_;
+    counters_.riemann_solves = solve_pairs();
+    if (pair_failed_ < n_) {
+      error_ = "GSPM: the pair Riemann problem of " + where(pair_failed_) + " failed (bad state)";
+      return 1;
+    }
+    double min_dt = std::numeric_limits<double>::infinity();
+#pragma omp parallel for if (parallel_) schedule(static) reduction(min : min_dt)
+    for (std::size_t a = 0; a < n_; ++a) {
+      const Particle& A = part_[a];
+      const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
+      const double va = 1.0 / A.q[q_rho];
+      double acc[3] = {0, 0, 0}, ind[3] = {0, 0, 0};
+      double corr = 0.0, heat = 0.0, heat_gas = 0.0, div = 0.0, krho = 0.0, vsig = A.cf;
+      {
+        for (std::uint32_t b : neighbours(a)) {
+          const Particle& B = part_[b];
+          double dx[D];
+          const double r2 = separation(A.x, B.x, dx);
+          if (!in_force_support(A, B, r2)) continue;
+          const double r = std::sqrt(r2);
+          Vec3 e{0, 0, 0}, n{0, 0, 0};  // e = e_ab = (r_a - r_b)/r, n = -e
+          for (int d = 0; d < D; ++d) { e[d] = dx[d] / r; n[d] = -e[d]; }
+          const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(b) * kNumQ * D : nullptr;
+          double mirrored[6];
+          const double* sol = stored_pair(a, b, mirrored);
+          const Vec3 tn{sol[0], sol[1], sol[2]};  // (T.n)*, = -(T.e_ab)*
+          const Vec3 vstar{sol[3], sol[4], sol[5]};
+          double bbar_e = 0.0;
+          for (int k = 0; k < 3; ++k) bbar_e += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * e[k];
+
+          // G_ab = V2_ab(h_a)/Omega_a dW(r, s h_a) + V2_ab(h_b)/Omega_b dW(r, s h_b)
+          double v2a, v2b;
+          const double vb = 1.0 / B.q[q_rho];
+          if (interp_ == VolumeInterpolation::point) {
+            v2a = va * va;
+            v2b = vb * vb;
+          } else {
+            double dva = 0.0, dvb = 0.0;  // dV/ds along n = -(grad rho).n / rho^2
+            if (interp_ == VolumeInterpolation::cubic)
+              for (int d = 0; d < D; ++d) {
+                dva -= ga[q_rho * D + d] * n[d] * va * va;
+                dvb -= gb[q_rho * D + d] * n[d] * vb * vb;
+              }
+            v2a = interpolated_v2(interp_, va, vb, dva, dvb, r, A.h);
+            v2b = interpolated_v2(interp_, va, vb, dva, dvb, r, B.h);
+          }
+          const double G = B.m * (v2a / A.omega * Kern::dWdr(r, width * A.h) +
+                                  v2b / B.omega * Kern::dWdr(r, width * B.h));
+          for (int k = 0; k < 3; ++k) acc[k] -= tn[k] * G;  // (T.e_ab)* G
+          // Induction (docs/gspm.md §4): SPM's B/rho operator with the density kernel W(h_a),
+          // the pair velocity difference v_a - v_b upwinded by the Riemann solution in its
+          // transverse part only: w = (v_a - v_b) + [2 (vbar - v*)]_t. The normal part stays
+          // v_a - v_b, so B_n/rho follows the summation density exactly (B_x stays uniform in
+          // 1D and xi = 1/2 cancels the magnetic force along B, as in SPM).
+          {
+            const double dwa_ind = B.m * Kern::dWdr(r, A.h);
+            double c[3], ce = 0.0, bae = 0.0;
+            for (int k = 0; k < 3; ++k) {
+              c[k] = A.q[q_vx + k] + B.q[q_vx + k] - 2.0 * vstar[k];
+              ce += c[k] * e[k];
+              bae += A.q[q_bx + k] * e[k];
+            }
+            for (int k = 0; k < 3; ++k)
+              ind[k] += (A.q[q_vx + k] - B.q[q_vx + k] + c[k] - ce * e[k]) * bae * dwa_ind;
+          }
+          corr += bbar_e * G;
+          if (adiabatic) {
+            // Work of the interface stress on the interface velocity, relative to v_a
+            // (docs/gspm.md §5): (T.e_ab)* . (v* - v_a) G = (T.n)* . (v_a - v*) G. The
+            // total-energy flux (T.e_ab)*.v* G is antisymmetric in the pair, so
+            // sum m (v^2/2 + u + B^2/2rho) is conserved once the magnetic energy change
+            // is subtracted below.
+            double work = 0.0, work_n = 0.0, ptstar = 0.0, bn = 0.0, bta2 = 0.0, btb2 = 0.0;
+            for (int k = 0; k < 3; ++k) {
+              work += tn[k] * (A.q[q_vx + k] - vstar[k]);
+              work_n += (A.q[q_vx + k] - vstar[k]) * e[k];
+              ptstar -= tn[k] * n[k];
+              bn += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * n[k];
+            }
+            heat += work * G;
+            // Low-beta fallback (below): the gas share of the star pressure does the p*v*
+            // work, P*_gas = P_t* Pbar/Pbar_t with P_t* = -(T.n)*.n + B_n^2/2.
+            ptstar += 0.5 * bn * bn;
+            double ban = 0.0, bbn = 0.0, ba2 = 0.0, bb2 = 0.0;
+            for (int k = 0; k < 3; ++k) {
+              ban += A.q[q_bx + k] * n[k];
+              bbn += B.q[q_bx + k] * n[k];
+              ba2 += A.q[q_bx + k] * A.q[q_bx + k];
+              bb2 += B.q[q_bx + k] * B.q[q_bx + k];
+            }
+            bta2 = ba2 - ban * ban;
+            btb2 = bb2 - bbn * bbn;
+            const double pg = 0.5 * (A.q[q_p] + B.q[q_p]);
+            heat_gas += ptstar * pg / (pg + 0.25 * (bta2 + btb2)) * work_n * G;
+          }
+          // diagnostics: div B with the density kernel, signal speed
+          const double dwa = B.m * Kern::dWdr(r, A.h);
+          double dbe = 0.0, vabe = 0.0;
+          for (int k = 0; k < 3; ++k) {
+            dbe += (A.q[q_bx + k] - B.q[q_bx + k]) * e[k];
+            vabe += (A.q[q_vx + k] - B.q[q_vx + k]) * e[k];
+          }
+          div += dbe * dwa;
+          krho += vabe * dwa;  // Omega_a drho_a/dt = sum_b m_b v_ab.e_ab dW(r, h_a)/dr
+          vsig = std::max(vsig, std::max(A.cf, B.cf) + std::max(0.0, -vabe));
+        }
+      }
+      for (int d = 0; d < D; ++d) xdot[a * D + d] = A.q[q_vx + d];
+      const double xc = A.xi * corr;
+      for (int k = 0; k < 3; ++k) {
+        vdot[a * 3 + k] = acc[k] - xc * A.q[q_bx + k];
+        bdot[a * 3 + k] = -ind[k] / (A.omega * A.q[q_rho] * A.q[q_rho]);  // -1/(Omega rho^2) sum
+      }
+      if (adiabatic) {
+        // du_a/dt = work - d(B_a^2/2rho_a)/dt, d(rho b^2/2)/dt = (b^2/2) drho/dt + B.db/dt
+        // (b = B/rho): the magnetic energy change of the induction equation, so that the
+        // thermal energy takes up exactly what the pair work leaves (docs/gspm.md §5).
+        const double rho = A.q[q_rho];
+        double b2 = 0.0, bdb = 0.0;
+        for (int k = 0; k < 3; ++k) {
+          b2 += A.q[q_bx + k] * A.q[q_bx + k];
+          bdb += A.q[q_bx + k] * bdot[a * 3 + k];
+        }
+        // Low beta: the total-energy thermal rate is the small difference of the large
+        // magnetic work and magnetic energy change (two kernels, docs/gspm.md §5) and can
+        // drive u negative in a strong expansion; below beta_exact it is blended linearly
+        // into the gas-share p*v* rate (w = 0 at beta_gas). E is exactly conserved where
+        // every particle has beta >= beta_exact.
+        const double beta = 2.0 * A.q[q_p] / std::max(b2, std::numeric_limits<double>::min());
+        const double w = std::clamp((beta - kBetaGas) / (kBetaExact - kBetaGas), 0.0, 1.0);
+        udot[a] = w * (heat - 0.5 * b2 / (rho * rho) * krho / A.omega - bdb) + (1.0 - w) * heat_gas;
+      }
+      const double divb = -div / (A.omega * A.q[q_rho]);
+      const double bmag = std::sqrt(A.q[q_bx] * A.q[q_bx] + A.q[q_by] * A.q[q_by] + A.q[q_bz] * A.q[q_bz]);
+      fields_.divb[a] = divb;
+      fields_.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
+      fields_.vsig[a] = vsig;
+      if (vsig > 0.0) min_dt = std::min(min_dt, A.h / vsig);
+    }
+    courant_dt_ = min_dt;
+    return 0;
+  }
+
+  PhysicsOptions physics_;
+  StateLayout layout_;
+  std::size_t n_ = 0;
+  Box<D> box_;
+  std::vector<double> masses_;
+  double width_, list_support_, skin_;
+  NeighbourList<D> list_;
+  bool brute_;
+  VolumeInterpolation interp_;
+  std::vector<std::vector<std::uint32_t>> brute_lists_;
+  std::size_t brute_builds_ = 0;
+  bool parallel_ = false;  // run the passes on OpenMP threads (update_parallel)
+  std::vector<double> h_built_;
+  double period_[D], half_period_[D];
+  bool periodic_[D];
+  RiemannOptions riemann_;
+  std::vector<Particle> part_;
+  std::vector<double> grad_;
+  std::vector<int> bad_;
+  std::vector<std::size_t> upper_offset_;  // per particle: first slot of its pairs b > a
+  std::vector<double> pair_star_;          // 6 per slot: (T.n)*, v* (solve_pairs)
+  std::size_t pair_failed_ = 0;
+  ParticleFields fields_;
+  double courant_dt_ = std::numeric_limits<double>::infinity();
+  std::string error_;
+  GspmCounters counters_;
+};
+
+}  // namespace spmode::gspm_detail
