@@ -211,7 +211,8 @@ int main(int argc, char** argv) {
       const std::string name = argv[++i];
       const auto k = kernel_from_name(name);
       if (!k) {
-        std::fprintf(stderr, "bench_spm: unknown kernel '%s'\n", name.c_str());
+        std::fprintf(stderr, "bench_spm: unknown kernel '%s' (one of %s)\n", name.c_str(),
+                     kernel_name_list().c_str());
         return 2;
       }
       g_kernel = *k;

@@ -5,6 +5,8 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <span>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -15,9 +17,7 @@ using namespace spmode;
 namespace {
 
 constexpr double pi = std::numbers::pi;
-constexpr std::array<KernelKind, 5> all_kinds{KernelKind::cubic, KernelKind::quintic,
-                                              KernelKind::gaussian, KernelKind::wendland2,
-                                              KernelKind::wendland4};
+constexpr std::span<const KernelKind> all_kinds = kernel_kinds();  // the list, in order
 
 // Calls f(Kernel<K, D>{}) for every kernel kind in 1, 2 and 3 D.
 template <class F>
@@ -417,4 +417,25 @@ TEST_CASE("kernel names round trip and unknown names are rejected") {
   CHECK_FALSE(kernel_from_name("Cubic").has_value());
   CHECK(kernel_support(KernelKind::quintic) == 3.0);
   CHECK(kernel_support(KernelKind::gaussian) == 3.0);
+  CHECK_THROWS_AS(kernel_name(static_cast<KernelKind>(99)), std::invalid_argument);
+  CHECK_THROWS_AS(kernel_name(static_cast<KernelKind>(-1)), std::invalid_argument);
+}
+
+TEST_CASE("the kernel list: enum order, distinct names, the name list for messages") {
+  // The enum follows the list: the i-th kind has value i and the i-th name.
+  REQUIRE(kernel_kinds().size() == kernel_names().size());
+  REQUIRE(kernel_kinds().size() >= 5);
+  std::set<std::string_view> distinct;
+  std::string joined;
+  for (std::size_t i = 0; i < kernel_kinds().size(); ++i) {
+    CHECK(static_cast<std::size_t>(kernel_kinds()[i]) == i);
+    CHECK(kernel_name(kernel_kinds()[i]) == kernel_names()[i]);
+    distinct.insert(kernel_names()[i]);
+    joined += (i ? ", " : "") + std::string(kernel_names()[i]);
+  }
+  CHECK(distinct.size() == kernel_names().size());
+  CHECK(kernel_name_list() == joined);
+  CHECK(kernel_name_list().rfind("cubic, quintic, gaussian, wendland2, wendland4", 0) == 0);
+  // kernel_support is a constant expression.
+  static_assert(kernel_support(KernelKind::cubic) == 2.0);
 }

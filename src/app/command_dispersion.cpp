@@ -89,8 +89,8 @@ Request parse(int argc, char** argv) {
     else if (a == "--kernel") {
       const std::string v = value(a);
       const auto k = kernel_from_name(v);
-      if (!k) throw std::invalid_argument("spmode dispersion: unknown --kernel '" + v +
-                                          "' (cubic, quintic, gaussian, wendland2, wendland4)");
+      if (!k) throw std::invalid_argument("spmode dispersion: unknown --kernel '" + v + "' (" +
+                                          kernel_name_list() + ")");
       r.setup.physics.kernel = *k;
     } else if (a == "--hfact") r.setup.physics.hfact = parse_number(a, value(a));
     else if (a == "--xi") {

@@ -90,22 +90,22 @@ double radial_fourier(int dim, double kappa, double sigma, double (*f)(double),
 }  // namespace detail
 
 std::optional<KernelKind> kernel_from_name(std::string_view name) {
-  for (KernelKind k : {KernelKind::cubic, KernelKind::quintic, KernelKind::gaussian,
-                       KernelKind::wendland2, KernelKind::wendland4})
-    if (kernel_name(k) == name) return k;
+  for (std::size_t i = 0; i < kernel_names().size(); ++i)
+    if (kernel_names()[i] == name) return kernel_kinds()[i];
   return std::nullopt;
 }
 
 std::string_view kernel_name(KernelKind kind) {
-  switch (kind) {
-    case KernelKind::cubic: return "cubic";
-    case KernelKind::quintic: return "quintic";
-    case KernelKind::gaussian: return "gaussian";
-    case KernelKind::wendland2: return "wendland2";
-    case KernelKind::wendland4: return "wendland4";
-  }
+  const auto i = static_cast<std::size_t>(kind);
+  if (i < kernel_names().size()) return kernel_names()[i];
   throw std::invalid_argument("kernel_name: unknown KernelKind value " +
                               std::to_string(static_cast<int>(kind)));
+}
+
+std::string kernel_name_list() {
+  std::string list;
+  for (std::string_view name : kernel_names()) list += (list.empty() ? "" : ", ") + std::string(name);
+  return list;
 }
 
 double kernel_sigma(KernelKind kind, int dim) {

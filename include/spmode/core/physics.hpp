@@ -3,9 +3,10 @@
 // Code units: mu0 = 1 (Heaviside-Lorentz), magnetic pressure B^2/2, beta = 2P/B^2.
 #include <string>
 
+#include "spmode/kernels/kernel_list.hpp"  // KernelKind
+
 namespace spmode {
 
-enum class KernelKind { cubic, quintic, gaussian, wendland2, wendland4 };
 enum class Scheme { spm, gspm };
 enum class XiPolicy { constant, beta_ramp };     // beta_ramp: Phantom/SWIFT, METHOD.md §2
 enum class Induction { b_over_rho, b };          // evolved magnetic variable

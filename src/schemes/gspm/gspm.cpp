@@ -1,5 +1,5 @@
 // GSPM: option checks, the V^2 interpolation, and run-time dispatch on kernel and
-// dimension to the class template of src/schemes/gspm/gspm_impl.hpp (include/spmode/schemes/gspm/gspm.hpp).
+// dimension (with_kernel) to the class template of src/schemes/gspm/gspm_impl.hpp (include/spmode/schemes/gspm/gspm.hpp).
 #include "spmode/schemes/gspm/gspm.hpp"
 
 #include <stdexcept>
@@ -42,20 +42,6 @@ double interpolated_v2(VolumeInterpolation kind, double va, double vb, double dv
   throw std::invalid_argument("GSPM: unknown VolumeInterpolation value");
 }
 
-namespace {
-
-template <KernelKind K>
-std::unique_ptr<GspmRhs> make_for_kernel(const SchemeSetup& setup, const GspmOptions& options) {
-  switch (setup.dim) {
-    case 1: return std::make_unique<gspm_detail::Gspm<K, 1>>(setup, options);
-    case 2: return std::make_unique<gspm_detail::Gspm<K, 2>>(setup, options);
-    case 3: return std::make_unique<gspm_detail::Gspm<K, 3>>(setup, options);
-  }
-  throw std::invalid_argument("GSPM: dim must be 1, 2 or 3, got " + std::to_string(setup.dim));
-}
-
-}  // namespace
-
 std::unique_ptr<GspmRhs> make_gspm(const SchemeSetup& setup, const GspmOptions& options) {
   validate_setup(setup);
   const PhysicsOptions& p = setup.physics;
@@ -66,14 +52,10 @@ std::unique_ptr<GspmRhs> make_gspm(const SchemeSetup& setup, const GspmOptions& 
     throw std::invalid_argument("GSPM: physics.induction must be \"b_over_rho\" (the B form is not implemented)");
   if (p.eos == EosKind::isothermal && !(p.cs > 0.0))
     throw std::invalid_argument("GSPM: physics.cs must be > 0, got " + std::to_string(p.cs));
-  switch (p.kernel) {
-    case KernelKind::cubic: return make_for_kernel<KernelKind::cubic>(setup, options);
-    case KernelKind::quintic: return make_for_kernel<KernelKind::quintic>(setup, options);
-    case KernelKind::gaussian: return make_for_kernel<KernelKind::gaussian>(setup, options);
-    case KernelKind::wendland2: return make_for_kernel<KernelKind::wendland2>(setup, options);
-    case KernelKind::wendland4: return make_for_kernel<KernelKind::wendland4>(setup, options);
-  }
-  throw std::invalid_argument("GSPM: unknown kernel value " + std::to_string(static_cast<int>(p.kernel)));
+  return with_kernel(p.kernel, setup.dim, [&](auto kernel) -> std::unique_ptr<GspmRhs> {
+    using K = decltype(kernel);
+    return std::make_unique<gspm_detail::Gspm<K::kind, K::dim>>(setup, options);
+  });
 }
 
 std::unique_ptr<RightHandSide> make_gspm_rhs(const SchemeSetup& setup) { return make_gspm(setup); }

@@ -1,30 +1,24 @@
-// SPM: run-time dispatch on the kernel to the instantiations in src/spm_<kernel>.cpp,
-// and the xi policies (METHOD.md §2).
+// SPM: run-time dispatch on kernel and dimension to the instantiations of
+// spm_instances.cpp.in, and the xi policies (METHOD.md §2).
 #include "spmode/schemes/spm/spm.hpp"
 
-#include <stdexcept>
-#include <string>
+#include "spmode/kernels/kernels.hpp"
 
 namespace spmode {
 
 namespace spm_detail {
-// Defined in src/schemes/spm/spm_impl.hpp, instantiated once per kernel in src/spm_<kernel>.cpp.
-template <KernelKind K>
+// Defined at the bottom of src/schemes/spm/spm_impl.hpp, instantiated for every kernel of
+// kernel_list.hpp and D = 1, 2, 3 in the units generated from spm_instances.cpp.in.
+template <KernelKind K, int D>
 std::unique_ptr<SpmRhs> make_spm_kernel(const SchemeSetup& setup, const SpmOptions& options);
 }  // namespace spm_detail
 
 std::unique_ptr<SpmRhs> make_spm(const SchemeSetup& setup, const SpmOptions& options) {
   validate_setup(setup);
-  using spm_detail::make_spm_kernel;
-  switch (setup.physics.kernel) {
-    case KernelKind::cubic: return make_spm_kernel<KernelKind::cubic>(setup, options);
-    case KernelKind::quintic: return make_spm_kernel<KernelKind::quintic>(setup, options);
-    case KernelKind::gaussian: return make_spm_kernel<KernelKind::gaussian>(setup, options);
-    case KernelKind::wendland2: return make_spm_kernel<KernelKind::wendland2>(setup, options);
-    case KernelKind::wendland4: return make_spm_kernel<KernelKind::wendland4>(setup, options);
-  }
-  throw std::invalid_argument("SPM: unknown kernel value " +
-                              std::to_string(static_cast<int>(setup.physics.kernel)));
+  return with_kernel(setup.physics.kernel, setup.dim, [&](auto kernel) {
+    using K = decltype(kernel);
+    return spm_detail::make_spm_kernel<K::kind, K::dim>(setup, options);
+  });
 }
 
 double xi_for(const PhysicsOptions& physics, double pressure, double b_squared) {

@@ -1092,14 +1092,11 @@ class Spm final : public SpmRhs {
   SpmCounters counters_;
 };
 
-template <KernelKind K>
+// SPM for one kernel and dimension; make_spm (spm.cpp) picks it with with_kernel, and the
+// units CMakeLists.txt generates (spm_instances.cpp.in) instantiate it for every kernel.
+template <KernelKind K, int D>
 std::unique_ptr<SpmRhs> make_spm_kernel(const SchemeSetup& setup, const SpmOptions& options) {
-  switch (setup.dim) {
-    case 1: return std::make_unique<Spm<K, 1>>(setup, options);
-    case 2: return std::make_unique<Spm<K, 2>>(setup, options);
-    case 3: return std::make_unique<Spm<K, 3>>(setup, options);
-  }
-  throw std::invalid_argument("SPM: dim must be 1, 2 or 3, got " + std::to_string(setup.dim));
+  return std::make_unique<Spm<K, D>>(setup, options);
 }
 
 }  // namespace spmode::spm_detail
