@@ -1,4 +1,4 @@
-// make_integrator, option checks and the helpers shared by all integrators.
+// The helpers shared by all integrators (integrator_internal.hpp).
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -8,58 +8,6 @@
 #include "integrators/ode.hpp"
 
 namespace spmode {
-
-const char* method_name(Method m) {
-  switch (m) {
-    case Method::erk: return "erk";
-    case Method::cvode: return "cvode";
-    case Method::leapfrog: return "leapfrog";
-    case Method::bdf: return "bdf";
-  }
-  return "?";
-}
-
-namespace {
-
-void check_options(const IntegratorOptions& o) {
-  auto bad = [](const std::string& key, double value, const std::string& rule) {
-    std::ostringstream msg;
-    msg << "integrator option '" << key << "' = " << value << ": " << rule;
-    throw std::invalid_argument(msg.str());
-  };
-  if (!(o.rtol > 0.0) || !std::isfinite(o.rtol)) bad("rtol", o.rtol, "must be finite and > 0");
-  if (!(o.fixed_dt >= 0.0) || !std::isfinite(o.fixed_dt))
-    bad("fixed_dt", o.fixed_dt, "must be finite and >= 0 (0: adaptive / CFL step)");
-  if (!(o.cfl >= 0.0) || !std::isfinite(o.cfl)) bad("cfl", o.cfl, "must be finite and >= 0");
-  if (o.max_steps <= 0) bad("max_steps", static_cast<double>(o.max_steps), "must be > 0");
-  if (!(o.min_dt >= 0.0)) bad("min_dt", o.min_dt, "must be >= 0");
-  // An option the method would ignore is an error, not silently dropped.
-  if ((o.method == Method::cvode || o.method == Method::bdf) && o.fixed_dt > 0.0)
-    bad("fixed_dt", o.fixed_dt,
-        std::string(method_name(o.method)) + " has no fixed step (its error control sets every "
-        "step): use method = \"erk\" or \"leapfrog\" for fixed steps, or fixed_dt = 0");
-  if (o.method == Method::leapfrog && o.fixed_dt == 0.0 && o.cfl == 0.0)
-    bad("cfl", o.cfl, "leapfrog needs cfl > 0 or fixed_dt > 0");
-}
-
-}  // namespace
-
-std::unique_ptr<Integrator> make_integrator(const IntegratorOptions& options,
-                                            RightHandSide& rhs, double t0,
-                                            const std::vector<double>& y0) {
-  check_options(options);
-  if (y0.size() != rhs.layout().size())
-    throw std::invalid_argument("make_integrator: state has " + std::to_string(y0.size()) +
-                                " values, the RHS layout expects " +
-                                std::to_string(rhs.layout().size()));
-  switch (options.method) {
-    case Method::erk: return detail::make_erk_integrator(options, rhs, t0, y0);
-    case Method::cvode:
-    case Method::bdf: return detail::make_cvode_integrator(options, rhs, t0, y0);
-    case Method::leapfrog: return detail::make_leapfrog_integrator(options, rhs, t0, y0);
-  }
-  throw std::invalid_argument("make_integrator: unknown method");
-}
 
 namespace detail {
 

@@ -11,8 +11,8 @@
 #include <arkode/arkode_erkstep.h>
 #include <arkode/arkode_butcher_erk.h>
 
-#include "integrators/integrator_internal.hpp"
-#include "integrators/ode.hpp"
+#include "integrators/integrator_registry.hpp"
+#include "integrators/sundials_integrator.hpp"
 
 namespace spmode {
 namespace {
@@ -94,33 +94,31 @@ constexpr int kMaxRecoverableRetries = 10;  // step cuts (x0.25) after a positiv
 constexpr double kRecoverableCut = 0.25;
 constexpr double kSnapFraction = 1e-10;     // fixed step: remaining within this of h -> h
 
-class ErkIntegrator final : public Integrator {
+const detail::SundialsPackage kErkStep{
+    "ERKStep",           "ARK_TOO_MUCH_WORK",   ARK_WARNING,
+    ERKStepFree,         ERKStepGetReturnFlagName, ERKStepSetErrHandlerFn,
+    ERKStepSetUserData,  ERKStepSVtolerances,   ERKStepSetMaxNumSteps,
+    ERKStepGetLastStep};
+
+class ErkIntegrator final : public detail::SundialsIntegrator {
  public:
   ErkIntegrator(const IntegratorOptions& options, RightHandSide& rhs, double t0,
                 const std::vector<double>& y0)
-      : options_(options), rhs_(rhs), ctx_(ode::make_context()), last_y_(detail::state_fingerprint(y0)),
-        last_t_(t0) {
+      : SundialsIntegrator(kErkStep, options, rhs, t0, y0,
+                           "erk:" + options.table + (options.fixed_dt > 0.0 ? "/fixed" : "")) {
     const ARKODE_ERKTableID id = table_id(options.table);
     fixed_ = options.fixed_dt > 0.0;
     const TablePtr table = load_table(id);
     if (table->d == nullptr && !fixed_)
       throw std::invalid_argument("ERK table \"" + options.table +
                                   "\" has no embedded error estimate: set fixed_dt > 0");
-    call_.rhs = &rhs;
-    name_ = "erk:" + options.table + (fixed_ ? "/fixed" : "");
-    // SUNDIALS copies the tolerances: the vector is freed when the constructor returns.
-    const ode::VectorPtr atol = ode::make_block_tolerances(rhs.layout(), options.atol, ctx_.get());
-
-    std::vector<double> y0_copy = y0;  // SUNDIALS copies the initial state; freed on return
-    ode::VectorPtr y0v = ode::make_view(y0_copy, ctx_.get());
-    mem_.reset(ERKStepCreate(&ErkIntegrator::rhs_fn, t0, y0v.get(), ctx_.get()));
-    if (!mem_) throw std::runtime_error("ERKStepCreate failed");
-    void* m = mem_.get();
-    check(ERKStepSetErrHandlerFn(m, &ErkIntegrator::error_handler, this), "SetErrHandlerFn");
-    check(ERKStepSetUserData(m, this), "SetUserData");
+    {
+      const InitialState y0v = initial_state(y0);
+      adopt(ERKStepCreate(&SundialsIntegrator::rhs_fn, t0, y0v.vector.get(), ctx()));
+    }
+    configure();
+    void* m = mem();
     check(ERKStepSetTable(m, table.get()), "SetTable");  // ERKStep copies the table
-    check(ERKStepSVtolerances(m, options.rtol, atol.get()), "SVtolerances");
-    check(ERKStepSetMaxNumSteps(m, options.max_steps), "SetMaxNumSteps");
     if (fixed_) {
       check(ERKStepSetFixedStep(m, options.fixed_dt), "SetFixedStep");
       current_fixed_h_ = options.fixed_dt;
@@ -134,11 +132,11 @@ class ErkIntegrator final : public Integrator {
 
   void advance_to(double t_out, std::vector<double>& y, double& t) override {
     if (!detail::check_advance_arguments(rhs_, t_out, y, t)) return;
-    const auto wall0 = std::chrono::steady_clock::now();
-    ode::VectorPtr yv = ode::make_view(y, ctx_.get());
-    void* m = mem_.get();
+    const auto wall0 = Clock::now();
+    ode::VectorPtr yv = ode::make_view(y, ctx());
+    void* m = mem();
     // Fixed step: restart at the exact output time each call, so pieces == one call.
-    if (fixed_ || t != last_t_ || detail::state_fingerprint(y) != last_y_) restart(t, yv.get());
+    if (fixed_ || state_changed(t, y)) restart(t, yv.get());
     if (!fixed_) check(ERKStepSetStopTime(m, t_out), "SetStopTime");
 
     call_.clear_fatal();
@@ -147,22 +145,8 @@ class ErkIntegrator final : public Integrator {
     double h_retry = 0.0;
     while (true) {
       bool final_fixed = false;
-      if (fixed_) {
-        const double remaining = t_out - t;
-        double h = options_.fixed_dt;
-        if (h >= remaining * (1.0 - kSnapFraction)) {
-          final_fixed = true;
-          if (std::abs(remaining - h) > kSnapFraction * h) h = remaining;
-        }
-        if (h != current_fixed_h_) {
-          check(ERKStepSetFixedStep(m, h), "SetFixedStep");
-          current_fixed_h_ = h;
-        }
-      }
-      if (steps_here >= options_.max_steps)
-        fail(t, t_out, "ARK_TOO_MUCH_WORK",
-             "more than max_steps = " + std::to_string(options_.max_steps) +
-                 " steps in one advance_to");
+      if (fixed_) final_fixed = set_fixed_step(t, t_out);
+      check_step_budget(steps_here, t, t_out, "ARK_TOO_MUCH_WORK");
       if (fixed_) {
         // A fixed step above the Courant limit of the last evaluated state is unstable.
         const double c = rhs_.courant_dt();
@@ -174,13 +158,7 @@ class ErkIntegrator final : public Integrator {
       if (h_retry > 0.0) check(ERKStepSetInitStep(m, h_retry), "SetInitStep");
 
       double tret = t;
-      sundials_message_.clear();
-      const int flag = ERKStepEvolve(m, t_out, yv.get(), &tret, ARK_ONE_STEP);
-      if (call_.exception) {
-        auto e = call_.exception;
-        call_.exception = nullptr;
-        std::rethrow_exception(e);
-      }
+      const int flag = take_step([&] { return ERKStepEvolve(m, t_out, yv.get(), &tret, ARK_ONE_STEP); });
       if (flag < 0) {
         absorb_counters();
         // ERKStep treats a positive (recoverable) RHS return as fatal: restart from
@@ -194,7 +172,7 @@ class ErkIntegrator final : public Integrator {
           check(ERKStepSetStopTime(m, t_out), "SetStopTime");
           continue;
         }
-        fail(t, t_out, detail::take_flag_name(ERKStepGetReturnFlagName(flag)), sundials_message_);
+        fail(t, t_out, flag_name(flag), sundials_message());
       }
       retries = 0;
       h_retry = 0.0;
@@ -202,35 +180,30 @@ class ErkIntegrator final : public Integrator {
         check(ERKStepSetMaxStep(m, 0.0), "SetMaxStep");  // 0: no limit again
         cap_first_step_ = false;
       }
-      ++steps_here;
-      ++stats_.steps;
-      ERKStepGetLastStep(m, &stats_.last_dt);
       absorb_counters();
       const bool done = fixed_ ? final_fixed : flag == ARK_TSTOP_RETURN;
-      t = done ? t_out : tret;
-      if (!done && std::abs(stats_.last_dt) < detail::min_step(options_, t, t_out))
-        fail(t, t_out, "STEP_BELOW_MIN_DT",
-             "step size " + detail::format_time(stats_.last_dt) + " below min_dt");
-      notify_step(t, stats_.last_dt, stats_.steps);
+      accept_step(done, tret, t_out, t, steps_here);
       if (done) break;
     }
-    stats_.rhs_evals = call_.evals;
-    detail::check_finite(rhs_.layout(), y, t, name_);
-    last_y_ = detail::state_fingerprint(y);
-    last_t_ = t;
-    stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    finish_advance(y, t, wall0);
   }
-
-  const IntegratorStats& stats() const override {
-    stats_.rhs_evals = call_.evals;
-    return stats_;
-  }
-  std::string name() const override { return name_; }
 
  private:
-  static int rhs_fn(realtype t, N_Vector y, N_Vector ydot, void* user_data) {
-    auto* self = static_cast<ErkIntegrator*>(user_data);
-    return self->call_(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  // The fixed step from t: fixed_dt, or what remains to t_out when that is within
+  // kSnapFraction of it or less; returns whether this step ends at t_out.
+  bool set_fixed_step(double t, double t_out) {
+    const double remaining = t_out - t;
+    double h = options_.fixed_dt;
+    bool final_step = false;
+    if (h >= remaining * (1.0 - kSnapFraction)) {
+      final_step = true;
+      if (std::abs(remaining - h) > kSnapFraction * h) h = remaining;
+    }
+    if (h != current_fixed_h_) {
+      check(ERKStepSetFixedStep(mem(), h), "SetFixedStep");
+      current_fixed_h_ = h;
+    }
+    return final_step;
   }
 
   // Courant limit for the state of the last RHS evaluation (the last stage of the step
@@ -242,39 +215,28 @@ class ErkIntegrator final : public Integrator {
     return 0;
   }
 
-  static void error_handler(int code, const char*, const char* function, char* msg,
-                            void* user_data) {
-    if (code == ARK_WARNING) return;
-    auto* self = static_cast<ErkIntegrator*>(user_data);
-    self->sundials_message_ = std::string(function) + ": " + msg;
-  }
-
   // ARKODE's first step comes from its own estimate, not the stability function: cap it
   // with hmax = cfl * courant_dt(y) (one extra RHS evaluation per (re)start).
   void first_step_cap(double t, std::vector<double>& y) {
     std::vector<double> ydot(y.size());  // not kept: it would sit beside the stages all run
     const int rc = call_(t, y.data(), ydot.data());
-    if (call_.exception) {
-      auto e = call_.exception;
-      call_.exception = nullptr;
-      std::rethrow_exception(e);
-    }
+    call_.rethrow_pending();
     if (rc != 0) fail(t, t, "RHS_FAILURE", "RHS failed at the start state");
     const double c = rhs_.courant_dt();
     if (std::isfinite(c) && c > 0.0)
-      check(ERKStepSetMaxStep(mem_.get(), options_.cfl * c), "SetMaxStep");
+      check(ERKStepSetMaxStep(mem(), options_.cfl * c), "SetMaxStep");
   }
 
   void restart(double t, N_Vector y) {
     absorb_counters();
-    check(ERKStepReset(mem_.get(), t, y), "Reset");
+    check(ERKStepReset(mem(), t, y), "Reset");
     rebaseline();
     if (!fixed_ && options_.cfl > 0.0) cap_first_step_ = true;
   }
 
   void rebaseline() {
     long exp = 0, acc = 0, att = 0, nfe = 0, netf = 0;
-    ERKStepGetTimestepperStats(mem_.get(), &exp, &acc, &att, &nfe, &netf);
+    ERKStepGetTimestepperStats(mem(), &exp, &acc, &att, &nfe, &netf);
     prev_exp_ = exp;
     prev_acc_ = acc;
     prev_netf_ = netf;
@@ -282,7 +244,7 @@ class ErkIntegrator final : public Integrator {
 
   void absorb_counters() {
     long exp = 0, acc = 0, att = 0, nfe = 0, netf = 0;
-    ERKStepGetTimestepperStats(mem_.get(), &exp, &acc, &att, &nfe, &netf);
+    ERKStepGetTimestepperStats(mem(), &exp, &acc, &att, &nfe, &netf);
     stats_.stability_limited_steps += exp - prev_exp_;
     stats_.accuracy_limited_steps += acc - prev_acc_;
     stats_.error_test_failures += netf - prev_netf_;
@@ -291,32 +253,16 @@ class ErkIntegrator final : public Integrator {
     prev_netf_ = netf;
   }
 
-  void check(int flag, const char* what) const {
-    if (flag < 0)
-      throw std::runtime_error(name_ + ": ERKStep" + what + " failed: " +
-                               detail::take_flag_name(ERKStepGetReturnFlagName(flag)) + " " + sundials_message_);
-  }
-
-  [[noreturn]] void fail(double t, double t_out, const std::string& flag,
-                         const std::string& why) const {
-    detail::throw_integration_failure(name_, t, t_out, flag, why, call_, stats_);
-  }
-
-  IntegratorOptions options_;
-  RightHandSide& rhs_;
-  ode::ContextPtr ctx_;  // declared first among SUNDIALS objects: destroyed last
-  ode::MemoryPtr<ERKStepFree> mem_;
-  detail::RhsCall call_;
-  mutable IntegratorStats stats_;
-  std::string name_;
-  std::string sundials_message_;
-  std::uint64_t last_y_;  // state_fingerprint of the state the last advance_to returned
-  double last_t_;
   bool fixed_ = false;
   bool cap_first_step_ = false;
   double current_fixed_h_ = 0.0;
   long prev_exp_ = 0, prev_acc_ = 0, prev_netf_ = 0;
 };
+
+std::unique_ptr<Integrator> make_erk(const IntegratorOptions& options, RightHandSide& rhs,
+                                     double t0, const std::vector<double>& y0) {
+  return std::make_unique<ErkIntegrator>(options, rhs, t0, y0);
+}
 
 }  // namespace
 
@@ -327,10 +273,14 @@ std::vector<std::string> erk_table_names() {
 }
 
 namespace detail {
-std::unique_ptr<Integrator> make_erk_integrator(const IntegratorOptions& options,
-                                                RightHandSide& rhs, double t0,
-                                                const std::vector<double>& y0) {
-  return std::make_unique<ErkIntegrator>(options, rhs, t0, y0);
+const MethodSpec& erk_method() {
+  static constexpr std::string_view keys[] = {"table", "rtol", "atol", "cfl", "fixed_dt"};
+  static constexpr std::string_view fixed_keys[] = {"table", "fixed_dt"};
+  static const MethodSpec spec{
+      "explicit Runge-Kutta (ARKODE ERKStep): adaptive with error control and a Courant cap, "
+      "or fixed steps",
+      keys, fixed_keys, &make_erk};
+  return spec;
 }
 }  // namespace detail
 }  // namespace spmode

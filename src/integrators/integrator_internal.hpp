@@ -14,16 +14,6 @@
 
 namespace spmode::detail {
 
-std::unique_ptr<Integrator> make_erk_integrator(const IntegratorOptions& options,
-                                                RightHandSide& rhs, double t0,
-                                                const std::vector<double>& y0);
-std::unique_ptr<Integrator> make_cvode_integrator(const IntegratorOptions& options,
-                                                  RightHandSide& rhs, double t0,
-                                                  const std::vector<double>& y0);
-std::unique_ptr<Integrator> make_leapfrog_integrator(const IntegratorOptions& options,
-                                                     RightHandSide& rhs, double t0,
-                                                     const std::vector<double>& y0);
-
 // Calls rhs.evaluate, counting it and keeping its return code; an exception thrown by
 // the RHS is kept (never propagated through SUNDIALS' C frames) and becomes return -1.
 // A negative return is final: later calls return -1 without evaluating (CVODE 6.4's
@@ -39,6 +29,13 @@ struct RhsCall {
   std::exception_ptr exception;
   int operator()(double t, const double* y, double* ydot) noexcept;
   void clear_fatal() { fatal = false; }
+  // Rethrows (once) the exception the RHS threw in the last call, if any.
+  void rethrow_pending() {
+    if (!exception) return;
+    std::exception_ptr e = exception;
+    exception = nullptr;
+    std::rethrow_exception(e);
+  }
   // "; RHS failure (<code>): <last_error>" when the RHS reported a failure, else "".
   std::string reason() const;
 };

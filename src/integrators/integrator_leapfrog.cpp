@@ -25,7 +25,8 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "integrators/integrator_internal.hpp"
+#include "integrators/integrator_base.hpp"
+#include "integrators/integrator_registry.hpp"
 
 namespace spmode {
 namespace {
@@ -33,14 +34,13 @@ namespace {
 constexpr double kSnapFraction = 1e-10;     // remaining within this of dt -> take dt
 constexpr int kMaxRecoverableRetries = 10;  // dt halvings after a positive RHS return
 
-class LeapfrogIntegrator final : public Integrator {
+class LeapfrogIntegrator final : public detail::IntegratorBase {
  public:
   LeapfrogIntegrator(const IntegratorOptions& options, RightHandSide& rhs, double t0,
                      const std::vector<double>& y0)
-      : options_(options), rhs_(rhs), layout_(rhs.layout()), last_y_(detail::state_fingerprint(y0)),
-        last_t_(t0) {
-    call_.rhs = &rhs;
-    name_ = options.fixed_dt > 0.0 ? "leapfrog:kdk/fixed" : "leapfrog:kdk";
+      : IntegratorBase(options, rhs, t0, y0,
+                       options.fixed_dt > 0.0 ? "leapfrog:kdk/fixed" : "leapfrog:kdk"),
+        layout_(rhs.layout()) {
     f_.assign(y0.size(), 0.0);
     g_.assign(y0.size(), 0.0);
     y_pred_.assign(y0.size(), 0.0);
@@ -48,9 +48,9 @@ class LeapfrogIntegrator final : public Integrator {
 
   void advance_to(double t_out, std::vector<double>& y, double& t) override {
     if (!detail::check_advance_arguments(rhs_, t_out, y, t)) return;
-    const auto wall0 = std::chrono::steady_clock::now();
+    const auto wall0 = Clock::now();
     call_.clear_fatal();
-    if (!cache_valid_ || t != last_t_ || detail::state_fingerprint(y) != last_y_) {
+    if (!cache_valid_ || state_changed(t, y)) {
       evaluate_or_throw(t, y.data(), f_.data(), t, t_out);
       cache_valid_ = true;
       have_prev_ = false;  // a new (t, y): no previous derivative for the predictor
@@ -58,10 +58,7 @@ class LeapfrogIntegrator final : public Integrator {
     }
     long steps_here = 0;
     while (true) {
-      if (steps_here >= options_.max_steps)
-        fail(t, t_out, "TOO_MUCH_WORK",
-             "more than max_steps = " + std::to_string(options_.max_steps) +
-                 " steps in one advance_to");
+      check_step_budget(steps_here, t, t_out, "TOO_MUCH_WORK");
       const bool cfl_step = options_.fixed_dt <= 0.0;
       double dt = cfl_step ? options_.cfl * dt_cfl_ : options_.fixed_dt;
       if (!(dt > 0.0) || !std::isfinite(dt))
@@ -94,17 +91,11 @@ class LeapfrogIntegrator final : public Integrator {
       if (cfl_step && retries == 0) ++stats_.stability_limited_steps;
       stats_.last_dt = dt;
       t = final_step ? t_out : t + dt;
-      if (!final_step && dt < detail::min_step(options_, t, t_out))
-        fail(t, t_out, "STEP_BELOW_MIN_DT",
-             "step size " + detail::format_time(dt) + " below min_dt");
+      if (!final_step) check_min_step(dt, t, t_out);
       notify_step(t, dt, stats_.steps);
       if (final_step) break;
     }
-    stats_.rhs_evals = call_.evals;
-    detail::check_finite(layout_, y, t, name_);
-    last_y_ = detail::state_fingerprint(y);
-    last_t_ = t;
-    stats_.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+    finish_advance(y, t, wall0);
   }
 
   IntegratorRestartView restart_view() const override {
@@ -127,9 +118,6 @@ class LeapfrogIntegrator final : public Integrator {
       dt_prev_ = data.previous_dt;
     }
   }
-
-  const IntegratorStats& stats() const override { return stats_; }
-  std::string name() const override { return name_; }
 
  private:
   // One KDK step of size dt from (t, y) with f_ = f(t, y) and, when have_prev_, g_ = the
@@ -161,11 +149,7 @@ class LeapfrogIntegrator final : public Integrator {
     }
     have_prev_ = false;  // g_ is overwritten now
     const int rc = call_(t + dt, y_pred_.data(), g_.data());
-    if (call_.exception) {
-      auto e = call_.exception;
-      call_.exception = nullptr;
-      std::rethrow_exception(e);
-    }
+    call_.rethrow_pending();
     if (rc != 0) return rc;
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t k = 0; k < dim; ++k) y[ox + dim * i + k] = y_pred_[ox + dim * i + k];
@@ -187,41 +171,40 @@ class LeapfrogIntegrator final : public Integrator {
 
   void evaluate_or_throw(double t, const double* y, double* ydot, double t_fail, double t_out) {
     const int rc = call_(t, y, ydot);
-    if (call_.exception) {
-      auto e = call_.exception;
-      call_.exception = nullptr;
-      std::rethrow_exception(e);
-    }
+    call_.rethrow_pending();
     if (rc != 0) fail(t_fail, t_out, "RHS_FAILURE", "at the start state");
   }
 
-  [[noreturn]] void fail(double t, double t_out, const std::string& flag,
-                         const std::string& why) {
-    detail::throw_integration_failure(name_, t, t_out, flag, why, call_, stats_);
-  }
-
-  IntegratorOptions options_;
-  RightHandSide& rhs_;
   StateLayout layout_;
-  detail::RhsCall call_;
-  IntegratorStats stats_;
-  std::string name_;
-  std::uint64_t last_y_;  // state_fingerprint of the state the last advance_to returned
   std::vector<double> f_, g_, y_pred_;
   double dt_prev_ = 0.0;
   bool have_prev_ = false;
-  double last_t_;
   double dt_cfl_ = 0.0;
   bool cache_valid_ = false;
 };
 
+std::unique_ptr<Integrator> make_leapfrog(const IntegratorOptions& options, RightHandSide& rhs,
+                                          double t0, const std::vector<double>& y0) {
+  return std::make_unique<LeapfrogIntegrator>(options, rhs, t0, y0);
+}
+
+// The step is fixed_dt or cfl * courant_dt: one of them must be set.
+void check_leapfrog(const IntegratorOptions& o) {
+  if (o.fixed_dt == 0.0 && o.cfl == 0.0)
+    detail::bad_option("cfl", o.cfl, "leapfrog needs cfl > 0 or fixed_dt > 0");
+}
+
 }  // namespace
 
 namespace detail {
-std::unique_ptr<Integrator> make_leapfrog_integrator(const IntegratorOptions& options,
-                                                     RightHandSide& rhs, double t0,
-                                                     const std::vector<double>& y0) {
-  return std::make_unique<LeapfrogIntegrator>(options, rhs, t0, y0);
+const MethodSpec& leapfrog_method() {
+  static constexpr std::string_view keys[] = {"cfl", "fixed_dt"};
+  static constexpr std::string_view fixed_keys[] = {"fixed_dt"};
+  static const MethodSpec spec{
+      "kick-drift-kick leapfrog with a second-order field predictor: fixed steps or "
+      "cfl * courant_dt, one RHS evaluation per step",
+      keys, fixed_keys, &make_leapfrog, &check_leapfrog};
+  return spec;
 }
 }  // namespace detail
 }  // namespace spmode

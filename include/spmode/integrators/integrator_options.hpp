@@ -7,7 +7,21 @@
 
 namespace spmode {
 
-enum class Method { erk, cvode, leapfrog, bdf };
+// The time integration methods, by their case-file names. Each X(name) is registered by
+// the function detail::name_method() of its file in src/integrators/ (its description, the
+// [integrator] keys it uses, its factory); the Method enum, method_name, method_from_name
+// and method_names (integrators.hpp) follow from this list.
+// clang-format off
+#define SPMODE_METHOD_LIST(X) \
+  X(erk)                      \
+  X(cvode)                    \
+  X(leapfrog)                 \
+  X(bdf)
+// clang-format on
+
+#define SPMODE_METHOD_ENUMERATOR(name) name,
+enum class Method { SPMODE_METHOD_LIST(SPMODE_METHOD_ENUMERATOR) };
+#undef SPMODE_METHOD_ENUMERATOR
 
 struct IntegratorOptions {
   Method method = Method::erk;

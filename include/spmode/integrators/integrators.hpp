@@ -21,9 +21,11 @@
 //            ends the integration with IntegrationError.
 #include <functional>
 #include <memory>
-#include <stdexcept>
+#include <optional>
 #include <span>
+#include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "spmode/integrators/integrator_options.hpp"
@@ -115,6 +117,15 @@ std::unique_ptr<Integrator> make_integrator(const IntegratorOptions& options,
 // ERK Butcher table names accepted by IntegratorOptions::table (ARKODE 6.4 tables).
 std::vector<std::string> erk_table_names();
 
-const char* method_name(Method m);
+// The registry of SPMODE_METHOD_LIST (integrator_options.hpp), by case-file name.
+const char* method_name(Method m);  // "erk", "cvode", ...; "?" for a value of no method
+std::optional<Method> method_from_name(std::string_view name);
+std::span<const std::string_view> method_names();  // every method, in list order
+std::string_view method_description(Method m);     // one line, for help and docs
+// Whether the [integrator] key (table, rtol, atol, cfl, fixed_dt, max_steps, min_dt)
+// matters to options.method, given options.fixed_dt: the resolved case writes only these,
+// and a case that sets another is refused. Keys of no method (method, max_steps, min_dt,
+// anything else) are used by all.
+bool method_uses_key(const IntegratorOptions& options, std::string_view key);
 
 }  // namespace spmode
