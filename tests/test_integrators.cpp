@@ -556,3 +556,91 @@ TEST_CASE("ERK and CVODE give the same bits on 1 and 2 threads with threaded vec
   }
   omp_set_num_threads(saved);
 }
+
+TEST_CASE("the method registry: names, descriptions and factories of every method") {
+  // The list gives the enum: the i-th name is the i-th Method, and back.
+  REQUIRE(method_names().size() >= 4);
+  std::set<std::string_view> distinct;
+  for (std::size_t i = 0; i < method_names().size(); ++i) {
+    const auto m = static_cast<Method>(i);
+    INFO(method_names()[i]);
+    CHECK(method_names()[i] == method_name(m));
+    const auto parsed = method_from_name(method_names()[i]);
+    REQUIRE(parsed.has_value());
+    CHECK(*parsed == m);
+    CHECK(method_description(m).size() > 20);
+    distinct.insert(method_names()[i]);
+  }
+  CHECK(distinct.size() == method_names().size());
+  CHECK(std::string(method_name(Method::erk)) == "erk");
+  CHECK(std::string(method_name(Method::bdf)) == "bdf");
+  CHECK(std::string(method_name(static_cast<Method>(99))) == "?");
+  CHECK_FALSE(method_from_name("ERK").has_value());
+  CHECK_FALSE(method_from_name("").has_value());
+  CHECK_FALSE(method_from_name("rk4").has_value());
+
+  // Every registered factory builds its integrator and integrates.
+  OscillatorRhs rhs(2);
+  for (std::string_view name : method_names()) {
+    INFO(name);
+    IntegratorOptions o = erk_options(1e-8);
+    o.method = *method_from_name(name);
+    o.cfl = o.method == Method::leapfrog ? 0.0 : o.cfl;
+    if (o.method == Method::leapfrog) o.fixed_dt = 1e-3;
+    std::vector<double> y = rhs.initial_state();
+    double t = 0.0;
+    auto integ = make_integrator(o, rhs, t, y);
+    CHECK(integ->name().rfind(o.method == Method::bdf ? "cvode" : std::string(name), 0) == 0);
+    integ->advance_to(0.1, y, t);
+    CHECK(t == 0.1);
+    CHECK(integ->stats().steps > 0);
+    CHECK(integ->stats().rhs_evals > 0);
+  }
+  IntegratorOptions bad;
+  bad.method = static_cast<Method>(99);
+  CHECK_THROWS_WITH_AS(make_integrator(bad, rhs, 0.0, rhs.initial_state()),
+                       doctest::Contains("unknown method"), std::invalid_argument);
+}
+
+TEST_CASE("the method registry: the [integrator] keys each method uses") {
+  auto uses = [](Method m, double fixed_dt, std::string_view key) {
+    IntegratorOptions o;
+    o.method = m;
+    o.fixed_dt = fixed_dt;
+    return method_uses_key(o, key);
+  };
+  // (method, fixed step) -> the keys among table, rtol, atol, cfl, fixed_dt it uses.
+  const std::map<std::pair<Method, bool>, std::set<std::string_view>> expected{
+      {{Method::erk, false}, {"table", "rtol", "atol", "cfl", "fixed_dt"}},
+      {{Method::erk, true}, {"table", "fixed_dt"}},
+      {{Method::leapfrog, false}, {"cfl", "fixed_dt"}},
+      {{Method::leapfrog, true}, {"fixed_dt"}},
+      {{Method::cvode, false}, {"rtol", "atol"}},
+      {{Method::cvode, true}, {"rtol", "atol"}},
+      {{Method::bdf, false}, {"rtol", "atol"}},
+      {{Method::bdf, true}, {"rtol", "atol"}}};
+  for (const auto& [which, keys] : expected) {
+    const auto [m, fixed] = which;
+    INFO(method_name(m) << (fixed ? " fixed" : " adaptive"));
+    for (std::string_view key : {"table", "rtol", "atol", "cfl", "fixed_dt"})
+      CHECK_MESSAGE(uses(m, fixed ? 0.01 : 0.0, key) == keys.contains(key), key);
+    // Keys of no method are used by all.
+    for (std::string_view key : {"method", "max_steps", "min_dt"}) CHECK(uses(m, fixed ? 0.01 : 0.0, key));
+  }
+  // A method without a fixed step refuses fixed_dt > 0, naming the methods that have one;
+  // the leapfrog needs a step rule.
+  OscillatorRhs rhs(2);
+  IntegratorOptions o;
+  o.method = Method::cvode;
+  o.fixed_dt = 0.01;
+  CHECK_THROWS_WITH_AS(make_integrator(o, rhs, 0.0, rhs.initial_state()),
+                       doctest::Contains("cvode has no fixed step (its error control sets every step): "
+                                         "use method = \"erk\" or \"leapfrog\" for fixed steps"),
+                       std::invalid_argument);
+  o.method = Method::leapfrog;
+  o.fixed_dt = 0.0;
+  o.cfl = 0.0;
+  CHECK_THROWS_WITH_AS(make_integrator(o, rhs, 0.0, rhs.initial_state()),
+                       "integrator option 'cfl' = 0: leapfrog needs cfl > 0 or fixed_dt > 0",
+                       std::invalid_argument);
+}
