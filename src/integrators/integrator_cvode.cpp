@@ -20,11 +20,15 @@ namespace {
 // as the classic Adams-PECE codes). IntegratorOptions has no field for it yet.
 constexpr int kAndersonDepth = 0;
 
-const detail::SundialsPackage kCvode{
-    "CVode",          "CV_TOO_MUCH_WORK",     CV_WARNING,
-    CVodeFree,        CVodeGetReturnFlagName, CVodeSetErrHandlerFn,
-    CVodeSetUserData, CVodeSVtolerances,      CVodeSetMaxNumSteps,
-    CVodeGetLastStep};
+const detail::SundialsPackage kCvode{.prefix = "CVode",
+                                    .warning = CV_WARNING,
+                                    .free = CVodeFree,
+                                    .flag_name = CVodeGetReturnFlagName,
+                                    .set_error_handler = CVodeSetErrHandlerFn,
+                                    .set_user_data = CVodeSetUserData,
+                                    .tolerances = CVodeSVtolerances,
+                                    .set_max_steps = CVodeSetMaxNumSteps,
+                                    .get_last_step = CVodeGetLastStep};
 
 class CvodeIntegrator final : public detail::SundialsIntegrator {
  public:

@@ -94,11 +94,15 @@ constexpr int kMaxRecoverableRetries = 10;  // step cuts (x0.25) after a positiv
 constexpr double kRecoverableCut = 0.25;
 constexpr double kSnapFraction = 1e-10;     // fixed step: remaining within this of h -> h
 
-const detail::SundialsPackage kErkStep{
-    "ERKStep",           "ARK_TOO_MUCH_WORK",   ARK_WARNING,
-    ERKStepFree,         ERKStepGetReturnFlagName, ERKStepSetErrHandlerFn,
-    ERKStepSetUserData,  ERKStepSVtolerances,   ERKStepSetMaxNumSteps,
-    ERKStepGetLastStep};
+const detail::SundialsPackage kErkStep{.prefix = "ERKStep",
+                                      .warning = ARK_WARNING,
+                                      .free = ERKStepFree,
+                                      .flag_name = ERKStepGetReturnFlagName,
+                                      .set_error_handler = ERKStepSetErrHandlerFn,
+                                      .set_user_data = ERKStepSetUserData,
+                                      .tolerances = ERKStepSVtolerances,
+                                      .set_max_steps = ERKStepSetMaxNumSteps,
+                                      .get_last_step = ERKStepGetLastStep};
 
 class ErkIntegrator final : public detail::SundialsIntegrator {
  public:

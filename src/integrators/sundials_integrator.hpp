@@ -20,7 +20,6 @@ using SundialsErrorHandler = void (*)(int code, const char* module, const char* 
 
 struct SundialsPackage {
   const char* prefix;         // "ERKStep", "CVode": the functions' prefix, for messages
-  const char* too_much_work;  // the flag name of more than max_steps steps
   int warning;                // the code of warnings, which the error handler ignores
   void (*free)(void** mem);
   char* (*flag_name)(long int flag);
