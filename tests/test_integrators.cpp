@@ -644,3 +644,23 @@ TEST_CASE("the method registry: the [integrator] keys each method uses") {
                        "integrator option 'cfl' = 0: leapfrog needs cfl > 0 or fixed_dt > 0",
                        std::invalid_argument);
 }
+
+TEST_CASE("the method registry: state copies for the memory estimate") {
+  IntegratorOptions o;
+  // ERK: the table's stages + 14 (heun_euler has 2 stages, dormand_prince 7, fehlberg78 13;
+  // an unknown name counts as the largest table).
+  for (auto [table, copies] : std::vector<std::pair<std::string, double>>{
+           {"heun_euler", 16}, {"dormand_prince", 21}, {"fehlberg78", 27}, {"no_such_table", 27}}) {
+    o.method = Method::erk;
+    o.table = table;
+    CHECK(method_state_copies(o) == copies);
+  }
+  o.method = Method::cvode;
+  CHECK(method_state_copies(o) == 19);
+  o.method = Method::bdf;
+  CHECK(method_state_copies(o) == 26);
+  o.method = Method::leapfrog;
+  CHECK(method_state_copies(o) == 7);
+  o.method = static_cast<Method>(99);
+  CHECK_THROWS_AS(method_state_copies(o), std::invalid_argument);
+}

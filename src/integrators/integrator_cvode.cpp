@@ -118,14 +118,16 @@ namespace detail {
 const MethodSpec& cvode_method() {
   static const MethodSpec spec{
       "CVODE Adams-Moulton with fixed-point iteration: adaptive order and step by error control",
-      kKeys, kKeys, &make_cvode};
+      kKeys, kKeys, &make_cvode,
+      [](const IntegratorOptions&) { return 19.0; }};  // Adams up to order 12: 13 history vectors and work
   return spec;
 }
 const MethodSpec& bdf_method() {
   static const MethodSpec spec{
       "CVODE BDF with Newton and matrix-free GMRES (no preconditioner): adaptive order and step "
       "by error control",
-      kKeys, kKeys, &make_cvode};
+      kKeys, kKeys, &make_cvode,
+      [](const IntegratorOptions&) { return 26.0; }};  // BDF order 5 and SPGMR's Krylov basis
   return spec;
 }
 }  // namespace detail

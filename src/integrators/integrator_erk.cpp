@@ -62,6 +62,12 @@ using TablePtr = std::unique_ptr<std::remove_pointer_t<ARKodeButcherTable>, Tabl
 // append a true FSAL stage: c_{s+1} = 1, a_{s+1,j} = b_j, b_{s+1} = d_{s+1} = 0. It
 // evaluates f at y_{n+1} exactly (the same combination as the solution), so the method
 // is unchanged and costs s evaluations per step, as a correct ERKStep would.
+int load_table_stages(ARKODE_ERKTableID id) {
+  TablePtr table(ARKodeButcherTable_LoadERK(id));
+  if (!table) throw std::runtime_error("ARKodeButcherTable_LoadERK failed");
+  return table->stages;
+}
+
 TablePtr load_table(ARKODE_ERKTableID id) {
   TablePtr table(ARKodeButcherTable_LoadERK(id));
   if (!table) throw std::runtime_error("ARKodeButcherTable_LoadERK failed");
@@ -263,6 +269,14 @@ class ErkIntegrator final : public detail::SundialsIntegrator {
   long prev_exp_ = 0, prev_acc_ = 0, prev_netf_ = 0;
 };
 
+// The stages of the table (before the FSAL stage load_table may add), the y, error and
+// work vectors of ERKStep and the driver's; the largest table's for an unknown name.
+double erk_state_copies(const IntegratorOptions& options) {
+  for (const auto& e : kTables)
+    if (options.table == e.name) return load_table_stages(e.id) + 14;
+  return 13 + 14;
+}
+
 std::unique_ptr<Integrator> make_erk(const IntegratorOptions& options, RightHandSide& rhs,
                                      double t0, const std::vector<double>& y0) {
   return std::make_unique<ErkIntegrator>(options, rhs, t0, y0);
@@ -283,7 +297,7 @@ const MethodSpec& erk_method() {
   static const MethodSpec spec{
       "explicit Runge-Kutta (ARKODE ERKStep): adaptive with error control and a Courant cap, "
       "or fixed steps",
-      keys, fixed_keys, &make_erk};
+      keys, fixed_keys, &make_erk, &erk_state_copies};
   return spec;
 }
 }  // namespace detail

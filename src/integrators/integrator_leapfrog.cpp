@@ -203,7 +203,9 @@ const MethodSpec& leapfrog_method() {
   static const MethodSpec spec{
       "kick-drift-kick leapfrog with a second-order field predictor: fixed steps or "
       "cfl * courant_dt, one RHS evaluation per step",
-      keys, fixed_keys, &make_leapfrog, &check_leapfrog};
+      keys, fixed_keys, &make_leapfrog,
+      [](const IntegratorOptions&) { return 7.0; },  // its three vectors and the driver's
+      &check_leapfrog};
   return spec;
 }
 }  // namespace detail

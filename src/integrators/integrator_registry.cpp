@@ -96,6 +96,12 @@ bool method_uses_key(const IntegratorOptions& options, std::string_view key) {
   return contains(options.fixed_dt > 0.0 ? spec.fixed_keys : spec.keys, key);
 }
 
+double method_state_copies(const IntegratorOptions& options) {
+  const Entry* e = find(options.method);
+  if (!e) throw std::invalid_argument("method_state_copies: unknown method");
+  return e->spec().state_copies(options);
+}
+
 std::unique_ptr<Integrator> make_integrator(const IntegratorOptions& options,
                                             RightHandSide& rhs, double t0,
                                             const std::vector<double>& y0) {

@@ -24,6 +24,9 @@ struct MethodSpec {
   std::span<const std::string_view> keys;
   std::span<const std::string_view> fixed_keys;
   IntegratorFactory make;
+  // State vectors a run with this method holds at once, the run driver's y and its last
+  // good copy included, in units of one ODE state (the memory estimate of a case).
+  double (*state_copies)(const IntegratorOptions& options);
   // Checks of the options that only this method has (nullptr: none); throws through
   // bad_option.
   void (*check)(const IntegratorOptions& options) = nullptr;

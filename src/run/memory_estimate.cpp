@@ -12,6 +12,7 @@
 #include <string>
 #include <utility>
 
+#include "spmode/integrators/integrators.hpp"
 #include "spmode/kernels/kernels.hpp"
 
 namespace spmode {
@@ -38,29 +39,9 @@ double scene_particles(const SceneConfig& s) {
   return static_cast<double>(s.counts[0]) * s.counts[1] * s.counts[2];
 }
 
-// Stages of the ERK tables (integrator_erk.cpp's list; the largest for a name not there).
-double erk_stages(const std::string& table) {
-  static const std::pair<const char*, int> kStages[] = {
-      {"heun_euler", 2},   {"bogacki_shampine", 4}, {"ark324l2sa", 4}, {"zonneveld", 5},
-      {"ark436l2sa", 6},   {"ark437l2sa", 7},       {"sayfy_aburub", 6}, {"cash_karp", 6},
-      {"fehlberg", 6},     {"dormand_prince", 7},   {"ark548l2sa", 8}, {"ark548l2sab", 8},
-      {"verner", 8},       {"fehlberg78", 13},      {"knoth_wolke", 3}};
-  for (const auto& [name, stages] : kStages)
-    if (table == name) return stages;
-  return 13;
-}
-
 // State vectors the integrator and the run driver hold at once (the driver's y and its
-// last good copy included), in units of one ODE state.
-double state_copies(const IntegratorOptions& o) {
-  switch (o.method) {
-    case Method::leapfrog: return 7;
-    case Method::erk: return erk_stages(o.table) + 14;  // stages, y, error and work vectors
-    case Method::cvode: return 19;  // Adams up to order 12: 13 history vectors and work
-    case Method::bdf: return 26;    // BDF order 5 and SPGMR's Krylov basis
-  }
-  return 26;
-}
+// last good copy included), in units of one ODE state: the method's registration says.
+double state_copies(const IntegratorOptions& o) { return method_state_copies(o); }
 
 }  // namespace
 

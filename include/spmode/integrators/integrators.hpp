@@ -127,5 +127,8 @@ std::string_view method_description(Method m);     // one line, for help and doc
 // and a case that sets another is refused. Keys of no method (method, max_steps, min_dt,
 // anything else) are used by all.
 bool method_uses_key(const IntegratorOptions& options, std::string_view key);
+// State vectors a run with options.method holds at once (its stages or history, work
+// vectors, and the run driver's y and last good copy), in units of one ODE state.
+double method_state_copies(const IntegratorOptions& options);
 
 }  // namespace spmode
