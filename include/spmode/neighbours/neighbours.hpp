@@ -136,7 +136,8 @@ class NeighbourList {
   ListOrder order() const { return order_; }
 
  private:
-  struct Tree;  // the search buffers; nanoflann lives in src/neighbours/neighbours.cpp only
+  struct Tree;  // the search buffers (src/neighbours/build_stages.hpp: nanoflann stays there)
+  void keep_skin_state(std::span<const double> x, std::span<const double> h);
   Box<D> box_;
   double support_;
   double skin_;
