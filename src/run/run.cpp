@@ -248,6 +248,104 @@ double energy_scale(const GlobalDiagnostics& d, const CaseConfig& config, std::s
   return scale;
 }
 
+// A restart's start: the state, time and next output index of the snapshot at `path`,
+// checked against this case (the same scene and physics, the state's size, a time not
+// past t_end, finite values); returns the integrator's cache to resume from.
+IntegratorRestart load_restart(const CaseConfig& config, const std::string& path, const StateLayout& L,
+                               std::vector<double>& y, double& t, int& index) {
+  Snapshot snap = read_snapshot(path);
+  if (!snap.stats.count("output_index") || snap.solver_state.empty())
+    throw std::runtime_error(path + ": not a spmode snapshot with restart data");
+  check_restart_case(config, snap.case_toml, path);
+  IntegratorRestart resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
+                              std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
+  if (snap.solver_state.size() != L.size())
+    throw std::runtime_error(path + ": its state has " + std::to_string(snap.solver_state.size()) +
+                             " values, this case needs " + std::to_string(L.size()));
+  y = snap.solver_state;
+  t = snap.time;
+  const double index_value = snap.stats.at("output_index");
+  if (!(index_value >= 0 && index_value < 9999) || index_value != std::floor(index_value))
+    throw std::runtime_error(path + ": its output index " + std::to_string(index_value) +
+                             " is not a snapshot number");
+  index = static_cast<int>(index_value) + 1;
+  if (!std::isfinite(t) || t > config.scene.t_end * (1 + 1e-12))
+    throw std::runtime_error(path + ": its time t = " + std::to_string(t) + " is past scene.t_end = " +
+                             std::to_string(config.scene.t_end) +
+                             ": nothing to continue (raise it, e.g. --set scene.t_end=" +
+                             std::to_string(2 * config.scene.t_end) + ")");
+  if (auto bad = find_non_finite(L, y)) throw std::runtime_error(path + ": its state is damaged: " + *bad);
+  return resume;
+}
+
+// The time series of the run's folder, where the case asks for one: a fresh run's
+// truncated, a restart's appended to after its rows at and after t are dropped.
+std::unique_ptr<TimeSeriesWriter> open_timeseries(const CaseConfig& config, const RunOptions& options,
+                                                  const std::string& dir, bool drop_rows, double t) {
+  if (!config.output.timeseries) return nullptr;
+  if (drop_rows)
+    if (const int dropped = drop_timeseries_rows_from(dir + "/timeseries.csv", t); dropped > 0)
+      std::fprintf(stderr, "spmode: restart: dropped %d time-series row(s) at and after t = %g\n", dropped, t);
+  return std::make_unique<TimeSeriesWriter>(
+      dir + "/timeseries.csv", std::vector<std::string>{"vmax", "steps", "rhs_evals", "vrms_x", "vrms_y", "vrms_z"},
+      options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate : TimeSeriesWriter::Mode::append);
+}
+
+// The state of the last output, for a run that fails after it: the output's snapshot when
+// it wrote one (a copy of it becomes last_good.h5), else a copy of y in memory (not beside
+// the integrator's vectors for the whole run when the snapshot has it).
+struct LastGood {
+  std::string file;
+  std::vector<double> y;
+  double t = 0.0;
+};
+
+// A run that failed after the output `good`: the last good state goes to last_good.h5 (a
+// copy of its snapshot, or a snapshot of the state kept in memory, the state only: the
+// integrator's cache belongs to a later state), t back to its time, and a RunError that
+// says why, where the run was stuck, and where the last good state is.
+[[noreturn]] void fail_run(const std::string& why, const LastGood& good, const std::string& dir,
+                           const CaseConfig& config, const Scene& scene, RightHandSide& rhs, std::vector<double>& y,
+                           double& t, const Integrator& integrator, int index) {
+  const std::string where = describe_limiting_particle(rhs, y, t);
+  const std::string path = dir + "/last_good.h5";
+  t = good.t;
+  if (!good.file.empty()) {
+    const std::string tmp = path + ".tmp";
+    std::error_code ec;
+    std::filesystem::copy_file(good.file, tmp, std::filesystem::copy_options::overwrite_existing, ec);
+    if (!ec) std::filesystem::rename(tmp, path, ec);
+    if (ec) {
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);
+      throw RunError(why + where + "; the last good state (t = " + std::to_string(good.t) + ") is in " + good.file +
+                         " (copying it to " + path + " failed: " + ec.message() + ")",
+                     good.file);
+    }
+  } else {
+    y = good.y;
+    std::vector<double> ydot(y.size());
+    if (rhs.evaluate(t, y.data(), ydot.data()) == 0) {
+      ydot = {};
+      write_snapshot(path, make_snapshot(config, scene, rhs, y, t, integrator, index - 1), {y, {}, {}});
+    }
+  }
+  throw RunError(why + where + "; last good state (t = " + std::to_string(good.t) + ") in " + path, path);
+}
+
+// Why a step between outputs is a blow-up of the energy (kEnergyRiseLimit), or "" if its
+// total energy rose less than that.
+std::string energy_blowup(const GlobalDiagnostics& diag, double e_start, double e_scale, const CaseConfig& config,
+                          double t_good, double t) {
+  if (diag.total() - e_start <= kEnergyRiseLimit * e_scale) return "";
+  std::ostringstream why;
+  why << "energy blow-up between t = " << t_good << " and t = " << t << ": the total energy rose from " << e_start
+      << " to " << diag.total() << ", more than " << kEnergyRiseLimit << " x the run's energy scale " << e_scale
+      << " (kinetic + magnetic + |thermal| at the start"
+      << (config.physics.eos == EosKind::isothermal ? " + total mass c_s^2" : "") << ")";
+  return why.str();
+}
+
 }  // namespace
 
 std::optional<std::string> find_non_finite(const StateLayout& layout, const std::vector<double>& y) {
@@ -265,6 +363,9 @@ std::optional<std::string> find_non_finite(const StateLayout& layout, const std:
   return std::nullopt;
 }
 
+// A run: the checks that touch no file (the options, the memory, the folder's lock and
+// plan, the scene, a restart's snapshot, the start state's evaluation), then the folder's
+// old files go, and the outputs follow one by one, each after a check for a blow-up.
 RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   const auto wall_start = std::chrono::steady_clock::now();
   const std::string dir = options.out_dir.empty() ? config.output.dir : options.out_dir;
@@ -293,34 +394,8 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   double t = 0;
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
-
   IntegratorRestart resume;
-  if (!options.restart_from.empty()) {
-    Snapshot snap = read_snapshot(options.restart_from);
-    if (!snap.stats.count("output_index") || snap.solver_state.empty())
-      throw std::runtime_error(options.restart_from + ": not a spmode snapshot with restart data");
-    check_restart_case(config, snap.case_toml, options.restart_from);
-    resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
-              std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
-    if (snap.solver_state.size() != L.size())
-      throw std::runtime_error(options.restart_from + ": its state has " +
-                               std::to_string(snap.solver_state.size()) +
-                               " values, this case needs " + std::to_string(L.size()));
-    y = snap.solver_state;
-    t = snap.time;
-    const double index_value = snap.stats.at("output_index");
-    if (!(index_value >= 0 && index_value < 9999) || index_value != std::floor(index_value))
-      throw std::runtime_error(options.restart_from + ": its output index " +
-                               std::to_string(index_value) + " is not a snapshot number");
-    index = static_cast<int>(index_value) + 1;
-    if (!std::isfinite(t) || t > config.scene.t_end * (1 + 1e-12))
-      throw std::runtime_error(options.restart_from + ": its time t = " + std::to_string(t) +
-                               " is past scene.t_end = " + std::to_string(config.scene.t_end) +
-                               ": nothing to continue (raise it, e.g. --set scene.t_end=" +
-                               std::to_string(2 * config.scene.t_end) + ")");
-    if (auto bad = find_non_finite(L, y))
-      throw std::runtime_error(options.restart_from + ": its state is damaged: " + *bad);
-  }
+  if (!options.restart_from.empty()) resume = load_restart(config, options.restart_from, L, y, t, index);
 
   RunResult result;
   result.particles = L.n;
@@ -333,8 +408,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   auto evaluate_output = [&]() {
     std::vector<double> ydot(L.size());  // freed before the snapshot's copies are made
     if (rhs->evaluate(t, y.data(), ydot.data()) != 0)
-      throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) + ": " +
-                               rhs->last_error());
+      throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) + ": " + rhs->last_error());
     return compute_diagnostics(L, config.physics, y, rhs->masses(), rhs->fields());
   };
   const GlobalDiagnostics start = evaluate_output();
@@ -342,17 +416,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   // Every check passed: the folder's old files go now, and only now.
   if (!plan) plan = plan_folder(dir, options, index);
   remove_run_files(dir, plan->remove, options.restart_from.empty() ? "--overwrite" : "restart");
-  std::unique_ptr<TimeSeriesWriter> series;
-  if (config.output.timeseries && plan->drop_rows)
-    if (const int dropped = drop_timeseries_rows_from(dir + "/timeseries.csv", t); dropped > 0)
-      std::fprintf(stderr, "spmode: restart: dropped %d time-series row(s) at and after t = %g\n",
-                   dropped, t);
-  if (config.output.timeseries)
-    series = std::make_unique<TimeSeriesWriter>(
-        dir + "/timeseries.csv",
-        std::vector<std::string>{"vmax", "steps", "rhs_evals", "vrms_x", "vrms_y", "vrms_z"},
-        options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate
-                                     : TimeSeriesWriter::Mode::append);
+  std::unique_ptr<TimeSeriesWriter> series = open_timeseries(config, options, dir, plan->drop_rows, t);
 
   ProgressReporter progress(t, config.scene.t_end, options.progress);
   integrator->set_step_callback([&](double tt, double dt, long steps) { progress.update(tt, dt, steps); });
@@ -362,11 +426,9 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   auto write_output = [&](const GlobalDiagnostics& diag, bool write_snapshot_file) {
     if (series) {
       const auto& st = integrator->stats();
-      series->append({t, diag.kinetic, diag.thermal, diag.magnetic, diag.total(),
-                      diag.momentum[0], diag.momentum[1], diag.momentum[2], diag.divb_err_mean,
-                      diag.divb_err_max,
-                      {diag.vmax, double(st.steps), double(st.rhs_evals), diag.vrms[0], diag.vrms[1],
-                       diag.vrms[2]}});
+      series->append({t, diag.kinetic, diag.thermal, diag.magnetic, diag.total(), diag.momentum[0], diag.momentum[1],
+                      diag.momentum[2], diag.divb_err_mean, diag.divb_err_max,
+                      {diag.vmax, double(st.steps), double(st.rhs_evals), diag.vrms[0], diag.vrms[1], diag.vrms[2]}});
     }
     last_snapshot.clear();
     if (write_snapshot_file && config.output.snapshots) {
@@ -380,8 +442,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   };
 
   std::size_t next = 0;
-  while (next < out_times.size() && out_times[next] <= t + 1e-12 * std::abs(config.scene.t_end))
-    ++next;
+  while (next < out_times.size() && out_times[next] <= t + 1e-12 * std::abs(config.scene.t_end)) ++next;
   result.initial = start;
   result.final = start;
   if (options.restart_from.empty()) {
@@ -395,40 +456,11 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   }
   const double e_start = start.total(), e_scale = energy_scale(start, config, rhs->masses());
   for (; next < out_times.size(); ++next) {
-    // The last good state: the last output's snapshot when it wrote one (a copy of it
-    // becomes last_good.h5), else a copy of y in memory (not beside the integrator's
-    // vectors for the whole run when the snapshot has it).
-    const std::string good_file = last_snapshot;
-    std::vector<double> y_good;
-    if (good_file.empty()) y_good = y;
-    const double t_good = t;
+    LastGood good{last_snapshot, {}, t};
+    if (good.file.empty()) good.y = y;
     auto fail = [&](const std::string& why) {
       progress.finish();
-      const std::string where = describe_limiting_particle(*rhs, y, t);
-      const std::string path = dir + "/last_good.h5";
-      t = t_good;
-      if (!good_file.empty()) {
-        const std::string tmp = path + ".tmp";
-        std::error_code ec;
-        std::filesystem::copy_file(good_file, tmp, std::filesystem::copy_options::overwrite_existing, ec);
-        if (!ec) std::filesystem::rename(tmp, path, ec);
-        if (ec) {
-          std::error_code ignored;
-          std::filesystem::remove(tmp, ignored);
-          throw RunError(why + where + "; the last good state (t = " + std::to_string(t_good) + ") is in " +
-                             good_file + " (copying it to " + path + " failed: " + ec.message() + ")",
-                         good_file);
-        }
-      } else {
-        y = y_good;
-        std::vector<double> ydot(L.size());
-        if (rhs->evaluate(t, y.data(), ydot.data()) == 0) {
-          ydot = {};
-          // The state only: the integrator's cache belongs to a later state.
-          write_snapshot(path, make_snapshot(config, scene, *rhs, y, t, *integrator, index - 1), {y, {}, {}});
-        }
-      }
-      throw RunError(why + where + "; last good state (t = " + std::to_string(t_good) + ") in " + path, path);
+      fail_run(why, good, dir, config, scene, *rhs, y, t, *integrator, index);
     };
     try {
       integrator->advance_to(out_times[next], y, t);
@@ -436,16 +468,9 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
       fail(std::string("integration failed: ") + e.what());
     }
     if (auto bad = find_non_finite(L, y))
-      fail("blow-up between t = " + std::to_string(t_good) + " and t = " + std::to_string(t) + ": " + *bad);
+      fail("blow-up between t = " + std::to_string(good.t) + " and t = " + std::to_string(t) + ": " + *bad);
     const GlobalDiagnostics diag = evaluate_output();
-    if (!(diag.total() - e_start <= kEnergyRiseLimit * e_scale)) {
-      std::ostringstream why;
-      why << "energy blow-up between t = " << t_good << " and t = " << t << ": the total energy rose from "
-          << e_start << " to " << diag.total() << ", more than " << kEnergyRiseLimit << " x the run's energy scale " << e_scale
-          << " (kinetic + magnetic + |thermal| at the start"
-          << (config.physics.eos == EosKind::isothermal ? " + total mass c_s^2" : "") << ")";
-      fail(why.str());
-    }
+    if (const std::string why = energy_blowup(diag, e_start, e_scale, config, good.t, t); !why.empty()) fail(why);
     write_output(diag, true);
     result.final = diag;
     ++index;
