@@ -76,6 +76,11 @@ if(SPMODE_BUILD_TESTS)
                          # on shared cores cost ~10x (measured on the 1D pulse), so they sleep.
                          ENVIRONMENT "OMP_WAIT_POLICY=passive")
   endforeach()
+  # No function in src/ or include/ longer than 150 lines (the script exits 1 and lists them).
+  find_package(Python3 COMPONENTS Interpreter QUIET)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME function_lengths COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/function_lengths.py)
+  endif()
 endif()
 
 if(SPMODE_BUILD_BENCH)
