@@ -23,6 +23,7 @@
 #include "neighbours/build_arena.hpp"
 #include "neighbours/simd/neighbour_rows_avx512.hpp"
 #include "neighbours/row_blocks.hpp"
+#include "neighbours/search_choice.hpp"
 #include "neighbours/simd/sort_list_avx512.hpp"
 #include "spmode/core/box.hpp"
 #include "spmode/neighbours/neighbours.hpp"
@@ -179,10 +180,10 @@ void check_random_against_brute_force(std::array<bool, D> periodic, unsigned see
         CAPTURE(static_cast<int>(search));
         CAPTURE(static_cast<int>(order));
         NeighbourList<D> list(box, kSupport, skin);
-        list.set_search(search);
+        set_search(list, search);
         list.set_order(order);
         list.build(p.x, p.h);
-        CHECK(list.last_search() == search);
+        CHECK(last_search(list) == search);
         check_csr_matches(list, brute);
       }
     // A real test: the face/corner particles must have periodic neighbours to find.
@@ -255,7 +256,7 @@ void check_lattice(int m) {
     for (NeighbourSearch search : kSearches) {
       CAPTURE(static_cast<int>(search));
       NeighbourList<D> list(box, kSupport, 0.0);
-      list.set_search(search);
+      set_search(list, search);
       list.build(p.x, p.h);
       const std::size_t expected = lattice_count<D>(std::pow(kSupport * hfact, 2));
       for (std::size_t a = 0; a < list.size(); ++a) REQUIRE(list.of(a).size() == expected);
@@ -269,7 +270,7 @@ void check_lattice(int m) {
   for (NeighbourSearch search : kSearches) {
     CAPTURE(static_cast<int>(search));
     NeighbourList<D> list(open, kSupport, 0.0);
-    list.set_search(search);
+    set_search(list, search);
     list.build(p.x, p.h);
     check_csr_matches(list, brute_force_neighbours<D>(open, p.x, p.h, kSupport, 0.0));
     CHECK(list.of(0).size() < lattice_count<D>(std::pow(kSupport * 1.2, 2)));  // corner particle
@@ -373,7 +374,7 @@ void check_box_against_brute_force(const Box<3>& box, unsigned seed) {
         CAPTURE(static_cast<int>(search));
         CAPTURE(static_cast<int>(order));
         NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(search);
+        set_search(list, search);
         list.set_order(order);
         list.build(p.x, p.h);
         check_csr_matches(list, brute);
@@ -432,7 +433,7 @@ TEST_CASE("NeighbourList on a lattice far from the origin: the float search near
       if (!uniform_h)
         for (std::size_t a = 0; a < p.h.size(); a += 3) p.h[a] = 0.9 * hfact * dx;
       NeighbourList<3> list(box, kSupport, 0.0);
-      list.set_search(NeighbourSearch::cells);
+      set_search(list, NeighbourSearch::cells);
       list.build(p.x, p.h);
       if (uniform_h && hfact == 1.2) {
         const std::size_t expected = lattice_count<3>(std::pow(kSupport * hfact, 2));
@@ -481,7 +482,7 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
         CAPTURE(threads);
         omp_set_num_threads(threads);
         NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(search);
+        set_search(list, search);
         list.set_order(order);
         list.build(p.x, p.h);
         std::vector<std::vector<std::uint32_t>> got(list.size());
@@ -558,7 +559,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
     CAPTURE(static_cast<int>(order));
     omp_set_num_threads(1);
     NeighbourList<3> reference(box, kSupport, 0.1 * h0);
-    reference.set_search(NeighbourSearch::cells);
+    set_search(reference, NeighbourSearch::cells);
     reference.set_order(order);
     reference.build(p.x, p.h);
     omp_set_num_threads(3);
@@ -572,7 +573,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
 #pragma omp parallel
       team[t] = omp_get_num_threads();
       NeighbourList<3> list(box, kSupport, 0.1 * h0);
-      list.set_search(NeighbourSearch::cells);
+      set_search(list, NeighbourSearch::cells);
       list.set_order(order);
       list.build(p.x, p.h);
       for (std::size_t a = 0; a < list.size(); ++a) got[t].emplace_back(list.of(a).begin(), list.of(a).end());
@@ -602,7 +603,7 @@ TEST_CASE("NeighbourList: identical lists for any thread count where the binning
     const double h0 = h_for_neighbours<3>(n, box.volume(), 12.0);
     const Particles p = awkward_particles<3>(box, n, h0, 11);
     NeighbourList<3> tree(box, kSupport, 0.1 * h0);
-    tree.set_search(NeighbourSearch::kd_tree);
+    set_search(tree, NeighbourSearch::kd_tree);
     tree.build(p.x, p.h);
     std::vector<std::vector<std::uint32_t>> expected(tree.size());
     for (std::size_t a = 0; a < tree.size(); ++a) expected[a].assign(tree.of(a).begin(), tree.of(a).end());
@@ -613,7 +614,7 @@ TEST_CASE("NeighbourList: identical lists for any thread count where the binning
         CAPTURE(static_cast<int>(order));
         omp_set_num_threads(threads);
         NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(NeighbourSearch::cells);
+        set_search(list, NeighbourSearch::cells);
         list.set_order(order);
         list.build(p.x, p.h);
         check_csr_matches(list, expected);
@@ -1039,11 +1040,11 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       // the rows each thread took: only the lists are compared between them).
       NeighbourList<3> list(box, kSupport, 0.1 * h0), found(box, kSupport, 0.1 * h0);
       found.set_order(ListOrder::as_found);
-      auto set_search = [&](NeighbourSearch search) {
-        list.set_search(search);
-        found.set_search(search);
+      auto use_search = [&](NeighbourSearch search) {
+        set_search(list, search);
+        set_search(found, search);
       };
-      set_search(NeighbourSearch::cells);
+      use_search(NeighbourSearch::cells);
       // Positions squeezed toward the lower corner by s (density up by 1 / s^3).
       auto squeeze = [&](double s) {
         Particles q = p;
@@ -1081,9 +1082,9 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       fewer.h.resize(n - 100);
       const NeighbourBuildTimings recount = build_and_check(fewer);
       CHECK(recount.searches == (slots ? 2 : 1));
-      set_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
+      use_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
       build_and_check(fewer);
-      set_search(NeighbourSearch::cells);
+      use_search(NeighbourSearch::cells);
       const NeighbourBuildTimings after_tree = build_and_check(fewer);
       CHECK(after_tree.searches == (slots ? 2 : 1));
     }
@@ -1101,8 +1102,8 @@ TEST_CASE("NeighbourList: as_found lists hold the ascending lists' neighbours in
   for (NeighbourSearch search : kSearches) {
     CAPTURE(static_cast<int>(search));
     NeighbourList<3> sorted(box, kSupport, 0.1 * h0), found(box, kSupport, 0.1 * h0);
-    sorted.set_search(search);
-    found.set_search(search);
+    set_search(sorted, search);
+    set_search(found, search);
     found.set_order(ListOrder::as_found);
     sorted.build(p.x, p.h);
     found.build(p.x, p.h);
@@ -1300,17 +1301,17 @@ TEST_CASE("NeighbourList: automatic search, cells unless the grid would be too s
   Particles p = awkward_particles<3>(box, 300, h0, 17);
   NeighbourList<3> list(box, kSupport, 0.0);
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::cells);
+  CHECK(last_search(list) == NeighbourSearch::cells);
   check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0));
   p.x[0] += 1e6;
   const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0);
   CHECK(brute[0].empty());
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::kd_tree);
+  CHECK(last_search(list) == NeighbourSearch::kd_tree);
   check_csr_matches(list, brute);
-  list.set_search(NeighbourSearch::cells);
+  set_search(list, NeighbourSearch::cells);
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::cells);
+  CHECK(last_search(list) == NeighbourSearch::cells);
   check_csr_matches(list, brute);
 }
 
@@ -1332,7 +1333,7 @@ TEST_CASE("NeighbourList: cells on a tiny periodic box (1 and 2 cells per dimens
     p.h[5] = range / kSupport;  // the largest h sets the radius
     for (NeighbourSearch search : kSearches) {
       NeighbourList<2> list(box, kSupport, 0.0);
-      list.set_search(search);
+      set_search(list, search);
       list.build(p.x, p.h);
       check_csr_matches(list, brute_force_neighbours<2>(box, p.x, p.h, kSupport, 0.0));
     }
@@ -1380,7 +1381,7 @@ void check_rows(std::array<double, D> lengths, std::array<bool, D> periodic, std
       CAPTURE(threads);
       omp_set_num_threads(threads);
       NeighbourList<D> list(box, kSupport, skin);
-      list.set_search(NeighbourSearch::cells);
+      set_search(list, NeighbourSearch::cells);
       list.build(p.x, p.h);
       check_csr_matches(list, brute);
       if (threads == 2) {
@@ -1427,9 +1428,9 @@ TEST_CASE("NeighbourList: forced cells, coarsened to 2 bins in the periodic dime
   p.x[5] -= 1e9;
   const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0);
   NeighbourList<3> list(box, kSupport, 0.0);
-  list.set_search(NeighbourSearch::cells);
+  set_search(list, NeighbourSearch::cells);
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::cells);
+  CHECK(last_search(list) == NeighbourSearch::cells);
   check_csr_matches(list, brute);
 }
 

@@ -23,6 +23,7 @@
 #include "neighbours/build_stages.hpp"
 #include "neighbours/list_slots.hpp"
 #include "neighbours/pair_criterion.hpp"
+#include "neighbours/search_choice.hpp"
 #include "neighbours/simd/binning_avx512.hpp"
 
 namespace spmode {

@@ -60,10 +60,13 @@ struct UninitialisedAllocator : std::allocator<T> {
 using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint32_t>>;
 }  // namespace detail
 
-// Which search build() uses. automatic: the cell list, unless the particles' extent in an
-// open dimension would need more cells than a few per particle (a far outlier, say), where
-// bins could no longer be a search radius wide; then the k-d tree.
-enum class NeighbourSearch { automatic, cells, kd_tree };
+// Which search build() uses: the library picks it (automatic: the cell list, or the k-d
+// tree for a far outlier); tests and benchmarks choose one through
+// src/neighbours/search_choice.hpp, which defines the enumerators.
+enum class NeighbourSearch : int;
+namespace detail {
+struct NeighbourListHooks;
+}
 
 // The order of each list. ascending: by particle index. as_found: as the search found
 // them, which costs no sort; the AVX-512 cell list then gives its windows' order (the
@@ -128,14 +131,12 @@ class NeighbourList {
   double support() const { return support_; }
   double skin() const { return skin_; }
   const NeighbourBuildTimings& last_timings() const { return timings_; }
-  // The search of the next builds (default automatic) and the one the last build used.
-  void set_search(NeighbourSearch search) { search_ = search; }
-  NeighbourSearch last_search() const { return last_search_; }
   // The order of the next builds' lists (default ascending).
   void set_order(ListOrder order) { order_ = order; }
   ListOrder order() const { return order_; }
 
  private:
+  friend struct detail::NeighbourListHooks;  // search_choice.hpp
   struct Tree;  // the search buffers (src/neighbours/build_stages.hpp: nanoflann stays there)
   void keep_skin_state(std::span<const double> x, std::span<const double> h);
   Box<D> box_;
@@ -157,8 +158,8 @@ class NeighbourList {
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
-  NeighbourSearch search_ = NeighbourSearch::automatic;
-  NeighbourSearch last_search_ = NeighbourSearch::automatic;
+  NeighbourSearch search_{};       // automatic
+  NeighbourSearch last_search_{};  // automatic until built
   ListOrder order_ = ListOrder::ascending;
 };
 
