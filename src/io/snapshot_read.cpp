@@ -1,0 +1,442 @@
+// Reading a snapshot (snapshot.hpp): shapes, types and stored sizes checked before
+// anything is allocated, the CRC-32 attributes against the bytes read, and HDF5's error
+// stack turned into one line: truncated, damaged (which dataset, or metadata), or what
+// is missing (snapshot.cpp: the integrity scheme and HDF5's errors).
+#include "spmode/io/snapshot.hpp"
+
+#include <sys/stat.h>
+
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "io/crc32.hpp"
+#include "io/snapshot_hdf5.hpp"
+
+namespace spmode {
+
+namespace {
+
+using namespace snapshot_io;
+
+// Whether `where`/`name` exists; a link into another file (external or user-defined) is
+// refused, since following it would open a file the snapshot does not contain.
+bool exists(hid_t loc, const std::string& where, const char* name) {
+  const std::string full = where + "/" + name;
+  const htri_t e = H5Lexists(loc, name, H5P_DEFAULT);
+  if (e < 0) raise("cannot look up " + full);
+  if (e == 0) return false;
+  H5L_info_t info;
+  check(H5Lget_info(loc, name, &info, H5P_DEFAULT), "cannot look up " + full);
+  if (info.type != H5L_TYPE_HARD && info.type != H5L_TYPE_SOFT)
+    throw Failure(full + " is a link to another file, which is not followed");
+  return true;
+}
+
+bool has_attribute(hid_t loc, const std::string& where, const char* name) {
+  const htri_t e = H5Aexists(loc, name);
+  if (e < 0) raise("cannot look up attribute " + where + "/" + name);
+  return e > 0;
+}
+
+// The number of values of an open attribute.
+hssize_t attribute_points(hid_t attr, const std::string& name) {
+  Handle sp(H5Aget_space(attr), H5Sclose, "cannot get the space of attribute " + name);
+  const hssize_t points = H5Sget_simple_extent_npoints(sp.get());
+  if (points < 0) raise("cannot count the values of attribute " + name);
+  return points;
+}
+
+// Refuses anything but `count` numbers, before HDF5 converts them into `count` slots.
+void check_numbers(hid_t attr, const std::string& name, hssize_t count) {
+  const hssize_t points = attribute_points(attr, name);
+  if (points != count)
+    throw Failure("attribute " + name + " has " + std::to_string(points) + " values, expected " +
+                  std::to_string(count));
+  Handle type(H5Aget_type(attr), H5Tclose, "cannot get the type of attribute " + name);
+  const H5T_class_t cls = H5Tget_class(type.get());
+  if (cls != H5T_INTEGER && cls != H5T_FLOAT)
+    throw Failure("attribute " + name + " does not hold numbers");
+}
+
+// Reads an attribute of `count` elements (1 for a scalar) as mem_type.
+void read_attribute(hid_t loc, const std::string& where, const char* name, hid_t mem_type,
+                    void* out, hssize_t count) {
+  const std::string full = where + "/" + name;
+  if (!has_attribute(loc, where, name)) throw Failure("attribute " + full + " is missing");
+  Handle attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, "cannot open attribute " + full);
+  check_numbers(attr.get(), full, count);
+  check(H5Aread(attr.get(), mem_type, out), "cannot read attribute " + full);
+}
+
+double read_double(hid_t loc, const std::string& where, const char* name) {
+  double x = 0.0;
+  read_attribute(loc, where, name, H5T_NATIVE_DOUBLE, &x, 1);
+  return x;
+}
+long long read_integer(hid_t loc, const std::string& where, const char* name) {
+  long long x = 0;
+  read_attribute(loc, where, name, H5T_NATIVE_LLONG, &x, 1);
+  return x;
+}
+
+// A CRC32-style attribute: a scalar unsigned 32-bit integer, as write_snapshot writes it.
+// Absent, or of another type (another code's attribute of the same name): nothing.
+std::optional<std::uint32_t> read_crc(hid_t loc, const std::string& where, const char* name) {
+  if (!has_attribute(loc, where, name)) return std::nullopt;
+  const std::string full = where + "/" + name;
+  Handle attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, "cannot open attribute " + full);
+  Handle type(H5Aget_type(attr.get()), H5Tclose, "cannot get the type of attribute " + full);
+  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != 4 ||
+      H5Tget_sign(type.get()) != H5T_SGN_NONE || attribute_points(attr.get(), full) != 1)
+    return std::nullopt;
+  std::uint32_t crc = 0;
+  check(H5Aread(attr.get(), H5T_NATIVE_UINT32, &crc), "cannot read attribute " + full);
+  return crc;
+}
+
+std::string read_string(hid_t attr_id, const std::string& name) {
+  Handle type(H5Aget_type(attr_id), H5Tclose, "cannot get the type of attribute " + name);
+  if (H5Tget_class(type.get()) != H5T_STRING)
+    throw Failure("attribute " + name + " is not a string");
+  if (const hssize_t points = attribute_points(attr_id, name); points != 1)
+    throw Failure("attribute " + name + " has " + std::to_string(points) +
+                  " strings, expected 1");
+  const htri_t variable = H5Tis_variable_str(type.get());
+  if (variable < 0) raise("cannot inspect the string type of attribute " + name);
+  if (variable > 0) {
+    Handle mem(H5Tcopy(H5T_C_S1), H5Tclose, "cannot copy the string type");
+    check(H5Tset_size(mem.get(), H5T_VARIABLE), "cannot size a variable string");
+    char* text = nullptr;
+    check(H5Aread(attr_id, mem.get(), &text), "cannot read attribute " + name);
+    std::string out = text ? text : "";
+    H5free_memory(text);
+    return out;
+  }
+  const std::size_t size = H5Tget_size(type.get());
+  if (size == 0) raise("cannot get the size of attribute " + name);
+  std::string buffer(size, '\0');
+  check(H5Aread(attr_id, type.get(), buffer.data()), "cannot read attribute " + name);
+  return without_padding(std::move(buffer));
+}
+
+std::string read_named_string(hid_t loc, const std::string& where, const char* name) {
+  const std::string full = where + "/" + name;
+  Handle attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, "cannot open attribute " + full);
+  return read_string(attr.get(), full);
+}
+
+// Calls f(attribute id, name) for every attribute of loc.
+template <class F>
+void for_each_attribute(hid_t loc, const std::string& where, F&& f) {
+  H5O_info_t info;
+  check(H5Oget_info2(loc, &info, H5O_INFO_NUM_ATTRS), "cannot inspect " + where);
+  for (hsize_t i = 0; i < info.num_attrs; ++i) {
+    Handle attr(H5Aopen_by_idx(loc, ".", H5_INDEX_NAME, H5_ITER_INC, i, H5P_DEFAULT, H5P_DEFAULT),
+                H5Aclose, "cannot open an attribute of " + where);
+    const ssize_t len = H5Aget_name(attr.get(), 0, nullptr);
+    if (len < 0) raise("cannot get an attribute name in " + where);
+    std::string name(static_cast<std::size_t>(len) + 1, '\0');
+    if (H5Aget_name(attr.get(), name.size(), name.data()) < 0)
+      raise("cannot get an attribute name in " + where);
+    name.resize(static_cast<std::size_t>(len));
+    f(attr.get(), name);
+  }
+}
+
+// Refuses a dataset whose data cannot be what its shape says before anything is allocated
+// for it: data in other files (external storage, virtual datasets), chunks larger than
+// both the dataset and 64 MiB, or fewer stored bytes than the data needs (a damaged or
+// hostile file could otherwise claim 2^31 rows in a few bytes). Compressed chunks may
+// hold up to 1100 times their size (deflate's limit is about 1032).
+void check_storage(hid_t set, const std::string& full, std::uint64_t bytes, std::size_t element) {
+  Handle dcpl(H5Dget_create_plist(set), H5Pclose, "cannot get the properties of dataset " + full);
+  const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+  if (layout < 0) raise("cannot get the layout of dataset " + full);
+  if (layout == H5D_VIRTUAL) throw Failure("dataset " + full + " is virtual (data in other files)");
+  const int external = H5Pget_external_count(dcpl.get());
+  if (external < 0) raise("cannot inspect the storage of dataset " + full);
+  if (external > 0) throw Failure("dataset " + full + " keeps its data in external files");
+  bool compressed = false;
+  if (layout == H5D_CHUNKED) {
+    std::array<hsize_t, H5S_MAX_RANK> chunk{};
+    const int rank = H5Pget_chunk(dcpl.get(), H5S_MAX_RANK, chunk.data());
+    if (rank < 0) raise("cannot get the chunks of dataset " + full);
+    long double chunk_bytes = static_cast<long double>(element);
+    for (int i = 0; i < rank; ++i) chunk_bytes *= static_cast<long double>(chunk[i]);
+    if (chunk_bytes > std::max<long double>(bytes, 64.0L * 1024 * 1024))
+      throw Failure("dataset " + full + " has chunks of " + std::to_string(static_cast<unsigned long long>(chunk_bytes)) +
+                    " bytes, more than its data");
+    const int filters = H5Pget_nfilters(dcpl.get());
+    if (filters < 0) raise("cannot inspect the filters of dataset " + full);
+    for (int i = 0; i < filters; ++i) {
+      unsigned flags = 0, config = 0;
+      std::size_t values = 0;
+      const H5Z_filter_t id = H5Pget_filter2(dcpl.get(), static_cast<unsigned>(i), &flags,
+                                             &values, nullptr, 0, nullptr, &config);
+      if (id < 0) raise("cannot inspect the filters of dataset " + full);
+      if (id != H5Z_FILTER_FLETCHER32 && id != H5Z_FILTER_SHUFFLE) compressed = true;
+    }
+  }
+  if (bytes == 0) return;
+  const hsize_t stored = H5Dget_storage_size(set);
+  const long double limit = static_cast<long double>(stored) * (compressed ? 1100.0L : 1.0L);
+  if (static_cast<long double>(bytes) > limit)
+    throw Failure("dataset " + full + " stores " + std::to_string(stored) + " bytes for " +
+                  std::to_string(bytes) + " bytes of data: the file is damaged or incomplete");
+}
+
+// Reads dataset `name` of shape (rows) or (rows, columns) into out (cleared if absent and
+// optional), and checks its CRC32 attribute where it has one and is stored as
+// write_snapshot stores it (`file_type`).
+template <class T>
+void read_dataset(hid_t loc, const std::string& where, const char* name, hid_t mem_type,
+                  hid_t file_type, std::size_t rows, std::size_t columns, bool optional,
+                  std::vector<T>& out) {
+  out.clear();
+  const std::string full = where + "/" + name;
+  if (!exists(loc, where, name)) {
+    if (optional) return;
+    throw Failure("dataset " + full + " is missing");
+  }
+  Handle set(H5Dopen2(loc, name, H5P_DEFAULT), H5Dclose, "cannot open dataset " + full);
+  Handle sp(H5Dget_space(set.get()), H5Sclose, "cannot get the space of dataset " + full);
+  const int rank = H5Sget_simple_extent_ndims(sp.get());
+  if (rank < 0) raise("cannot get the rank of dataset " + full);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+  if (H5Sget_simple_extent_dims(sp.get(), dims.data(), nullptr) < 0)
+    raise("cannot get the shape of dataset " + full);
+  const bool shape_ok = columns > 1 ? (rank == 2 && dims[0] == rows && dims[1] == columns)
+                                    : (rank == 1 && dims[0] == rows);
+  if (!shape_ok) {
+    std::string shape, expected = std::to_string(rows);
+    for (auto d : dims) {
+      if (!shape.empty()) shape += 'x';
+      shape += std::to_string(d);
+    }
+    if (columns > 1) expected += 'x' + std::to_string(columns);
+    throw Failure("dataset " + full + " has shape " + (shape.empty() ? "scalar" : shape) +
+                  ", expected " + expected);
+  }
+  Handle type(H5Dget_type(set.get()), H5Tclose, "cannot get the type of dataset " + full);
+  const H5T_class_t cls = H5Tget_class(type.get());
+  if (cls != H5T_INTEGER && (cls != H5T_FLOAT || std::is_integral_v<T>))
+    throw Failure("dataset " + full + " does not hold " +
+                  (std::is_integral_v<T> ? "integers" : "numbers"));
+  const std::size_t element = H5Tget_size(type.get());
+  if (element == 0 || element > 16)
+    throw Failure("dataset " + full + " has " + std::to_string(element) + "-byte numbers");
+  const std::size_t values = rows * std::max<std::size_t>(columns, 1);
+  check_storage(set.get(), full, std::uint64_t{values} * element, element);
+  out.resize(values);
+  if (!out.empty())
+    check(H5Dread(set.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()),
+          "cannot read dataset " + full);
+  const htri_t as_written = H5Tequal(type.get(), file_type);
+  if (as_written < 0) raise("cannot compare the type of dataset " + full);
+  if (as_written > 0)
+    if (const auto crc = read_crc(set.get(), full, "CRC32");
+        crc && *crc != crc_of(std::span<const T>(out)))
+      throw Failure("dataset " + full + ": checksum mismatch: the file is damaged (CRC-32)");
+}
+
+// The particle count a restart state may claim: far more than any file holds, small
+// enough that its size in doubles cannot overflow.
+constexpr long long kMaxRestartParticles = 1LL << 40;
+
+void read_restart(hid_t file, Snapshot& s) {
+  Handle restart(H5Gopen2(file, "Restart", H5P_DEFAULT), H5Gclose, "cannot open group /Restart");
+  const hid_t g = restart.get();
+  const std::string w = "/Restart", ws = "/Restart/State";
+  if (!exists(g, w, "State")) throw Failure("dataset /Restart/State is missing");
+  RestartScalars scalars;
+  {
+    Handle set(H5Dopen2(g, "State", H5P_DEFAULT), H5Dclose, "cannot open dataset " + ws);
+    const hid_t d = set.get();
+    scalars.time = read_double(d, ws, "Time");
+    scalars.dimension = read_integer(d, ws, "Dimension");
+    scalars.num_particles = read_integer(d, ws, "NumParticles");
+    scalars.has_energy = read_integer(d, ws, "HasEnergy");
+    scalars.step_size = read_double(d, ws, "StepSize");
+    scalars.step_count = read_integer(d, ws, "StepCount");
+    if (scalars.dimension < 1 || scalars.dimension > 3)
+      throw Failure(ws + " Dimension = " + std::to_string(scalars.dimension) +
+                    " is not 1, 2 or 3");
+    if (scalars.num_particles < 0 || scalars.num_particles > kMaxRestartParticles)
+      throw Failure(ws + " NumParticles = " + std::to_string(scalars.num_particles) +
+                    " is out of range");
+    if (exists(g, w, "Derivative")) {
+      Handle dset(H5Dopen2(g, "Derivative", H5P_DEFAULT), H5Dclose,
+                  "cannot open dataset /Restart/Derivative");
+      scalars.courant_dt = read_double(dset.get(), "/Restart/Derivative", "CourantDt");
+    }
+    if (exists(g, w, "PreviousDerivative")) {
+      Handle dset(H5Dopen2(g, "PreviousDerivative", H5P_DEFAULT), H5Dclose,
+                  "cannot open dataset /Restart/PreviousDerivative");
+      scalars.previous_dt = read_double(dset.get(), "/Restart/PreviousDerivative", "PreviousDt");
+    }
+    if (const auto crc = read_crc(d, ws, "RestartCRC32"); crc && *crc != scalars.crc())
+      throw Failure(ws + ": the restart attributes' checksum does not match: the file is damaged");
+  }
+  s.restart_time = scalars.time;
+  s.state_layout.dim = static_cast<int>(scalars.dimension);
+  s.state_layout.n = static_cast<std::size_t>(scalars.num_particles);
+  s.state_layout.has_energy = scalars.has_energy != 0;
+  s.restart_dt = scalars.step_size;
+  s.restart_step = static_cast<long>(scalars.step_count);
+  s.restart_courant_dt = scalars.courant_dt.value_or(0.0);
+  s.restart_previous_dt = scalars.previous_dt.value_or(0.0);
+  const std::size_t size = s.state_layout.size();
+  const hid_t dbl = H5T_NATIVE_DOUBLE, f64 = H5T_IEEE_F64LE;
+  read_dataset(g, w, "State", dbl, f64, size, 1, false, s.solver_state);
+  read_dataset(g, w, "Derivative", dbl, f64, size, 1, true, s.restart_derivative);
+  read_dataset(g, w, "PreviousDerivative", dbl, f64, size, 1, true, s.restart_previous_derivative);
+}
+
+Snapshot read_file(const std::string& path) {
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "cannot create file access properties");
+  check(H5Pset_fapl_sec2(fapl.get()), "cannot select the POSIX file driver");
+  Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose, "cannot open the file");
+  Snapshot s;
+  std::size_t n = 0;
+  {
+    if (!exists(file.get(), "", "Header"))
+      throw Failure("group /Header is missing: not a GADGET-style snapshot");
+    Handle header(H5Gopen2(file.get(), "Header", H5P_DEFAULT), H5Gclose,
+                  "cannot open group /Header");
+    const hid_t h = header.get();
+    const std::string w = "/Header";
+    std::array<int, 6> counts{};
+    read_attribute(h, w, "NumPart_ThisFile", H5T_NATIVE_INT, counts.data(), 6);
+    if (counts[0] < 0) throw Failure("/Header/NumPart_ThisFile[0] is negative");
+    n = static_cast<std::size_t>(counts[0]);
+    s.time = read_double(h, w, "Time");
+    const long long dim = has_attribute(h, w, "Dimension") ? read_integer(h, w, "Dimension") : 3;
+    if (dim < 1 || dim > 3)
+      throw Failure("/Header/Dimension = " + std::to_string(dim) + " is not 1, 2 or 3");
+    s.dim = static_cast<int>(dim);
+    if (has_attribute(h, w, "BoxSizeVector")) {
+      read_attribute(h, w, "BoxSizeVector", H5T_NATIVE_DOUBLE, s.box_size.data(), 3);
+    } else {
+      const double box = read_double(h, w, "BoxSize");
+      s.box_size = {box, box, box};
+    }
+    if (has_attribute(h, w, "BoxMin"))
+      read_attribute(h, w, "BoxMin", H5T_NATIVE_DOUBLE, s.box_min.data(), 3);
+    s.periodic = {true, true, true};
+    if (has_attribute(h, w, "Periodic")) {
+      std::array<int, 3> periodic{};
+      read_attribute(h, w, "Periodic", H5T_NATIVE_INT, periodic.data(), 3);
+      for (int d = 0; d < 3; ++d) s.periodic[d] = periodic[d] != 0;
+    }
+    if (has_attribute(h, w, "Case")) s.case_toml = read_named_string(h, w, "Case");
+    if (const auto crc = read_crc(h, w, "CaseCRC32"); crc && *crc != crc_of_text(s.case_toml))
+      throw Failure("/Header/Case: checksum mismatch: the file is damaged (CRC-32)");
+    if (exists(h, w, "SolverStats")) {
+      Handle stats(H5Gopen2(h, "SolverStats", H5P_DEFAULT), H5Gclose,
+                   "cannot open group /Header/SolverStats");
+      for_each_attribute(stats.get(), "/Header/SolverStats", [&](hid_t attr, const std::string& name) {
+        const std::string full = "/Header/SolverStats/" + name;
+        check_numbers(attr, full, 1);
+        double x = 0.0;
+        check(H5Aread(attr, H5T_NATIVE_DOUBLE, &x), "cannot read attribute " + full);
+        s.stats[name] = x;
+      });
+    }
+    if (exists(h, w, "RunInfo")) {
+      Handle info(H5Gopen2(h, "RunInfo", H5P_DEFAULT), H5Gclose,
+                  "cannot open group /Header/RunInfo");
+      for_each_attribute(info.get(), "/Header/RunInfo", [&](hid_t attr, const std::string& name) {
+        s.string_attrs[name] = read_string(attr, "/Header/RunInfo/" + name);
+      });
+    }
+  }
+  {
+    if (!exists(file.get(), "", "PartType0"))
+      throw Failure("group /PartType0 is missing: the file has no gas particles");
+    Handle gas(H5Gopen2(file.get(), "PartType0", H5P_DEFAULT), H5Gclose,
+               "cannot open group /PartType0");
+    const hid_t g = gas.get();
+    const std::string w = "/PartType0";
+    const hid_t dbl = H5T_NATIVE_DOUBLE, f64 = H5T_IEEE_F64LE;
+    read_dataset(g, w, "Coordinates", dbl, f64, n, 3, false, s.coordinates);
+    read_dataset(g, w, "Velocities", dbl, f64, n, 3, false, s.velocities);
+    read_dataset(g, w, "Masses", dbl, f64, n, 1, false, s.masses);
+    read_dataset(g, w, "ParticleIDs", H5T_NATIVE_UINT64, H5T_STD_U64LE, n, 1, false, s.ids);
+    read_dataset(g, w, "SmoothingLength", dbl, f64, n, 1, true, s.smoothing_length);
+    read_dataset(g, w, "Density", dbl, f64, n, 1, true, s.density);
+    read_dataset(g, w, "MagneticField", dbl, f64, n, 3, true, s.magnetic_field);
+    read_dataset(g, w, "Pressure", dbl, f64, n, 1, true, s.pressure);
+    read_dataset(g, w, "DivB", dbl, f64, n, 1, true, s.divb);
+    read_dataset(g, w, "DivBError", dbl, f64, n, 1, true, s.divb_err);
+    read_dataset(g, w, "InternalEnergy", dbl, f64, n, 1, true, s.internal_energy);
+  }
+  if (exists(file.get(), "", "Restart")) read_restart(file.get(), s);
+  file.close("cannot close the file");
+  return s;
+}
+
+// Why a file that is not HDF5 is not: a few bytes of the signature only (cut short while
+// being written or copied), or something else.
+std::string not_hdf5_reason(const std::string& path, std::uintmax_t size) {
+  static const unsigned char signature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  unsigned char head[8] = {};
+  std::size_t got = 0;
+  if (std::FILE* f = std::fopen(path.c_str(), "rb")) {
+    got = std::fread(head, 1, sizeof head, f);
+    std::fclose(f);
+  }
+  if (size < sizeof signature && got == size && std::memcmp(head, signature, got) == 0)
+    return "the file is truncated (" + std::to_string(size) +
+           " bytes, not even the 8-byte HDF5 signature)";
+  return "not an HDF5 file (no HDF5 signature)";
+}
+
+}  // namespace
+
+Snapshot read_snapshot(const std::string& path) {
+  const auto error = [&](const std::string& why) {
+    return std::runtime_error("snapshot " + path + ": " + why);
+  };
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    throw error(errno == ENOENT ? "no such file" : "cannot inspect the file: " + system_error_text(errno));
+  if (S_ISDIR(st.st_mode)) throw error("is a directory, not a snapshot file");
+  if (!S_ISREG(st.st_mode)) throw error("is not a regular file");
+  if (st.st_size == 0) throw error("the file is empty (0 bytes)");
+  QuietHdf5 quiet;
+  const htri_t is_hdf5 = H5Fis_hdf5(path.c_str());
+  if (is_hdf5 < 0) {
+    const std::string reason = describe(current_error());
+    throw error("cannot open the file" + (reason.empty() ? "" : ": " + reason));
+  }
+  if (is_hdf5 == 0) throw error(not_hdf5_reason(path, static_cast<std::uintmax_t>(st.st_size)));
+  struct Reading {
+    Reading() { reading = true; }
+    ~Reading() { reading = false; }
+    Reading(const Reading&) = delete;
+    Reading& operator=(const Reading&) = delete;
+  } flag;
+  try {
+    return read_file(path);
+  } catch (const Failure& e) {
+    throw error(e.what());
+  } catch (const std::bad_alloc&) {
+    throw error("out of memory while reading");
+  } catch (const std::length_error& e) {
+    throw error(std::string("a size out of range: ") + e.what());
+  }
+}
+
+}  // namespace spmode
