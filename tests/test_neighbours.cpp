@@ -385,7 +385,7 @@ void check_box_against_brute_force(const Box<3>& box, unsigned seed) {
 TEST_CASE("NeighbourList equals brute force far from the origin (double-precision search)") {
   // A box at 2e4 with ranges ~0.1: coordinates 2e5 ranges large, where float rounding
   // (~1e-3 of a range) is too coarse for the single-precision AVX-512 search, so the
-  // double one runs (neighbours.cpp, single_band); the portable loop under
+  // double one runs (cell_lists.cpp, single_band); the portable loop under
   // SPMODE_PORTABLE_SIMD=1. Both must still give brute force's lists, variable and uniform h.
   Box<3> box = make_box<3>({true, false, true});
   for (int d = 0; d < 3; ++d) {
@@ -411,7 +411,7 @@ TEST_CASE("NeighbourList equals brute force at tiny and huge length scales") {
 
 TEST_CASE("NeighbourList on a lattice far from the origin: the float search near its limit") {
   // dx = 0.1 at an origin of 600: coordinates ~3000 ranges large put the float search's
-  // rounding band at ~0.6 % of the range, below its 1 % limit (neighbours.cpp,
+  // rounding band at ~0.6 % of the range, below its 1 % limit (cell_lists.cpp,
   // single_band), so it runs, periodic ghosts included. In float, 600 + k dx is off by up
   // to ~3e-5 (a few 1e-4 of the range); at h = 1.0 dx the lattice pairs at 2 dx, the range
   // itself, are then decided by the band's exact test (without the band the float search
@@ -591,7 +591,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
   }
 }
 
-// Above 65 536 particles (kParallelBinningMin in src/neighbours/neighbours.cpp) the binning's loops
+// Above 65 536 particles (kParallelBinningMin in src/neighbours/build_stages.hpp) the binning's loops
 // run in parallel too: the cell lists of 1 and 2 threads, periodic and open, equal the k-d
 // tree's (the k-d tree is checked against brute force above; brute force is too slow here).
 TEST_CASE("NeighbourList: identical lists for any thread count where the binning is parallel") {
@@ -792,7 +792,7 @@ TEST_CASE("bounds_avx512 equals the portable bounds and finds every bad value") 
   check_bounds_avx512<3>();
 }
 
-// The AVX-512 cell keys against the portable loop's formula (neighbours.cpp), for counts
+// The AVX-512 cell keys against the portable loop's formula (cell_lists.cpp), for counts
 // 0 to 40, grids of 1 to 3000 bins per dimension and a dimension of zero extent,
 // coordinates at the grid's faces, next to bin edges, -0, and outside it, near and far
 // (clamped to the first or last bin); nothing past n is written.
@@ -809,7 +809,7 @@ void check_cell_keys_avx512() {
         const double extent = 1.3 + 0.01 * trial;
         width[d] = extent / double(fine[d]);
         inv_width[d] = double(fine[d]) / extent;
-        if (trial == 1 && d == D - 1) {  // a dimension of zero extent (neighbours.cpp: 1 bin, inv_width 0)
+        if (trial == 1 && d == D - 1) {  // a dimension of zero extent (cell_lists.cpp: 1 bin, inv_width 0)
           fine[d] = 1;
           width[d] = 0.0;
           inv_width[d] = 0.0;
@@ -1132,7 +1132,7 @@ TEST_CASE("NeighbourList: as_found lists hold the ascending lists' neighbours in
   }
 }
 
-// A rebuild takes the last build's row order for its binning (neighbours.cpp): the lists,
+// A rebuild takes the last build's row order for its binning (cell_lists.cpp): the lists,
 // as_found ones entry for entry, must be those of a fresh list at the same positions. A
 // lattice (many equal x_0, where only the tie-break by index decides the rows' order), half
 // of it jittered; the first build at other positions: jittered otherwise, or the lattice.

@@ -1,10 +1,10 @@
 #pragma once
 // Memory for arrays that live only within one neighbour build (the cell list's sort and
-// padded rows), handed out from one block. On the VM of docs/performance.md (Round 7) a
-// fresh 4 KiB page costs 10-12 us at its first touch (bench_first_touch), and glibc hands
+// padded rows), handed out from one block. On a virtual machine a
+// fresh 4 KiB page can cost ~10 us at its first touch (bench_first_touch), and glibc hands
 // those arrays out as fresh pages at every build (it maps arrays of 1 MiB and more under
 // the spmode program's setting, configure_allocator_for_runs, and trims the freed top of
-// its heap). A transparent huge page costs ~0.16 us per 4 KiB, 75-80 us per 2 MiB. So a
+// its heap). A transparent huge page costs a small part of that per 4 KiB. So a
 // block of kArenaMapMin or more is mapped on a 2 MiB boundary, rounded up to 2 MiB, and
 // marked for huge pages (madvise MADV_HUGEPAGE; where the system refuses them, 4 KiB pages
 // as before). Resident memory: the 2 MiB pages touched, so up to 2 MiB above what is used
@@ -12,7 +12,7 @@
 // before a page break and give their pages back early. A block that used one huge page at
 // most is kept for the next build (finish()), which then maps and zeroes no page.
 // Smaller blocks come from malloc.
-// Private to src/neighbours/neighbours.cpp.
+// Private to src/neighbours/ (the cell list, cell_lists.cpp).
 #include <cstddef>
 
 namespace spmode::detail {

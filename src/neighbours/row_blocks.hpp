@@ -4,8 +4,8 @@
 // its own block, then what is left of the others' from their backs. So a row goes to the
 // same thread build after build (its lists' cache lines stay with that core, as the RHS
 // reads them), while the rows of a slowed core, or of a thread the team lacks, still get
-// taken (docs/performance.md, Round 10). Any team of at most `blocks` threads takes every
-// row exactly once. Private to src/neighbours/neighbours.cpp.
+// taken. Any team of at most `blocks` threads takes every
+// row exactly once. Private to src/neighbours/ (the cell search, cell_lists.cpp).
 #include <atomic>
 #include <cstddef>
 #include <cstdint>

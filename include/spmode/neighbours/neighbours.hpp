@@ -73,7 +73,7 @@ struct NeighbourListHooks;
 // neighbouring rows in turn, each by x_0), the portable search and the k-d tree still
 // ascending. Either way a list depends only on the positions, h and the search, not on
 // the thread count. The SPM right-hand side sums over its lists in any order and takes
-// as_found (the sort was ~30 % of a rebuild: docs/performance.md, Round 9); GSPM finds
+// as_found (the sort is a large part of a rebuild); GSPM finds
 // the pairs b > a of a sorted list and keeps ascending.
 enum class ListOrder { ascending, as_found };
 
@@ -86,7 +86,7 @@ enum class ListOrder { ascending, as_found };
 // finds it, so there it is only that copy; 0 for the k-d tree). searches: how often the
 // cell list searched (1, or 2 where the AVX-512 search laid its slots out first: a first
 // build, a new particle count, lists grown past the room of their slots; 0 for the k-d tree);
-// lists_moved: whether lists moved between slots that grew or shrank (neighbours.cpp,
+// lists_moved: whether lists moved between slots that grew or shrank (list_slots.hpp,
 // "Slots").
 struct NeighbourBuildTimings {
   int searches = 0;
@@ -150,7 +150,7 @@ class NeighbourList {
   // slot [slot_[a], slot_[a + 1]). The portable cell list and the k-d tree assemble them
   // packed (a slot is its list); the AVX-512 cell list sorts (as_found: copies) each list
   // into its slot where it is found, the slots sized at the last layout with room for a
-  // few more (neighbours.cpp, "Slots").
+  // few more (src/neighbours/list_slots.hpp).
   std::vector<std::size_t> slot_{0};
   std::vector<std::uint32_t> count_;
   detail::IndexBuffer indices_;

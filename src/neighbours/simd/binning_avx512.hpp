@@ -1,10 +1,10 @@
 #pragma once
 // The cell list's binning with AVX-512 (simd_dispatch.hpp), 8 particles or coordinates at
-// a time, each with the same result as the portable loop in neighbours.cpp (tested against
+// a time, each with the same result as the portable loop in cell_lists.cpp (tested against
 // it): the bounds of the positions and smoothing lengths (the search radius and the values'
 // check), the wrapped positions, and each particle's cell key. The portable loops are
-// latency-bound there (a chain of scalar max or of dependent conversions per particle):
-// docs/performance.md, Round 10. Private to src/neighbours/neighbours.cpp.
+// latency-bound there (a chain of scalar max or of dependent conversions per particle).
+// Private to src/neighbours/.
 #include <cstddef>
 #include <algorithm>
 #include <cstdint>
@@ -139,7 +139,7 @@ SPMODE_TARGET_V4 inline __m512d coordinate_of_8(const __m512d* v, int d) {
 
 // key[a] for particles [0, n) at the wrapped positions w (n D coordinates): for d from D - 1
 // down to 0, id = id * fine[d] + c_d, with c_d = (w_d - origin[d]) * inv_width[d] clamped
-// to [0, fine[d] - 1] in double and truncated (neighbours.cpp's portable loop). The ids stay
+// to [0, fine[d] - 1] in double and truncated (cell_lists.cpp's portable loop). The ids stay
 // whole numbers below the caller's bound of 2^32, exact in double.
 template <int D>
 SPMODE_TARGET_V4 void cell_keys_avx512(const double* w, std::size_t n, const double* origin,

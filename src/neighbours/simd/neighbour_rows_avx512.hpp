@@ -2,11 +2,11 @@
 // The cell list's row search for a batch of particles with AVX-512 (simd_dispatch.hpp), 8
 // candidates at a time in double or 16 in float: the coarse test of every window and the
 // packing of the sure pairs into the particle's list in one pass (vcompress), where the
-// portable loop in neighbours.cpp stores d^2 per candidate, compacts, and tests the kept
+// portable loop in cell_lists.cpp stores d^2 per candidate, compacts, and tests the kept
 // ones again. The decisions are the portable loop's: d^2 against (range_ab -+ band)^2, with
 // range_ab = support * max(h_a, h_b) + skin, and the candidates between decided exactly, so
 // both give the same lists (FMA contraction moves d^2 by round-off, far inside the band;
-// float rounding inside the band the caller widens for it). Private to src/neighbours/neighbours.cpp.
+// float rounding inside the band the caller widens for it). Private to src/neighbours/.
 #include <cstddef>
 #include <cstdint>
 
@@ -164,8 +164,8 @@ struct LanesF32 {
 
 // Slides every window over K consecutive home particles of a row (x_0 ascending) and
 // tests each block of candidates of the union of their windows against each of them: the
-// window's loads and its loop are shared (K = 2 is 14-19 % faster than one particle at a
-// time, K = 4 another 5-10 %, docs/performance.md Round 4). A candidate outside a
+// window's loads and its loop are shared (K = 2 and K = 4 are each faster than half as
+// many particles at a time: bench_neighbours). A candidate outside a
 // particle's own window is only a candidate more: the distance test decides. rows.x0 needs
 // 8 entries (+inf) after the last row. Lanes: LanesF64 or LanesF32 (rows.x0f.. then set).
 // Uniform: every particle has the same h (uniform_h), and support * h + skin - band > 0. Then

@@ -15,7 +15,7 @@
 // 0xFFFFFFFF), which no entry takes (an offset is at most 2^16 - 2; build() rejects 2^32 - 1
 // particles or more), so they sort last and are not stored. And the unsorted
 // counterpart (ListOrder::as_found): the same lists copied in their order, the dropped
-// entry left out. Private to src/neighbours/neighbours.cpp.
+// entry left out. Private to src/neighbours/.
 #include <algorithm>
 #include <bit>
 #include <cstddef>
