@@ -23,6 +23,7 @@
 #include "neighbours/build_arena.hpp"
 #include "neighbours/simd/neighbour_rows_avx512.hpp"
 #include "neighbours/row_blocks.hpp"
+#include "neighbours/search_choice.hpp"
 #include "neighbours/simd/sort_list_avx512.hpp"
 #include "spmode/core/box.hpp"
 #include "spmode/neighbours/neighbours.hpp"
@@ -179,10 +180,10 @@ void check_random_against_brute_force(std::array<bool, D> periodic, unsigned see
         CAPTURE(static_cast<int>(search));
         CAPTURE(static_cast<int>(order));
         NeighbourList<D> list(box, kSupport, skin);
-        list.set_search(search);
+        set_search(list, search);
         list.set_order(order);
         list.build(p.x, p.h);
-        CHECK(list.last_search() == search);
+        CHECK(last_search(list) == search);
         check_csr_matches(list, brute);
       }
     // A real test: the face/corner particles must have periodic neighbours to find.
@@ -255,7 +256,7 @@ void check_lattice(int m) {
     for (NeighbourSearch search : kSearches) {
       CAPTURE(static_cast<int>(search));
       NeighbourList<D> list(box, kSupport, 0.0);
-      list.set_search(search);
+      set_search(list, search);
       list.build(p.x, p.h);
       const std::size_t expected = lattice_count<D>(std::pow(kSupport * hfact, 2));
       for (std::size_t a = 0; a < list.size(); ++a) REQUIRE(list.of(a).size() == expected);
@@ -269,7 +270,7 @@ void check_lattice(int m) {
   for (NeighbourSearch search : kSearches) {
     CAPTURE(static_cast<int>(search));
     NeighbourList<D> list(open, kSupport, 0.0);
-    list.set_search(search);
+    set_search(list, search);
     list.build(p.x, p.h);
     check_csr_matches(list, brute_force_neighbours<D>(open, p.x, p.h, kSupport, 0.0));
     CHECK(list.of(0).size() < lattice_count<D>(std::pow(kSupport * 1.2, 2)));  // corner particle
@@ -373,7 +374,7 @@ void check_box_against_brute_force(const Box<3>& box, unsigned seed) {
         CAPTURE(static_cast<int>(search));
         CAPTURE(static_cast<int>(order));
         NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(search);
+        set_search(list, search);
         list.set_order(order);
         list.build(p.x, p.h);
         check_csr_matches(list, brute);
@@ -384,7 +385,7 @@ void check_box_against_brute_force(const Box<3>& box, unsigned seed) {
 TEST_CASE("NeighbourList equals brute force far from the origin (double-precision search)") {
   // A box at 2e4 with ranges ~0.1: coordinates 2e5 ranges large, where float rounding
   // (~1e-3 of a range) is too coarse for the single-precision AVX-512 search, so the
-  // double one runs (neighbours.cpp, single_band); the portable loop under
+  // double one runs (cell_lists.cpp, single_band); the portable loop under
   // SPMODE_PORTABLE_SIMD=1. Both must still give brute force's lists, variable and uniform h.
   Box<3> box = make_box<3>({true, false, true});
   for (int d = 0; d < 3; ++d) {
@@ -410,7 +411,7 @@ TEST_CASE("NeighbourList equals brute force at tiny and huge length scales") {
 
 TEST_CASE("NeighbourList on a lattice far from the origin: the float search near its limit") {
   // dx = 0.1 at an origin of 600: coordinates ~3000 ranges large put the float search's
-  // rounding band at ~0.6 % of the range, below its 1 % limit (neighbours.cpp,
+  // rounding band at ~0.6 % of the range, below its 1 % limit (cell_lists.cpp,
   // single_band), so it runs, periodic ghosts included. In float, 600 + k dx is off by up
   // to ~3e-5 (a few 1e-4 of the range); at h = 1.0 dx the lattice pairs at 2 dx, the range
   // itself, are then decided by the band's exact test (without the band the float search
@@ -432,7 +433,7 @@ TEST_CASE("NeighbourList on a lattice far from the origin: the float search near
       if (!uniform_h)
         for (std::size_t a = 0; a < p.h.size(); a += 3) p.h[a] = 0.9 * hfact * dx;
       NeighbourList<3> list(box, kSupport, 0.0);
-      list.set_search(NeighbourSearch::cells);
+      set_search(list, NeighbourSearch::cells);
       list.build(p.x, p.h);
       if (uniform_h && hfact == 1.2) {
         const std::size_t expected = lattice_count<3>(std::pow(kSupport * hfact, 2));
@@ -481,7 +482,7 @@ TEST_CASE("NeighbourList: identical lists for any thread count") {
         CAPTURE(threads);
         omp_set_num_threads(threads);
         NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(search);
+        set_search(list, search);
         list.set_order(order);
         list.build(p.x, p.h);
         std::vector<std::vector<std::uint32_t>> got(list.size());
@@ -558,7 +559,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
     CAPTURE(static_cast<int>(order));
     omp_set_num_threads(1);
     NeighbourList<3> reference(box, kSupport, 0.1 * h0);
-    reference.set_search(NeighbourSearch::cells);
+    set_search(reference, NeighbourSearch::cells);
     reference.set_order(order);
     reference.build(p.x, p.h);
     omp_set_num_threads(3);
@@ -572,7 +573,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
 #pragma omp parallel
       team[t] = omp_get_num_threads();
       NeighbourList<3> list(box, kSupport, 0.1 * h0);
-      list.set_search(NeighbourSearch::cells);
+      set_search(list, NeighbourSearch::cells);
       list.set_order(order);
       list.build(p.x, p.h);
       for (std::size_t a = 0; a < list.size(); ++a) got[t].emplace_back(list.of(a).begin(), list.of(a).end());
@@ -590,7 +591,7 @@ TEST_CASE("NeighbourList: identical lists from a team smaller than the planned o
   }
 }
 
-// Above 65 536 particles (kParallelBinningMin in src/neighbours/neighbours.cpp) the binning's loops
+// Above 65 536 particles (kParallelBinningMin in src/neighbours/build_stages.hpp) the binning's loops
 // run in parallel too: the cell lists of 1 and 2 threads, periodic and open, equal the k-d
 // tree's (the k-d tree is checked against brute force above; brute force is too slow here).
 TEST_CASE("NeighbourList: identical lists for any thread count where the binning is parallel") {
@@ -602,7 +603,7 @@ TEST_CASE("NeighbourList: identical lists for any thread count where the binning
     const double h0 = h_for_neighbours<3>(n, box.volume(), 12.0);
     const Particles p = awkward_particles<3>(box, n, h0, 11);
     NeighbourList<3> tree(box, kSupport, 0.1 * h0);
-    tree.set_search(NeighbourSearch::kd_tree);
+    set_search(tree, NeighbourSearch::kd_tree);
     tree.build(p.x, p.h);
     std::vector<std::vector<std::uint32_t>> expected(tree.size());
     for (std::size_t a = 0; a < tree.size(); ++a) expected[a].assign(tree.of(a).begin(), tree.of(a).end());
@@ -613,7 +614,7 @@ TEST_CASE("NeighbourList: identical lists for any thread count where the binning
         CAPTURE(static_cast<int>(order));
         omp_set_num_threads(threads);
         NeighbourList<3> list(box, kSupport, 0.1 * h0);
-        list.set_search(NeighbourSearch::cells);
+        set_search(list, NeighbourSearch::cells);
         list.set_order(order);
         list.build(p.x, p.h);
         check_csr_matches(list, expected);
@@ -791,7 +792,7 @@ TEST_CASE("bounds_avx512 equals the portable bounds and finds every bad value") 
   check_bounds_avx512<3>();
 }
 
-// The AVX-512 cell keys against the portable loop's formula (neighbours.cpp), for counts
+// The AVX-512 cell keys against the portable loop's formula (cell_lists.cpp), for counts
 // 0 to 40, grids of 1 to 3000 bins per dimension and a dimension of zero extent,
 // coordinates at the grid's faces, next to bin edges, -0, and outside it, near and far
 // (clamped to the first or last bin); nothing past n is written.
@@ -808,7 +809,7 @@ void check_cell_keys_avx512() {
         const double extent = 1.3 + 0.01 * trial;
         width[d] = extent / double(fine[d]);
         inv_width[d] = double(fine[d]) / extent;
-        if (trial == 1 && d == D - 1) {  // a dimension of zero extent (neighbours.cpp: 1 bin, inv_width 0)
+        if (trial == 1 && d == D - 1) {  // a dimension of zero extent (cell_lists.cpp: 1 bin, inv_width 0)
           fine[d] = 1;
           width[d] = 0.0;
           inv_width[d] = 0.0;
@@ -1039,11 +1040,11 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       // the rows each thread took: only the lists are compared between them).
       NeighbourList<3> list(box, kSupport, 0.1 * h0), found(box, kSupport, 0.1 * h0);
       found.set_order(ListOrder::as_found);
-      auto set_search = [&](NeighbourSearch search) {
-        list.set_search(search);
-        found.set_search(search);
+      auto use_search = [&](NeighbourSearch search) {
+        set_search(list, search);
+        set_search(found, search);
       };
-      set_search(NeighbourSearch::cells);
+      use_search(NeighbourSearch::cells);
       // Positions squeezed toward the lower corner by s (density up by 1 / s^3).
       auto squeeze = [&](double s) {
         Particles q = p;
@@ -1081,9 +1082,9 @@ TEST_CASE("NeighbourList: rebuilds as lists grow and shrink (the AVX-512 search'
       fewer.h.resize(n - 100);
       const NeighbourBuildTimings recount = build_and_check(fewer);
       CHECK(recount.searches == (slots ? 2 : 1));
-      set_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
+      use_search(NeighbourSearch::kd_tree);  // packed lists, no room: laid out afresh after
       build_and_check(fewer);
-      set_search(NeighbourSearch::cells);
+      use_search(NeighbourSearch::cells);
       const NeighbourBuildTimings after_tree = build_and_check(fewer);
       CHECK(after_tree.searches == (slots ? 2 : 1));
     }
@@ -1101,8 +1102,8 @@ TEST_CASE("NeighbourList: as_found lists hold the ascending lists' neighbours in
   for (NeighbourSearch search : kSearches) {
     CAPTURE(static_cast<int>(search));
     NeighbourList<3> sorted(box, kSupport, 0.1 * h0), found(box, kSupport, 0.1 * h0);
-    sorted.set_search(search);
-    found.set_search(search);
+    set_search(sorted, search);
+    set_search(found, search);
     found.set_order(ListOrder::as_found);
     sorted.build(p.x, p.h);
     found.build(p.x, p.h);
@@ -1131,7 +1132,7 @@ TEST_CASE("NeighbourList: as_found lists hold the ascending lists' neighbours in
   }
 }
 
-// A rebuild takes the last build's row order for its binning (neighbours.cpp): the lists,
+// A rebuild takes the last build's row order for its binning (cell_lists.cpp): the lists,
 // as_found ones entry for entry, must be those of a fresh list at the same positions. A
 // lattice (many equal x_0, where only the tie-break by index decides the rows' order), half
 // of it jittered; the first build at other positions: jittered otherwise, or the lattice.
@@ -1300,17 +1301,17 @@ TEST_CASE("NeighbourList: automatic search, cells unless the grid would be too s
   Particles p = awkward_particles<3>(box, 300, h0, 17);
   NeighbourList<3> list(box, kSupport, 0.0);
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::cells);
+  CHECK(last_search(list) == NeighbourSearch::cells);
   check_csr_matches(list, brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0));
   p.x[0] += 1e6;
   const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0);
   CHECK(brute[0].empty());
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::kd_tree);
+  CHECK(last_search(list) == NeighbourSearch::kd_tree);
   check_csr_matches(list, brute);
-  list.set_search(NeighbourSearch::cells);
+  set_search(list, NeighbourSearch::cells);
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::cells);
+  CHECK(last_search(list) == NeighbourSearch::cells);
   check_csr_matches(list, brute);
 }
 
@@ -1332,7 +1333,7 @@ TEST_CASE("NeighbourList: cells on a tiny periodic box (1 and 2 cells per dimens
     p.h[5] = range / kSupport;  // the largest h sets the radius
     for (NeighbourSearch search : kSearches) {
       NeighbourList<2> list(box, kSupport, 0.0);
-      list.set_search(search);
+      set_search(list, search);
       list.build(p.x, p.h);
       check_csr_matches(list, brute_force_neighbours<2>(box, p.x, p.h, kSupport, 0.0));
     }
@@ -1380,7 +1381,7 @@ void check_rows(std::array<double, D> lengths, std::array<bool, D> periodic, std
       CAPTURE(threads);
       omp_set_num_threads(threads);
       NeighbourList<D> list(box, kSupport, skin);
-      list.set_search(NeighbourSearch::cells);
+      set_search(list, NeighbourSearch::cells);
       list.build(p.x, p.h);
       check_csr_matches(list, brute);
       if (threads == 2) {
@@ -1427,9 +1428,9 @@ TEST_CASE("NeighbourList: forced cells, coarsened to 2 bins in the periodic dime
   p.x[5] -= 1e9;
   const auto brute = brute_force_neighbours<3>(box, p.x, p.h, kSupport, 0.0);
   NeighbourList<3> list(box, kSupport, 0.0);
-  list.set_search(NeighbourSearch::cells);
+  set_search(list, NeighbourSearch::cells);
   list.build(p.x, p.h);
-  CHECK(list.last_search() == NeighbourSearch::cells);
+  CHECK(last_search(list) == NeighbourSearch::cells);
   check_csr_matches(list, brute);
 }
 

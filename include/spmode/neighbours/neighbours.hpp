@@ -60,17 +60,20 @@ struct UninitialisedAllocator : std::allocator<T> {
 using IndexBuffer = std::vector<std::uint32_t, UninitialisedAllocator<std::uint32_t>>;
 }  // namespace detail
 
-// Which search build() uses. automatic: the cell list, unless the particles' extent in an
-// open dimension would need more cells than a few per particle (a far outlier, say), where
-// bins could no longer be a search radius wide; then the k-d tree.
-enum class NeighbourSearch { automatic, cells, kd_tree };
+// Which search build() uses: the library picks it (automatic: the cell list, or the k-d
+// tree for a far outlier); tests and benchmarks choose one through
+// src/neighbours/search_choice.hpp, which defines the enumerators.
+enum class NeighbourSearch : int;
+namespace detail {
+struct NeighbourListHooks;
+}
 
 // The order of each list. ascending: by particle index. as_found: as the search found
 // them, which costs no sort; the AVX-512 cell list then gives its windows' order (the
 // neighbouring rows in turn, each by x_0), the portable search and the k-d tree still
 // ascending. Either way a list depends only on the positions, h and the search, not on
 // the thread count. The SPM right-hand side sums over its lists in any order and takes
-// as_found (the sort was ~30 % of a rebuild: docs/performance.md, Round 9); GSPM finds
+// as_found (the sort is a large part of a rebuild); GSPM finds
 // the pairs b > a of a sorted list and keeps ascending.
 enum class ListOrder { ascending, as_found };
 
@@ -83,7 +86,7 @@ enum class ListOrder { ascending, as_found };
 // finds it, so there it is only that copy; 0 for the k-d tree). searches: how often the
 // cell list searched (1, or 2 where the AVX-512 search laid its slots out first: a first
 // build, a new particle count, lists grown past the room of their slots; 0 for the k-d tree);
-// lists_moved: whether lists moved between slots that grew or shrank (neighbours.cpp,
+// lists_moved: whether lists moved between slots that grew or shrank (list_slots.hpp,
 // "Slots").
 struct NeighbourBuildTimings {
   int searches = 0;
@@ -128,15 +131,14 @@ class NeighbourList {
   double support() const { return support_; }
   double skin() const { return skin_; }
   const NeighbourBuildTimings& last_timings() const { return timings_; }
-  // The search of the next builds (default automatic) and the one the last build used.
-  void set_search(NeighbourSearch search) { search_ = search; }
-  NeighbourSearch last_search() const { return last_search_; }
   // The order of the next builds' lists (default ascending).
   void set_order(ListOrder order) { order_ = order; }
   ListOrder order() const { return order_; }
 
  private:
-  struct Tree;  // the search buffers; nanoflann lives in src/neighbours/neighbours.cpp only
+  friend struct detail::NeighbourListHooks;  // search_choice.hpp
+  struct Tree;  // the search buffers (src/neighbours/build_stages.hpp: nanoflann stays there)
+  void keep_skin_state(std::span<const double> x, std::span<const double> h);
   Box<D> box_;
   double support_;
   double skin_;
@@ -148,7 +150,7 @@ class NeighbourList {
   // slot [slot_[a], slot_[a + 1]). The portable cell list and the k-d tree assemble them
   // packed (a slot is its list); the AVX-512 cell list sorts (as_found: copies) each list
   // into its slot where it is found, the slots sized at the last layout with room for a
-  // few more (neighbours.cpp, "Slots").
+  // few more (src/neighbours/list_slots.hpp).
   std::vector<std::size_t> slot_{0};
   std::vector<std::uint32_t> count_;
   detail::IndexBuffer indices_;
@@ -156,8 +158,8 @@ class NeighbourList {
   std::vector<double> x0_, h0_;  // state of the last build, for the skin rule
   std::unique_ptr<Tree> tree_;
   NeighbourBuildTimings timings_;
-  NeighbourSearch search_ = NeighbourSearch::automatic;
-  NeighbourSearch last_search_ = NeighbourSearch::automatic;
+  NeighbourSearch search_{};       // automatic
+  NeighbourSearch last_search_{};  // automatic until built
   ListOrder order_ = ListOrder::ascending;
 };
 
