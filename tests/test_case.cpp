@@ -241,7 +241,7 @@ TEST_CASE("case: the example file gives the expected values and defaults") {
   CHECK(c.scene.counts == std::array<int, 3>{32, 16, 1});  // round(2 / 0.125)
   CHECK(c.scene.num_particles() == 512);
   CHECK(c.scene.periodic == std::array<bool, 3>{true, true, true});
-  CHECK(c.scene.ic == InitialCondition::wave);
+  CHECK(c.scene.ic == "wave");
   CHECK(c.scene.wave.mode == WaveMode::slow);
   CHECK(c.scene.wave.amplitude == 1e-4);
   CHECK(c.physics.kernel == KernelKind::quintic);
@@ -323,7 +323,7 @@ TEST_CASE("case: overrides apply and are validated and name --set") {
                     "output.times=[0.5, 1.0]"});
     CHECK(c.physics.xi == 0.75);
     CHECK(c.physics.scheme == Scheme::gspm);
-    CHECK(c.scene.ic == InitialCondition::wave);
+    CHECK(c.scene.ic == "wave");
     CHECK(c.scene.wave.amplitude == 1e-3);
     CHECK(c.integrator.atol[0] == 1e-9);
     CHECK(c.atol_given[0]);

@@ -59,7 +59,7 @@ TEST_CASE("continuum eigenmodes have the ideal-MHD speeds and polarisations") {
 
 TEST_CASE("a uniform lattice has the summation density rho0 and the field of beta") {
   CaseConfig c = case_from(kWave1d);
-  c.scene.ic = InitialCondition::uniform;
+  c.scene.ic = "uniform";
   Scene s = build_scene(c);
   const std::size_t n = s.layout.n;
   REQUIRE(n == 32);

@@ -13,30 +13,14 @@
 #include <utility>
 
 #include "spmode/kernels/kernels.hpp"
+#include "spmode/setup/scene.hpp"
 
 namespace spmode {
 
 namespace {
 
-// Particles as build_scene makes them (scene.cpp), in double so that no count overflows.
-double scene_particles(const SceneConfig& s) {
-  if (s.ic == InitialCondition::shock_tube) {
-    // n on the left of x0; the right spacing from rho_L dx_L = rho_R dx_R.
-    const auto& st = s.shock_tube;
-    const double dx_left = (st.x0 - s.box_min[0]) / s.n;
-    const double dx_right = dx_left * st.left.rho / st.right.rho;
-    double count = s.n + (s.box_max[0] - st.x0) / dx_right + 1;
-    for (int d = 1; d < s.dim; ++d) count *= std::max(1.0, std::round(s.length(d) / dx_left));
-    return count;
-  }
-  if (s.lattice == Lattice::close_packed) {
-    // Rows dy = dx sqrt(3)/2 and layers dz = dx sqrt(6)/3, rounded to even counts.
-    const double dx = s.length(0) / s.n;
-    auto even = [](double len, double d) { return std::max(2.0, 2 * std::round(len / d / 2.0)); };
-    return s.n * even(s.length(1), dx * std::sqrt(3.0) / 2) * even(s.length(2), dx * std::sqrt(6.0) / 3);
-  }
-  return static_cast<double>(s.counts[0]) * s.counts[1] * s.counts[2];
-}
+// Particles as build_scene makes them (the scene's initial condition and lattice).
+double scene_particles(const SceneConfig& s) { return scene_particle_count(s); }
 
 // Stages of the ERK tables (integrator_erk.cpp's list; the largest for a name not there).
 double erk_stages(const std::string& table) {

@@ -1,6 +1,9 @@
 #pragma once
-// Case files: the TOML schema of a run, its validation, and the resolved (all defaults
-// filled) form stored in every snapshot. Every key is documented in docs/case-files.md.
+// Case files: the configuration of a run, read from TOML with validation, and the resolved
+// (all defaults filled) form stored in every snapshot. Each key is defined once, in the
+// case schema (src/io/case_schema.hpp; an initial condition's keys in its own file,
+// src/setup/ic_*.cpp), from which the reading, the resolved text and the key tables of
+// docs/case-files.md follow.
 //
 // A bad case gives ONE CaseError whose message names where (file:line, or "--set k=v" for a
 // command-line override), the key, the offending value, and what is allowed, e.g.
@@ -8,6 +11,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -38,7 +42,6 @@ struct CaseError : std::runtime_error {
 };
 
 enum class Lattice { cubic, close_packed };  // close_packed: 3D only
-enum class InitialCondition { uniform, pulse, wave, shock_tube, noise };
 enum class WaveMode { slow, alfven, fast };
 
 // Iwasaki pulse: v_x = amplitude * exp(-(x / (width * h0))^2), h0 = hfact * dx.
@@ -89,17 +92,25 @@ struct SceneConfig {
   Lattice lattice = Lattice::cubic;
   double rho0 = 1.0;
   double t_end = 0.0;
-  InitialCondition ic = InitialCondition::uniform;
+  // The initial condition by its registered name (src/setup/ic_registry.cpp): "uniform",
+  // "pulse", "wave", "shock_tube", "noise".
+  std::string ic = "uniform";
   PulseConfig pulse;
   WaveConfig wave;
   ShockTubeConfig shock_tube;
   NoiseConfig noise;
+  // Numbers of initial conditions that keep no struct here, by "<ic table>.<key>" (e.g.
+  // "rotor.r0"); every key of such an initial condition is filled in (its default or the
+  // case's value) when the case is read.
+  std::map<std::string, double> parameters;
 
   // Derived (not keys): dx = Lx / n; counts[d] = round(L_d / dx) (1 beyond dim).
   double dx = 0.0;
   std::array<int, 3> counts{1, 1, 1};
 
   double length(int d) const { return box_max[d] - box_min[d]; }
+  // parameters["<table>.<key>"]; throws std::out_of_range for a key never read.
+  double parameter(const std::string& table_key) const { return parameters.at(table_key); }
   std::size_t num_particles() const {
     return static_cast<std::size_t>(counts[0]) * counts[1] * counts[2];
   }
@@ -187,7 +198,6 @@ std::string_view to_string(EosKind);
 std::string_view to_string(Units);
 std::string_view to_string(Method);
 std::string_view to_string(Lattice);
-std::string_view to_string(InitialCondition);
 std::string_view to_string(WaveMode);
 std::string_view to_string(OutputSchedule);
 

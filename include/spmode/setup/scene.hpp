@@ -26,6 +26,10 @@ struct Scene {
 // spacing set by each side's density. Throws CaseError for a scene that cannot be built.
 Scene build_scene(const CaseConfig& config);
 
+// The number of particles build_scene makes for a scene, in double so that no count
+// overflows (the memory estimate uses it before building anything).
+double scene_particle_count(const SceneConfig& scene);
+
 // The continuum ideal-MHD eigenmode of `mode` for wavevector k (code units): the unit
 // displacement direction and the phase speed omega/|k| (METHOD.md §4 with g -> -k, M -> 0).
 struct WaveEigenmode {

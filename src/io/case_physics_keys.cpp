@@ -1,0 +1,202 @@
+// The keys of [physics] (case_schema.hpp).
+#include <algorithm>
+
+#include "io/case_schema.hpp"
+#include "spmode/kernels/kernels.hpp"
+
+namespace spmode::schema {
+
+namespace {
+
+using casetext::fmt_double;
+
+const NameTable<Scheme> kSchemes{{"spm", Scheme::spm}, {"gspm", Scheme::gspm}};
+// The kernels by kernel_name(); the list of kinds stays here until the kernel registry
+// gives it.
+const NameTable<KernelKind> kKernels = [] {
+  NameTable<KernelKind> t;
+  for (KernelKind k : {KernelKind::cubic, KernelKind::quintic, KernelKind::gaussian,
+                       KernelKind::wendland2, KernelKind::wendland4})
+    t.emplace_back(kernel_name(k), k);
+  return t;
+}();
+const NameTable<XiPolicy> kXiPolicies{{"constant", XiPolicy::constant},
+                                      {"beta_ramp", XiPolicy::beta_ramp}};
+const NameTable<Induction> kInductions{{"b_over_rho", Induction::b_over_rho},
+                                       {"b", Induction::b}};
+const NameTable<EosKind> kEos{{"isothermal", EosKind::isothermal},
+                              {"adiabatic", EosKind::adiabatic}};
+const NameTable<Units> kUnits{{"code", Units::code}, {"gaussian", Units::gaussian}};
+const std::vector<std::string_view> kInterpolations{"point", "linear", "cubic"};
+
+#define SPMODE_PHYSICS(member) +[](CaseConfig& c) -> auto& { return c.physics.member; }
+#define SPMODE_EXTRA(member) +[](CaseConfig& c) -> auto& { return c.physics_extra.member; }
+
+void check_xi(Section& s, CaseConfig& c) {
+  if (c.physics.xi_policy != XiPolicy::constant && s.has("xi"))
+    s.fail("xi", "not allowed with physics.xi_policy = \"beta_ramp\" (" + s.cite("xi_policy") +
+                     "), which sets xi from beta; remove one of them");
+}
+
+// Pressures and speeds use cs^2, which must neither overflow nor underflow.
+void check_cs(Section& s, CaseConfig& c) {
+  const double cs = c.physics.cs;
+  if (!(cs * cs > 0.0 && std::isfinite(cs * cs)))
+    s.fail("cs", "must be a number > 0 whose square cs^2 = " + fmt_double(cs * cs) +
+                     " is a positive finite number");
+}
+
+void check_b0(Section& s, CaseConfig& c) {
+  if (c.physics_extra.beta && c.physics_extra.b0)
+    s.fail("b0", "not allowed together with physics.beta (" + s.cite("beta") +
+                     "); give the field by one of them");
+}
+
+Key b_direction_key() {
+  Key k;
+  k.name = "b_direction";
+  k.doc = {"direction of B0 (normalised on use)",
+           "non-zero, of finite length; not with `b_angle`", "[1, 0, 0]", "3-vector", ""};
+  k.read = [](Section& s, CaseConfig& c) {
+    auto& x = c.physics_extra;
+    if (auto d = s.opt_vector("b_direction", 3, kAny)) {
+      x.b_direction = {(*d)[0], (*d)[1], (*d)[2]};
+      const double norm = std::hypot(x.b_direction[0], x.b_direction[1], x.b_direction[2]);
+      if (!(norm > 0.0 && std::isfinite(norm)))
+        s.fail("b_direction", "must be a non-zero 3-vector of finite length");
+    }
+  };
+  k.value = [](const CaseConfig& c) {
+    return casetext::fmt_array(c.physics_extra.b_direction, 3, fmt_double);
+  };
+  k.written = [](const CaseConfig& c) { return !c.physics_extra.b_angle.has_value(); };
+  return k;
+}
+
+Key gspm_order_key() {
+  Key k;
+  k.name = "gspm_order";
+  k.doc = {"GSPM reconstruction order", "1, 2", "2", "integer", "scheme = gspm"};
+  k.read = [](Section& s, CaseConfig& c) {
+    c.physics.gspm_order = static_cast<int>(
+        s.opt_integer("gspm_order", 1, 2, "must be 1 or 2").value_or(c.physics.gspm_order));
+  };
+  k.value = [](const CaseConfig& c) { return std::to_string(c.physics.gspm_order); };
+  return k;
+}
+
+Key gspm_interpolation_key() {
+  Key k;
+  k.name = "gspm_interpolation";
+  k.doc = {"GSPM specific-volume interpolation", "`point`, `linear`, `cubic`", "`\"linear\"`",
+           "string", "scheme = gspm"};
+  k.read = [](Section& s, CaseConfig& c) {
+    const std::string allowed = casetext::one_of(kInterpolations);
+    if (auto interp = s.opt_string("gspm_interpolation", allowed)) {
+      if (std::find(kInterpolations.begin(), kInterpolations.end(), *interp) ==
+          kInterpolations.end())
+        s.fail("gspm_interpolation", allowed);
+      c.physics.gspm_interpolation = *interp;
+    }
+  };
+  k.value = [](const CaseConfig& c) { return casetext::fmt_string(c.physics.gspm_interpolation); };
+  return k;
+}
+
+std::vector<Key> field_keys() {
+  return {
+      optional_number("beta", kPositive, SPMODE_EXTRA(beta),
+                      {"plasma β = 2P0/B0²: \\|B0\\| = √(2 P0/β)", "> 0; not with `b0`", "", "", ""}),
+      then(optional_number("b0", kNonNegative, SPMODE_EXTRA(b0),
+                           {"\\|B0\\| in `units`", "≥ 0; not with `beta`", "", "", ""}),
+           check_b0),
+      b_direction_key(),
+      then(optional_number("b_angle", kAny, SPMODE_EXTRA(b_angle),
+                           {"angle of B0 from x in the x–y plane (radians)",
+                            "finite; not with `b_direction`", "", "", ""}),
+           [](Section& s, CaseConfig& c) {
+             if (c.physics_extra.b_angle && s.has("b_direction"))
+               s.fail("b_angle", "not allowed together with physics.b_direction (" +
+                                     s.cite("b_direction") + "); give one of them");
+           }),
+      choice("units", kUnits, SPMODE_EXTRA(units),
+             {"units of field values (see Units)", "", "", "", ""}),
+      number("skin_fraction", {0.0, 1.0}, SPMODE_EXTRA(skin_fraction),
+             {"neighbour-list skin as a fraction of the kernel support: lists are reused until "
+              "a particle has moved half the skin (0: rebuilt at every evaluation); more skin, "
+              "longer lists",
+              "", "", "", ""}),
+  };
+}
+
+std::vector<Key> physics_keys() {
+  std::vector<Key> keys{
+      choice("scheme", kSchemes, SPMODE_PHYSICS(scheme), {"scheme", "", "", "", ""}),
+      choice("kernel", kKernels, SPMODE_PHYSICS(kernel), {"kernel", "", "", "", ""}),
+      number("hfact", {0.0, 10.0, true, false}, SPMODE_PHYSICS(hfact), {"η = h/dx", "", "", "", ""}),
+      boolean("fixed_h", SPMODE_PHYSICS(fixed_h),
+              {"keep h at its initial value (Ω = 1)", "", "", "", ""}),
+      number("h_tolerance", {0.0, 1e-2, true, false}, SPMODE_PHYSICS(h_tolerance),
+             {"relative Newton tolerance on h", "", "", "", "fixed_h = false"}),
+      integer("h_max_iterations", 1, 10000, SPMODE_PHYSICS(h_max_iterations),
+              {"Newton iterations for h", "", "", "", "fixed_h = false"}),
+      choice("xi_policy", kXiPolicies, SPMODE_PHYSICS(xi_policy),
+             {"BOT correction policy (beta_ramp: 1 for β < 2, (10−β)/8 to β = 10, 0 above)", "",
+              "", "", ""}),
+      written_if(then(number("xi", {0.0, 2.0}, SPMODE_PHYSICS(xi),
+                             {"BOT correction strength (the method uses [0, 1]; up to 2 for "
+                              "studies)",
+                              "[0, 2]; only with `xi_policy = \"constant\"`", "", "",
+                              "xi_policy = constant"}),
+                      check_xi),
+                 [](const CaseConfig& c) { return c.physics.xi_policy == XiPolicy::constant; }),
+      choice("eos", kEos, SPMODE_PHYSICS(eos), {"equation of state", "", "", "", ""}),
+      then(number("cs", kPositive, SPMODE_PHYSICS(cs),
+                  {"sound speed (isothermal; adiabatic: sets P0 = ρ0 cs²/γ)", "", "", "", ""}),
+           check_cs),
+      number("gamma", {1.0, 10.0, true, false}, SPMODE_PHYSICS(gamma),
+             {"adiabatic index", "", "5/3", "", "eos = adiabatic"}),
+  };
+  for (Key& k : field_keys()) keys.push_back(std::move(k));
+  std::vector<Key> rest{
+      choice("induction", kInductions, SPMODE_PHYSICS(induction),
+             {"evolved magnetic variable", "", "", "", ""}),
+      boolean("viscosity", SPMODE_PHYSICS(viscosity), {"artificial viscosity", "", "", "", ""}),
+      number("alpha_visc", kNonNegative, SPMODE_PHYSICS(alpha_visc),
+             {"viscosity α", "", "", "", "viscosity = true"}),
+      number("beta_visc", kNonNegative, SPMODE_PHYSICS(beta_visc),
+             {"viscosity β", "", "", "", "viscosity = true"}),
+      boolean("resistivity", SPMODE_PHYSICS(resistivity), {"artificial resistivity", "", "", "", ""}),
+      number("alpha_resist", kNonNegative, SPMODE_PHYSICS(alpha_resist),
+             {"resistivity α_B", "", "", "", "resistivity = true"}),
+      boolean("resistivity_switch", SPMODE_PHYSICS(resistivity_switch),
+              {"Tricco & Price 2013 switch", "", "", "", "resistivity = true"}),
+      gspm_order_key(),
+      gspm_interpolation_key(),
+  };
+  for (Key& k : rest) keys.push_back(std::move(k));
+  return keys;
+}
+
+#undef SPMODE_PHYSICS
+#undef SPMODE_EXTRA
+
+}  // namespace
+
+const Table& physics_table() {
+  static const Table table{"physics", "", physics_keys(), nullptr};
+  return table;
+}
+
+}  // namespace spmode::schema
+
+namespace spmode {
+
+std::string_view to_string(Scheme v) { return name_of(schema::kSchemes, v); }
+std::string_view to_string(KernelKind v) { return kernel_name(v); }
+std::string_view to_string(XiPolicy v) { return name_of(schema::kXiPolicies, v); }
+std::string_view to_string(Induction v) { return name_of(schema::kInductions, v); }
+std::string_view to_string(EosKind v) { return name_of(schema::kEos, v); }
+std::string_view to_string(Units v) { return name_of(schema::kUnits, v); }
+
+}  // namespace spmode

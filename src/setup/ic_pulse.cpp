@@ -1,0 +1,43 @@
+// ic = "pulse": the Iwasaki pulse v_x = amplitude exp(-(x / (width h0))^2), h0 = hfact dx,
+// on the lattice (initial_condition.hpp).
+#include <cmath>
+
+#include "setup/initial_condition.hpp"
+
+namespace spmode {
+
+namespace {
+
+void perturb(SceneDraft& d) {
+  const PulseConfig& pulse = d.scene.pulse;
+  const double w = pulse.width * d.out.h0;
+  for (std::size_t a = 0; a < d.count(); ++a) {
+    const double xa = d.x[a * d.dim];
+    d.v[3 * a] = pulse.amplitude * std::exp(-(xa / w) * (xa / w));
+  }
+}
+
+void scales(const CaseConfig& c, double, double& v_pert, double&) {
+  v_pert = std::abs(c.scene.pulse.amplitude);
+}
+
+schema::Table table() {
+  using schema::number;
+  return {"scene.pulse",
+          "(ic = \"pulse\": Iwasaki pulse v_x = amplitude · exp(−(x/(width·h0))²), h0 = hfact·dx)",
+          {number("amplitude", kAny, +[](CaseConfig& c) -> double& { return c.scene.pulse.amplitude; },
+                  {"velocity amplitude (code units)", "", "", "", "ic = pulse"}),
+           number("width", kPositive, +[](CaseConfig& c) -> double& { return c.scene.pulse.width; },
+                  {"width in units of h0", "", "", "", "ic = pulse"})},
+          nullptr};
+}
+
+}  // namespace
+
+const InitialConditionType& ic_pulse() {
+  static const InitialConditionType type{
+      "pulse", table(), false, nullptr, perturb, nullptr, scales, nullptr};
+  return type;
+}
+
+}  // namespace spmode
