@@ -65,7 +65,7 @@ void check_integrator_keys_used(Section& s, CaseConfig& c) {
 
 const Table& atol_table() {
   static const Table table = [] {
-    Table t{"integrator.atol", "", {}, nullptr};
+    Table t{"integrator.atol", "(the entries of `atol`)", {}, nullptr};
     for (int b = 0; b < kNumBlocks; ++b) {
       Key k;
       k.name = kBlockNames[b];

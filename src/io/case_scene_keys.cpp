@@ -57,7 +57,7 @@ Key corner_key(const char* name, bool upper) {
 Key periodic_key() {
   Key k;
   k.name = "periodic";
-  k.doc = {"periodic per axis", "", "true", "bool or array of `dim` bools", ""};
+  k.doc = {"periodic per axis", "true, false (each)", "true", "bool or array of `dim` bools", ""};
   k.read = [](Section& s, CaseConfig& c) {
     SceneConfig& sc = c.scene;
     const std::size_t dim = dim_of(c);

@@ -111,6 +111,7 @@ Key boolean(std::string name, Field<bool> field, KeyDoc doc) {
   k.read = [name, field](Section& s, CaseConfig& c) { field(c) = s.boolean(name, field(c)); };
   k.value = [field](const CaseConfig& c) { return casetext::fmt_bool(field(mutable_config(c))); };
   if (doc.type.empty()) doc.type = "bool";
+  if (doc.allowed.empty()) doc.allowed = "true, false";
   if (doc.fallback.empty()) {
     CaseConfig defaults;
     doc.fallback = casetext::fmt_bool(field(defaults));
