@@ -122,3 +122,38 @@ TEST_CASE("a periodic box too small for the kernel support names scene.n and hfa
   text.replace(text.find("n = 5"), 5, "n = 6");
   CHECK_NOTHROW(build_scene(case_from(text)));
 }
+
+TEST_CASE("scene_particle_count gives the particles build_scene makes, for each lattice and tube") {
+  // The memory estimate counts particles before building: the initial condition's own
+  // count (the shock tube's two spacings) or the lattice's (close packing's even rows).
+  const std::string cube = R"(
+[scene]
+dim = 3
+box_min = [0.0, 0.0, 0.0]
+box_max = [1.0, 0.7, 0.6]
+n = 10
+t_end = 1.0
+ic = "uniform"
+lattice = "close_packed"
+)";
+  const std::string tube = R"(
+[scene]
+dim = 2
+box_min = [-1.0, 0.0]
+box_max = [1.0, 0.25]
+periodic = false
+n = 20
+t_end = 0.1
+ic = "shock_tube"
+)";
+  for (const std::string& text : {cube, std::string(kWave1d), tube}) {
+    const CaseConfig c = case_from(text);
+    CAPTURE(c.scene.ic);
+    const double counted = scene_particle_count(c.scene);
+    const auto built = static_cast<double>(build_scene(c).layout.n);
+    // Exact for the lattices; the tube's is an upper bound (up to two particles more per
+    // row of the right side, where the spacing does not divide its length).
+    CHECK(counted >= built);
+    CHECK(counted <= (c.scene.ic == "shock_tube" ? 1.1 : 1.0) * built);
+  }
+}

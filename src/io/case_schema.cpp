@@ -198,7 +198,7 @@ Key written_if(Key key, std::function<bool(const CaseConfig&)> pred) {
 void read_table(Section s, const Table& table, CaseConfig& c) {
   for (const Key& key : table.keys)
     if (key.read) key.read(s, c);
-  if (table.check) table.check(s, c);
+  if (table.after_keys) table.after_keys(s, c);
   s.finish();
 }
 

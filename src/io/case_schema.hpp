@@ -48,8 +48,10 @@ struct Table {
   std::string path;     // "physics", "scene.wave"
   std::string heading;  // the docs' heading after "[path]", e.g. "(ic = \"wave\": ...)"
   std::vector<Key> keys;
-  // Rules between keys that need them all (after the keys, before unknown keys are refused).
-  std::function<void(Section&, CaseConfig&)> check;
+  // Runs after the keys, before unknown keys are refused: rules that need all the keys
+  // (integrator keys the method does not use) or, for [scene], reading the tables of the
+  // initial conditions.
+  std::function<void(Section&, CaseConfig&)> after_keys;
 };
 
 // The sections [scene] (without the tables of its initial conditions), [physics],
@@ -62,7 +64,7 @@ std::vector<const Table*> all_tables();
 // The name of integrator.atol's entry for a state block ("position", ...).
 std::string_view block_name(int block);
 
-// Reads a table's keys from `s` (a Section of that table), runs its check and refuses
+// Reads a table's keys from `s` (a Section of that table), runs after_keys and refuses
 // unknown keys.
 void read_table(Section s, const Table& table, CaseConfig& c);
 // "name = value" lines of the written keys (one per line, each ending in "\n").
