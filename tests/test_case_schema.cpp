@@ -37,31 +37,26 @@ std::string read_file(const std::string& path) {
 
 bool starts_line(const std::string& text, std::size_t pos) { return pos == 0 || text[pos - 1] == '\n'; }
 
-// The heading line of `path` ("## [path] ..."), or "" when there is none.
-std::string heading_of(const std::string& docs, const std::string& path) {
+// Where the heading line of `path` ("## [path] ...") starts in `docs`, or npos.
+std::size_t heading_position(const std::string& docs, const std::string& path) {
   const std::string tag = "[" + path + "]";
   for (std::size_t p = docs.find(tag); p != std::string::npos; p = docs.find(tag, p + 1)) {
     const std::size_t line = docs.rfind('\n', p) == std::string::npos ? 0 : docs.rfind('\n', p) + 1;
     const char after = p + tag.size() < docs.size() ? docs[p + tag.size()] : '\n';
-    if (docs[line] == '#' && (after == ' ' || after == '\n'))
-      return docs.substr(line, docs.find('\n', line) - line);
+    if (docs[line] == '#' && (after == ' ' || after == '\n')) return line;
   }
-  return "";
+  return std::string::npos;
+}
+
+std::string heading_of(const std::string& docs, const std::string& path) {
+  const std::size_t line = heading_position(docs, path);
+  return line == std::string::npos ? "" : docs.substr(line, docs.find('\n', line) - line);
 }
 
 // Where the key table under the heading of `path` starts and ends in `docs`
 // (npos, npos when the heading or its table is missing).
 std::pair<std::size_t, std::size_t> find_table(const std::string& docs, const std::string& path) {
-  const std::string tag = "[" + path + "]";
-  std::size_t heading = std::string::npos;
-  for (std::size_t p = docs.find(tag); p != std::string::npos; p = docs.find(tag, p + 1)) {
-    const std::size_t line = docs.rfind('\n', p) == std::string::npos ? 0 : docs.rfind('\n', p) + 1;
-    const char after = p + tag.size() < docs.size() ? docs[p + tag.size()] : '\n';
-    if (docs[line] == '#' && (after == ' ' || after == '\n')) {
-      heading = line;
-      break;
-    }
-  }
+  const std::size_t heading = heading_position(docs, path);
   if (heading == std::string::npos) return {std::string::npos, std::string::npos};
   const std::size_t start = docs.find("\n| key |", heading);
   const std::size_t next_heading = docs.find("\n#", heading + 1);
@@ -157,13 +152,16 @@ TEST_CASE("the schema documents each key with its type, default and allowed valu
 TEST_CASE("scene.ic takes the registered names, in the registry's order") {
   std::vector<std::string> names;
   for (const InitialConditionType* ic : initial_conditions()) names.emplace_back(ic->name);
-  CHECK(names == std::vector<std::string>{"uniform", "pulse", "wave", "shock_tube", "noise"});
+  // The first five in this order (messages and docs list them so); new ones follow.
+  REQUIRE(names.size() >= 5);
+  CHECK(std::vector<std::string>(names.begin(), names.begin() + 5) ==
+        std::vector<std::string>{"uniform", "pulse", "wave", "shock_tube", "noise"});
   try {
     parse(kScene1d + "ic = \"vortex\"\n");
     FAIL("ic = vortex was accepted");
   } catch (const CaseError& e) {
-    CHECK(std::string(e.what()) ==
-          "case.toml:7: scene.ic = \"vortex\": must be one of uniform, pulse, wave, shock_tube, noise");
+    CHECK(std::string(e.what()).rfind(
+              "case.toml:7: scene.ic = \"vortex\": must be one of uniform, pulse, wave, shock_tube, noise", 0) == 0);
   }
   CHECK_THROWS_AS(initial_condition("vortex"), CaseError);
 }

@@ -153,8 +153,11 @@ std::string CaseConfig::resolved_toml() const {
   o += "[scene]\n" + schema::resolved_lines(schema::scene_table(), *this);
   // The table of scene.ic, then those of the initial conditions on top of every one.
   const InitialConditionType& active = initial_condition(scene.ic);
+  std::vector<const InitialConditionType*> written{&active};
   for (const InitialConditionType* ic : initial_conditions())
-    if ((ic == &active || ic->on_every_ic) && !ic->table.keys.empty())
+    if (ic->on_every_ic && ic != &active) written.push_back(ic);
+  for (const InitialConditionType* ic : written)
+    if (!ic->table.keys.empty())
       o += "\n[" + ic->table.path + "]\n" + schema::resolved_lines(ic->table, *this);
   for (const schema::Table* table : {&schema::physics_table(), &schema::integrator_table(),
                                      &schema::output_table()})
