@@ -31,11 +31,17 @@ namespace {
 CaseConfig build(const toml::table& root, Context& ctx, const std::string& source_name) {
   CaseConfig c;
   c.source_path = source_name;
+  const std::array<const schema::Table*, 4> sections{
+      &schema::scene_table(), &schema::physics_table(), &schema::integrator_table(),
+      &schema::output_table()};
+  std::string allowed;
+  for (const schema::Table* t : sections) allowed += (allowed.empty() ? "" : ", ") + t->path;
   for (const auto& [k, v] : root) {
     const std::string key = fmt_key(k.str());
-    if (key != "scene" && key != "physics" && key != "integrator" && key != "output")
+    if (std::none_of(sections.begin(), sections.end(),
+                     [&](const schema::Table* t) { return t->path == key; }))
       throw CaseError(ctx.where(key, &v) + ": " + key + " = " + repr(v) +
-                      ": unknown section; allowed sections: scene, physics, integrator, output");
+                      ": unknown section; allowed sections: " + allowed);
     if (!v.is_table())
       throw CaseError(ctx.where(key, &v) + ": " + key + " = " + repr(v) + ": must be a table ([" +
                       key + "])");
@@ -47,8 +53,7 @@ CaseConfig build(const toml::table& root, Context& ctx, const std::string& sourc
   if (!root.get("scene"))
     throw CaseError(ctx.source_name + ": [scene] is missing: it is required (with dim, n, t_end, ic)");
   // [physics] first: the scene's checks use the EOS and cs (shock-tube pressures).
-  for (const schema::Table* table : {&schema::physics_table(), &schema::scene_table(),
-                                     &schema::integrator_table(), &schema::output_table()})
+  for (const schema::Table* table : {sections[1], sections[0], sections[2], sections[3]})
     schema::read_table(section(table->path), *table, c);
 
   // Derived scales that overflow or underflow (e.g. cs = 1e200, beta = 1e-320) would reach
