@@ -35,7 +35,9 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
-bool starts_line(const std::string& text, std::size_t pos) { return pos == 0 || text[pos - 1] == '\n'; }
+bool starts_line(const std::string& text, std::size_t pos) {
+  return pos == 0 || text[pos - 1] == '\n';
+}
 
 // Where the heading line of `path` ("## [path] ...") starts in `docs`, or npos.
 std::size_t heading_position(const std::string& docs, const std::string& path) {
@@ -72,7 +74,8 @@ std::pair<std::size_t, std::size_t> find_table(const std::string& docs, const st
 
 int count_key_tables(const std::string& docs) {
   int n = 0;
-  for (std::size_t p = docs.find("| key |"); p != std::string::npos; p = docs.find("| key |", p + 1))
+  for (std::size_t p = docs.find("| key |"); p != std::string::npos;
+       p = docs.find("| key |", p + 1))
     n += starts_line(docs, p);
   return n;
 }
@@ -123,8 +126,9 @@ TEST_CASE("docs/case-files.md documents every key of the schema, and no other") 
     CHECK(heading.substr(heading.find('[')) ==
           "[" + t->path + "]" + (t->heading.empty() ? "" : " " + t->heading));
     const std::string expected = schema::markdown_table(*t);
-    CHECK_MESSAGE(docs.substr(start, end - start) == expected,
-                  "the table of [" << t->path << "] should read:\n" << expected);
+    CHECK_MESSAGE(docs.substr(start, end - start) == expected, "the table of ["
+                                                                   << t->path << "] should read:\n"
+                                                                   << expected);
   }
   // Every key table of the page is one of the schema's: no documented key that does not exist.
   CHECK(count_key_tables(docs) == static_cast<int>(tables.size()));
@@ -144,8 +148,8 @@ TEST_CASE("the schema documents each key with its type, default and allowed valu
   // Defaults that follow from the configuration's own defaults.
   const std::string docs = schema::markdown_table(schema::physics_table());
   CHECK(docs.find("| `hfact` | number | 1.2 | (0, 10] |") != std::string::npos);
-  CHECK(docs.find("| `kernel` | string | `\"cubic\"` | `cubic`, `quintic`, `gaussian`, `wendland2`, `wendland4` |") !=
-        std::string::npos);
+  CHECK(docs.find("| `kernel` | string | `\"cubic\"` | `cubic`, `quintic`, `gaussian`, "
+                  "`wendland2`, `wendland4` |") != std::string::npos);
   CHECK(docs.find("| `h_tolerance` | number | 1e-10 | (0, 0.01] |") != std::string::npos);
 }
 
@@ -160,8 +164,9 @@ TEST_CASE("scene.ic takes the registered names, in the registry's order") {
     parse(kScene1d + "ic = \"vortex\"\n");
     FAIL("ic = vortex was accepted");
   } catch (const CaseError& e) {
-    CHECK(std::string(e.what()).rfind(
-              "case.toml:7: scene.ic = \"vortex\": must be one of uniform, pulse, wave, shock_tube, noise", 0) == 0);
+    CHECK(std::string(e.what()).rfind("case.toml:7: scene.ic = \"vortex\": must be one of uniform, "
+                                      "pulse, wave, shock_tube, noise",
+                                      0) == 0);
   }
   CHECK_THROWS_AS(initial_condition("vortex"), CaseError);
 }
@@ -171,9 +176,11 @@ TEST_CASE("ic = uniform reads back from its resolved case to the same configurat
 }
 
 TEST_CASE("ic = pulse reads back from its resolved case to the same configuration") {
-  const CaseConfig c = parse(kScene1d + "ic = \"pulse\"\n[scene.pulse]\namplitude = -0.03\nwidth = 2.5\n");
+  const CaseConfig c =
+      parse(kScene1d + "ic = \"pulse\"\n[scene.pulse]\namplitude = -0.03\nwidth = 2.5\n");
   CHECK(c.scene.pulse.amplitude == -0.03);
-  CHECK(c.resolved_toml().find("[scene.pulse]\namplitude = -0.03\nwidth = 2.5\n") != std::string::npos);
+  CHECK(c.resolved_toml().find("[scene.pulse]\namplitude = -0.03\nwidth = 2.5\n") !=
+        std::string::npos);
   check_round_trip(c);
 }
 
@@ -183,19 +190,22 @@ TEST_CASE("ic = wave reads back from its resolved case to the same configuration
       "ic = \"wave\"\n[scene.wave]\nmode = \"fast\"\nkx_index = 2\nky_index = 1\n"
       "amplitude = 0.001\nstanding = true\n[physics]\nbeta = 0.5\nb_angle = 0.3\n");
   CHECK(c.scene.wave.mode == WaveMode::fast);
-  CHECK(c.resolved_toml().find("[scene.wave]\nmode = \"fast\"\nkx_index = 2\nky_index = 1\nkz_index = 0\n"
-                               "amplitude = 0.001\nstanding = true\n") != std::string::npos);
+  CHECK(c.resolved_toml().find(
+            "[scene.wave]\nmode = \"fast\"\nkx_index = 2\nky_index = 1\nkz_index = 0\n"
+            "amplitude = 0.001\nstanding = true\n") != std::string::npos);
   check_round_trip(c);
 }
 
 TEST_CASE("ic = shock_tube reads back from its resolved case to the same configuration") {
-  const CaseConfig c = parse(
-      kScene1d + "periodic = false\nic = \"shock_tube\"\n[scene.shock_tube]\nx0 = 0.1\n"
-                 "left = { rho = 1.0, p = 1.0, B = [0.75, 1.0, 0.0] }\n"
-                 "right = { rho = 0.125, p = 0.1, v = [0.0, 0.5, 0.0], B = [0.75, -1.0, 0.0] }\n"
-                 "[physics]\neos = \"adiabatic\"\ngamma = 2.0\n");
+  const CaseConfig c =
+      parse(kScene1d +
+            "periodic = false\nic = \"shock_tube\"\n[scene.shock_tube]\nx0 = 0.1\n"
+            "left = { rho = 1.0, p = 1.0, B = [0.75, 1.0, 0.0] }\n"
+            "right = { rho = 0.125, p = 0.1, v = [0.0, 0.5, 0.0], B = [0.75, -1.0, 0.0] }\n"
+            "[physics]\neos = \"adiabatic\"\ngamma = 2.0\n");
   CHECK(c.scene.shock_tube.right.v[1] == 0.5);
-  CHECK(c.resolved_toml().find("left = { rho = 1.0, p = 1.0, v = [0.0, 0.0, 0.0], B = [0.75, 1.0, 0.0] }") !=
+  CHECK(c.resolved_toml().find(
+            "left = { rho = 1.0, p = 1.0, v = [0.0, 0.0, 0.0], B = [0.75, 1.0, 0.0] }") !=
         std::string::npos);
   check_round_trip(c);
 }
@@ -223,7 +233,10 @@ TEST_CASE("every registered initial condition round-trips with its defaults") {
 TEST_CASE("the parameters of a plug-in initial condition are read, checked and written") {
   // A table as an initial condition without a struct of its own declares it.
   const schema::Table table{
-      "scene.demo", "", {schema::parameter("demo", "r0", 0.1, kPositive, {"radius", "", "", "", ""})}, nullptr};
+      "scene.demo",
+      "",
+      {schema::parameter("demo", "r0", 0.1, kPositive, {.meaning = "radius"})},
+      nullptr};
   const auto read = [&](const std::string& text) {
     const toml::table root = toml::parse(text);
     Context ctx;
@@ -240,7 +253,8 @@ TEST_CASE("the parameters of a plug-in initial condition are read, checked and w
   CHECK(schema::resolved_lines(table, fallback) == "r0 = 0.1\n");
   CHECK_THROWS_WITH_AS(read("r0 = -1.0\n"), "x.toml:1: scene.demo.r0 = -1.0: must be a number > 0",
                        CaseError);
-  CHECK_THROWS_WITH_AS(read("r1 = 1.0\n"), doctest::Contains("unknown key; allowed keys in [scene.demo]: r0"),
+  CHECK_THROWS_WITH_AS(read("r1 = 1.0\n"),
+                       doctest::Contains("unknown key; allowed keys in [scene.demo]: r0"),
                        CaseError);
   CHECK(schema::markdown_table(table).find("| `r0` | number | 0.1 | > 0 | radius | every case |") !=
         std::string::npos);

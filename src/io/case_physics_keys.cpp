@@ -22,15 +22,20 @@ const NameTable<KernelKind> kKernels = [] {
 }();
 const NameTable<XiPolicy> kXiPolicies{{"constant", XiPolicy::constant},
                                       {"beta_ramp", XiPolicy::beta_ramp}};
-const NameTable<Induction> kInductions{{"b_over_rho", Induction::b_over_rho},
-                                       {"b", Induction::b}};
+const NameTable<Induction> kInductions{{"b_over_rho", Induction::b_over_rho}, {"b", Induction::b}};
 const NameTable<EosKind> kEos{{"isothermal", EosKind::isothermal},
                               {"adiabatic", EosKind::adiabatic}};
 const NameTable<Units> kUnits{{"code", Units::code}, {"gaussian", Units::gaussian}};
 const std::vector<std::string_view> kInterpolations{"point", "linear", "cubic"};
 
-#define SPMODE_PHYSICS(member) +[](CaseConfig& c) -> auto& { return c.physics.member; }
-#define SPMODE_EXTRA(member) +[](CaseConfig& c) -> auto& { return c.physics_extra.member; }
+#define SPMODE_PHYSICS(member)   \
+  +[](CaseConfig & c) -> auto& { \
+    return c.physics.member;     \
+  }
+#define SPMODE_EXTRA(member)       \
+  +[](CaseConfig & c) -> auto& {   \
+    return c.physics_extra.member; \
+  }
 
 void check_xi(Section& s, CaseConfig& c) {
   if (c.physics.xi_policy != XiPolicy::constant && s.has("xi"))
@@ -55,8 +60,10 @@ void check_b0(Section& s, CaseConfig& c) {
 Key b_direction_key() {
   Key k;
   k.name = "b_direction";
-  k.doc = {"direction of B0 (normalised on use)",
-           "non-zero, of finite length; not with `b_angle`", "[1, 0, 0]", "3-vector", ""};
+  k.doc = {.meaning = "direction of B0 (normalised on use)",
+           .allowed = "non-zero, of finite length; not with `b_angle`",
+           .fallback = "[1, 0, 0]",
+           .type = "3-vector"};
   k.read = [](Section& s, CaseConfig& c) {
     auto& x = c.physics_extra;
     if (auto d = s.opt_vector("b_direction", 3, kAny)) {
@@ -76,7 +83,11 @@ Key b_direction_key() {
 Key gspm_order_key() {
   Key k;
   k.name = "gspm_order";
-  k.doc = {"GSPM reconstruction order", "1, 2", "2", "integer", "scheme = gspm"};
+  k.doc = {.meaning = "GSPM reconstruction order",
+           .allowed = "1, 2",
+           .fallback = "2",
+           .type = "integer",
+           .used_by = "scheme = gspm"};
   k.read = [](Section& s, CaseConfig& c) {
     c.physics.gspm_order = static_cast<int>(
         s.opt_integer("gspm_order", 1, 2, "must be 1 or 2").value_or(c.physics.gspm_order));
@@ -88,8 +99,11 @@ Key gspm_order_key() {
 Key gspm_interpolation_key() {
   Key k;
   k.name = "gspm_interpolation";
-  k.doc = {"GSPM specific-volume interpolation", "`point`, `linear`, `cubic`", "`\"linear\"`",
-           "string", "scheme = gspm"};
+  k.doc = {.meaning = "GSPM specific-volume interpolation",
+           .allowed = "`point`, `linear`, `cubic`",
+           .fallback = "`\"linear\"`",
+           .type = "string",
+           .used_by = "scheme = gspm"};
   k.read = [](Section& s, CaseConfig& c) {
     const std::string allowed = casetext::one_of(kInterpolations);
     if (auto interp = s.opt_string("gspm_interpolation", allowed)) {
@@ -105,72 +119,74 @@ Key gspm_interpolation_key() {
 
 std::vector<Key> field_keys() {
   return {
-      optional_number("beta", kPositive, SPMODE_EXTRA(beta),
-                      {"plasma β = 2P0/B0²: \\|B0\\| = √(2 P0/β)", "> 0; not with `b0`", "", "", ""}),
+      optional_number(
+          "beta", kPositive, SPMODE_EXTRA(beta),
+          {.meaning = "plasma β = 2P0/B0²: \\|B0\\| = √(2 P0/β)", .allowed = "> 0; not with `b0`"}),
       then(optional_number("b0", kNonNegative, SPMODE_EXTRA(b0),
-                           {"\\|B0\\| in `units`", "≥ 0; not with `beta`", "", "", ""}),
+                           {.meaning = "\\|B0\\| in `units`", .allowed = "≥ 0; not with `beta`"}),
            check_b0),
       b_direction_key(),
       then(optional_number("b_angle", kAny, SPMODE_EXTRA(b_angle),
-                           {"angle of B0 from x in the x–y plane (radians)",
-                            "finite; not with `b_direction`", "", "", ""}),
+                           {.meaning = "angle of B0 from x in the x–y plane (radians)",
+                            .allowed = "finite; not with `b_direction`"}),
            [](Section& s, CaseConfig& c) {
              if (c.physics_extra.b_angle && s.has("b_direction"))
                s.fail("b_angle", "not allowed together with physics.b_direction (" +
                                      s.cite("b_direction") + "); give one of them");
            }),
       choice("units", kUnits, SPMODE_EXTRA(units),
-             {"units of field values (see Units)", "", "", "", ""}),
+             {.meaning = "units of field values (see Units)"}),
       number("skin_fraction", {0.0, 1.0}, SPMODE_EXTRA(skin_fraction),
-             {"neighbour-list skin as a fraction of the kernel support: lists are reused until "
-              "a particle has moved half the skin (0: rebuilt at every evaluation); more skin, "
-              "longer lists",
-              "", "", "", ""}),
+             {.meaning =
+                  "neighbour-list skin as a fraction of the kernel support: lists are reused until "
+                  "a particle has moved half the skin (0: rebuilt at every evaluation); more skin, "
+                  "longer lists"}),
   };
 }
 
 std::vector<Key> physics_keys() {
   std::vector<Key> keys{
-      choice("scheme", kSchemes, SPMODE_PHYSICS(scheme), {"scheme", "", "", "", ""}),
-      choice("kernel", kKernels, SPMODE_PHYSICS(kernel), {"kernel", "", "", "", ""}),
-      number("hfact", {0.0, 10.0, true, false}, SPMODE_PHYSICS(hfact), {"η = h/dx", "", "", "", ""}),
+      choice("scheme", kSchemes, SPMODE_PHYSICS(scheme), {.meaning = "scheme"}),
+      choice("kernel", kKernels, SPMODE_PHYSICS(kernel), {.meaning = "kernel"}),
+      number("hfact", {0.0, 10.0, true, false}, SPMODE_PHYSICS(hfact), {.meaning = "η = h/dx"}),
       boolean("fixed_h", SPMODE_PHYSICS(fixed_h),
-              {"keep h at its initial value (Ω = 1)", "", "", "", ""}),
+              {.meaning = "keep h at its initial value (Ω = 1)"}),
       number("h_tolerance", {0.0, 1e-2, true, false}, SPMODE_PHYSICS(h_tolerance),
-             {"relative Newton tolerance on h", "", "", "", "fixed_h = false"}),
+             {.meaning = "relative Newton tolerance on h", .used_by = "fixed_h = false"}),
       integer("h_max_iterations", 1, 10000, SPMODE_PHYSICS(h_max_iterations),
-              {"Newton iterations for h", "", "", "", "fixed_h = false"}),
+              {.meaning = "Newton iterations for h", .used_by = "fixed_h = false"}),
       choice("xi_policy", kXiPolicies, SPMODE_PHYSICS(xi_policy),
-             {"BOT correction policy (beta_ramp: 1 for β < 2, (10−β)/8 to β = 10, 0 above)", "",
-              "", "", ""}),
-      written_if(then(number("xi", {0.0, 2.0}, SPMODE_PHYSICS(xi),
-                             {"BOT correction strength (the method uses [0, 1]; up to 2 for "
-                              "studies)",
-                              "[0, 2]; only with `xi_policy = \"constant\"`", "", "",
-                              "xi_policy = constant"}),
-                      check_xi),
-                 [](const CaseConfig& c) { return c.physics.xi_policy == XiPolicy::constant; }),
-      choice("eos", kEos, SPMODE_PHYSICS(eos), {"equation of state", "", "", "", ""}),
+             {.meaning =
+                  "BOT correction policy (beta_ramp: 1 for β < 2, (10−β)/8 to β = 10, 0 above)"}),
+      written_if(
+          then(number("xi", {0.0, 2.0}, SPMODE_PHYSICS(xi),
+                      {.meaning = "BOT correction strength (the method uses [0, 1]; up to 2 for "
+                                  "studies)",
+                       .allowed = "[0, 2]; only with `xi_policy = \"constant\"`",
+                       .used_by = "xi_policy = constant"}),
+               check_xi),
+          [](const CaseConfig& c) { return c.physics.xi_policy == XiPolicy::constant; }),
+      choice("eos", kEos, SPMODE_PHYSICS(eos), {.meaning = "equation of state"}),
       then(number("cs", kPositive, SPMODE_PHYSICS(cs),
-                  {"sound speed (isothermal; adiabatic: sets P0 = ρ0 cs²/γ)", "", "", "", ""}),
+                  {.meaning = "sound speed (isothermal; adiabatic: sets P0 = ρ0 cs²/γ)"}),
            check_cs),
       number("gamma", {1.0, 10.0, true, false}, SPMODE_PHYSICS(gamma),
-             {"adiabatic index", "", "5/3", "", "eos = adiabatic"}),
+             {.meaning = "adiabatic index", .fallback = "5/3", .used_by = "eos = adiabatic"}),
   };
   for (Key& k : field_keys()) keys.push_back(std::move(k));
   std::vector<Key> rest{
       choice("induction", kInductions, SPMODE_PHYSICS(induction),
-             {"evolved magnetic variable", "", "", "", ""}),
-      boolean("viscosity", SPMODE_PHYSICS(viscosity), {"artificial viscosity", "", "", "", ""}),
+             {.meaning = "evolved magnetic variable"}),
+      boolean("viscosity", SPMODE_PHYSICS(viscosity), {.meaning = "artificial viscosity"}),
       number("alpha_visc", kNonNegative, SPMODE_PHYSICS(alpha_visc),
-             {"viscosity α", "", "", "", "viscosity = true"}),
+             {.meaning = "viscosity α", .used_by = "viscosity = true"}),
       number("beta_visc", kNonNegative, SPMODE_PHYSICS(beta_visc),
-             {"viscosity β", "", "", "", "viscosity = true"}),
-      boolean("resistivity", SPMODE_PHYSICS(resistivity), {"artificial resistivity", "", "", "", ""}),
+             {.meaning = "viscosity β", .used_by = "viscosity = true"}),
+      boolean("resistivity", SPMODE_PHYSICS(resistivity), {.meaning = "artificial resistivity"}),
       number("alpha_resist", kNonNegative, SPMODE_PHYSICS(alpha_resist),
-             {"resistivity α_B", "", "", "", "resistivity = true"}),
+             {.meaning = "resistivity α_B", .used_by = "resistivity = true"}),
       boolean("resistivity_switch", SPMODE_PHYSICS(resistivity_switch),
-              {"Tricco & Price 2013 switch", "", "", "", "resistivity = true"}),
+              {.meaning = "Tricco & Price 2013 switch", .used_by = "resistivity = true"}),
       gspm_order_key(),
       gspm_interpolation_key(),
   };

@@ -22,10 +22,13 @@ const NameTable<Method> kMethods = [] {
 const NameTable<OutputSchedule> kSchedules{{"count", OutputSchedule::count},
                                            {"interval", OutputSchedule::interval},
                                            {"times", OutputSchedule::times}};
-const std::array<std::string_view, kNumBlocks> kBlockNames{"position", "velocity",
-                                                           "magnetic", "energy"};
+const std::array<std::string_view, kNumBlocks> kBlockNames{"position", "velocity", "magnetic",
+                                                           "energy"};
 
-#define SPMODE_INTEGRATOR(member) +[](CaseConfig& c) -> auto& { return c.integrator.member; }
+#define SPMODE_INTEGRATOR(member) \
+  +[](CaseConfig & c) -> auto& {  \
+    return c.integrator.member;   \
+  }
 
 // Which [integrator] keys a method uses: table by ERK alone; rtol and atol by the error
 // control (adaptive ERK, CVODE, BDF); cfl by the Courant-capped steps (adaptive ERK, the
@@ -33,7 +36,8 @@ const std::array<std::string_view, kNumBlocks> kBlockNames{"position", "velocity
 bool integrator_uses(const IntegratorOptions& in, std::string_view key) {
   const bool fixed = in.fixed_dt > 0.0;
   if (key == "table") return in.method == Method::erk;
-  if (key == "rtol" || key == "atol") return in.method != Method::leapfrog && !(in.method == Method::erk && fixed);
+  if (key == "rtol" || key == "atol")
+    return in.method != Method::leapfrog && !(in.method == Method::erk && fixed);
   if (key == "cfl") return (in.method == Method::erk || in.method == Method::leapfrog) && !fixed;
   if (key == "fixed_dt") return in.method == Method::erk || in.method == Method::leapfrog;
   return true;
@@ -54,12 +58,14 @@ Key used_by_method(Key key) {
 void check_integrator_keys_used(Section& s, CaseConfig& c) {
   const IntegratorOptions& in = c.integrator;
   const bool fixed = in.fixed_dt > 0.0;
-  const std::string method = std::string(to_string(in.method)) + (fixed ? " with fixed_dt > 0" : "");
+  const std::string method =
+      std::string(to_string(in.method)) + (fixed ? " with fixed_dt > 0" : "");
   const bool switched = s.from_override("method") || s.from_override("fixed_dt");
   for (const char* key : {"table", "rtol", "atol", "cfl"}) {
     if (!s.has(key) || integrator_uses(in, key)) continue;
     if (switched && !s.from_override(key)) continue;
-    s.fail(key, "is not used by method = " + method + "; remove it, or choose a method that uses it");
+    s.fail(key,
+           "is not used by method = " + method + "; remove it, or choose a method that uses it");
   }
 }
 
@@ -69,8 +75,11 @@ const Table& atol_table() {
     for (int b = 0; b < kNumBlocks; ++b) {
       Key k;
       k.name = kBlockNames[b];
-      k.doc = {std::string(kBlockNames[b]) + " block", "> 0", "rule below", "number",
-               "adaptive erk, cvode, bdf"};
+      k.doc = {.meaning = std::string(kBlockNames[b]) + " block",
+               .allowed = "> 0",
+               .fallback = "rule below",
+               .type = "number",
+               .used_by = "adaptive erk, cvode, bdf"};
       k.read = [b](Section& s, CaseConfig& c) {
         if (auto v = s.opt_number(kBlockNames[b], kPositive)) {
           c.integrator.atol[b] = *v;
@@ -88,8 +97,11 @@ const Table& atol_table() {
 Key table_name_key() {
   Key k;
   k.name = "table";
-  k.doc = {"ERK Butcher table", "non-empty (the integrator checks the name)",
-           "`\"dormand_prince\"`", "string", "method = erk"};
+  k.doc = {.meaning = "ERK Butcher table",
+           .allowed = "non-empty (the integrator checks the name)",
+           .fallback = "`\"dormand_prince\"`",
+           .type = "string",
+           .used_by = "method = erk"};
   k.read = [](Section& s, CaseConfig& c) {
     if (auto table = s.opt_string("table", "must be a non-empty string (an ERK table name)")) {
       if (table->empty()) s.fail("table", "must be a non-empty string (an ERK table name)");
@@ -103,21 +115,22 @@ Key table_name_key() {
 std::vector<Key> integrator_keys() {
   const std::string error_control = "adaptive erk, cvode, bdf";
   return {
-      choice("method", kMethods, SPMODE_INTEGRATOR(method), {"time integrator", "", "", "", ""}),
+      choice("method", kMethods, SPMODE_INTEGRATOR(method), {.meaning = "time integrator"}),
       table_name_key(),
       used_by_method(number("rtol", {0.0, 1.0, true, true}, SPMODE_INTEGRATOR(rtol),
                             {"relative tolerance", "", "", "", error_control})),
-      used_by_method(table_key("atol", atol_table(),
-                               {"absolute tolerance per state block", "each > 0", "rule below",
-                                "", error_control})),
-      used_by_method(number("cfl", {0.0, 1.0, true, false}, SPMODE_INTEGRATOR(cfl),
-                            {"Courant number", "", "", "", "adaptive erk, leapfrog without fixed_dt"})),
+      used_by_method(table_key(
+          "atol", atol_table(),
+          {"absolute tolerance per state block", "each > 0", "rule below", "", error_control})),
+      used_by_method(number(
+          "cfl", {0.0, 1.0, true, false}, SPMODE_INTEGRATOR(cfl),
+          {.meaning = "Courant number", .used_by = "adaptive erk, leapfrog without fixed_dt"})),
       used_by_method(number("fixed_dt", kNonNegative, SPMODE_INTEGRATOR(fixed_dt),
-                            {"> 0: fixed step", "", "", "", "erk, leapfrog"})),
+                            {.meaning = "> 0: fixed step", .used_by = "erk, leapfrog"})),
       integer("max_steps", 1, kIntMax, SPMODE_INTEGRATOR(max_steps),
-              {"step limit", "", "1e7", "", ""}),
+              {.meaning = "step limit", .fallback = "1e7"}),
       number("min_dt", {0.0, 1.0, true, true}, SPMODE_INTEGRATOR(min_dt),
-             {"step collapse threshold (relative to t_end)", "", "", "", ""}),
+             {.meaning = "step collapse threshold (relative to t_end)"}),
   };
 }
 
@@ -130,10 +143,9 @@ constexpr int kMaxSnapshots = 1000000;
 void read_times(Section& s, CaseConfig& c) {
   OutputConfig& o = c.output;
   const toml::node* n = s.node("times");
-  const std::string allowed = "must be a non-empty array of at most " +
-                              std::to_string(kMaxSnapshots) +
-                              " strictly increasing numbers in [0, t_end = " +
-                              fmt_bound(c.scene.t_end) + "]";
+  const std::string allowed =
+      "must be a non-empty array of at most " + std::to_string(kMaxSnapshots) +
+      " strictly increasing numbers in [0, t_end = " + fmt_bound(c.scene.t_end) + "]";
   auto arr = n->as_array();
   if (!arr || arr->empty() || arr->size() > static_cast<std::size_t>(kMaxSnapshots))
     s.fail("times", allowed);
@@ -182,8 +194,8 @@ void read_schedule(Section& s, CaseConfig& c) {
     // output_times() lists every multiple of the interval up to t_end.
     if (c.scene.t_end / o.interval > kMaxSnapshots)
       s.fail("interval", "gives " + fmt_bound(std::floor(c.scene.t_end / o.interval)) +
-                             " snapshots up to t_end = " + fmt_bound(c.scene.t_end) +
-                             "; at most " + std::to_string(kMaxSnapshots) + " are allowed");
+                             " snapshots up to t_end = " + fmt_bound(c.scene.t_end) + "; at most " +
+                             std::to_string(kMaxSnapshots) + " are allowed");
     o.schedule = OutputSchedule::interval;
   } else if (key == "times") {
     read_times(s, c);
@@ -199,9 +211,12 @@ Key schedule_key(const char* name, OutputSchedule schedule, KeyDoc doc) {
   k.value = [schedule](const CaseConfig& c) {
     const OutputConfig& o = c.output;
     switch (schedule) {
-      case OutputSchedule::count: return std::to_string(o.count);
-      case OutputSchedule::interval: return fmt_double(o.interval);
-      case OutputSchedule::times: break;
+      case OutputSchedule::count:
+        return std::to_string(o.count);
+      case OutputSchedule::interval:
+        return fmt_double(o.interval);
+      case OutputSchedule::times:
+        break;
     }
     return casetext::fmt_array(o.times, o.times.size(), fmt_double);
   };
@@ -213,8 +228,12 @@ Key fields_key() {
   Key k;
   k.name = "fields";
   std::string names_doc;
-  for (const auto& name : snapshot_field_names()) names_doc += (names_doc.empty() ? "`" : ", `") + name + "`";
-  k.doc = {"snapshot fields to write", names_doc, "`[]` (all)", "array of strings", ""};
+  for (const auto& name : snapshot_field_names())
+    names_doc += (names_doc.empty() ? "`" : ", `") + name + "`";
+  k.doc = {.meaning = "snapshot fields to write",
+           .allowed = names_doc,
+           .fallback = "`[]` (all)",
+           .type = "array of strings"};
   k.read = [](Section& s, CaseConfig& c) {
     const toml::node* n = s.node("fields");
     if (!n) return;
@@ -240,7 +259,10 @@ Key fields_key() {
 std::vector<Key> output_keys() {
   Key dir;
   dir.name = "dir";
-  dir.doc = {"output directory", "non-empty", "`\"out\"`", "string", ""};
+  dir.doc = {.meaning = "output directory",
+             .allowed = "non-empty",
+             .fallback = "`\"out\"`",
+             .type = "string"};
   dir.read = [](Section& s, CaseConfig& c) {
     if (auto d = s.opt_string("dir", "must be a non-empty string (a directory)")) {
       if (d->empty()) s.fail("dir", "must be a non-empty string (a directory)");
@@ -251,19 +273,26 @@ std::vector<Key> output_keys() {
   return {
       dir,
       schedule_key("count", OutputSchedule::count,
-                   {"snapshots at t_end·i/count, i = 0..count", "[1, 1e6]", "10", "integer", ""}),
+                   {.meaning = "snapshots at t_end·i/count, i = 0..count",
+                    .allowed = "[1, 1e6]",
+                    .fallback = "10",
+                    .type = "integer"}),
       schedule_key("interval", OutputSchedule::interval,
-                   {"snapshots at 0, interval, 2·interval, ... ≤ t_end, and at t_end",
-                    "> 0, t_end/interval ≤ 1e6", "—", "number", ""}),
-      schedule_key("times", OutputSchedule::times,
-                   {"explicit output times, and t_end (an error names the first bad entry)",
-                    "non-empty, at most 1e6, strictly increasing, in [0, t_end]", "—",
-                    "array of numbers", ""}),
+                   {.meaning = "snapshots at 0, interval, 2·interval, ... ≤ t_end, and at t_end",
+                    .allowed = "> 0, t_end/interval ≤ 1e6",
+                    .fallback = "—",
+                    .type = "number"}),
+      schedule_key(
+          "times", OutputSchedule::times,
+          {.meaning = "explicit output times, and t_end (an error names the first bad entry)",
+           .allowed = "non-empty, at most 1e6, strictly increasing, in [0, t_end]",
+           .fallback = "—",
+           .type = "array of numbers"}),
       fields_key(),
       boolean("timeseries", +[](CaseConfig& c) -> bool& { return c.output.timeseries; },
-              {"write the CSV time series", "", "", "", ""}),
+              {.meaning = "write the CSV time series"}),
       boolean("snapshots", +[](CaseConfig& c) -> bool& { return c.output.snapshots; },
-              {"write HDF5 snapshots", "", "", "", ""}),
+              {.meaning = "write HDF5 snapshots"}),
   };
 }
 

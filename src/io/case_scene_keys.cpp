@@ -21,7 +21,8 @@ std::size_t dim_of(const CaseConfig& c) { return static_cast<std::size_t>(c.scen
 Key dim_key() {
   Key k;
   k.name = "dim";
-  k.doc = {"dimension", "1, 2, 3", "**required**", "integer", ""};
+  k.doc = {
+      .meaning = "dimension", .allowed = "1, 2, 3", .fallback = "**required**", .type = "integer"};
   k.read = [](Section& s, CaseConfig& c) {
     if (!s.has("dim")) s.missing("dim", "must be 1, 2 or 3");
     c.scene.dim = static_cast<int>(*s.opt_integer("dim", 1, 3, "must be 1, 2 or 3"));
@@ -33,9 +34,14 @@ Key dim_key() {
 Key corner_key(const char* name, bool upper) {
   Key k;
   k.name = name;
-  k.doc = upper ? KeyDoc{"upper box corner", "> `box_min` per axis", "`[2, ...]`",
-                         "array of `dim` numbers", ""}
-                : KeyDoc{"lower box corner", "finite", "`[-2, ...]`", "array of `dim` numbers", ""};
+  k.doc = upper ? KeyDoc{.meaning = "upper box corner",
+                         .allowed = "> `box_min` per axis",
+                         .fallback = "`[2, ...]`",
+                         .type = "array of `dim` numbers"}
+                : KeyDoc{.meaning = "lower box corner",
+                         .allowed = "finite",
+                         .fallback = "`[-2, ...]`",
+                         .type = "array of `dim` numbers"};
   k.read = [name, upper](Section& s, CaseConfig& c) {
     SceneConfig& sc = c.scene;
     const std::size_t dim = dim_of(c);
@@ -57,7 +63,10 @@ Key corner_key(const char* name, bool upper) {
 Key periodic_key() {
   Key k;
   k.name = "periodic";
-  k.doc = {"periodic per axis", "true, false (each)", "true", "bool or array of `dim` bools", ""};
+  k.doc = {.meaning = "periodic per axis",
+           .allowed = "true, false (each)",
+           .fallback = "true",
+           .type = "bool or array of `dim` bools"};
   k.read = [](Section& s, CaseConfig& c) {
     SceneConfig& sc = c.scene;
     const std::size_t dim = dim_of(c);
@@ -106,27 +115,30 @@ void read_n(Section& s, CaseConfig& c) {
     const double count = std::round(sc.length(static_cast<int>(d)) / sc.dx);
     if (count < 1.0)
       s.fail(s.has("box_max") ? "box_max" : "n",
-             "the box length along axis " + std::to_string(d) + " is below one spacing dx = " +
-                 fmt_double(sc.dx));
+             "the box length along axis " + std::to_string(d) +
+                 " is below one spacing dx = " + fmt_double(sc.dx));
     // Checked before the conversion to int, which a larger count would overflow.
     if (!(count <= 1e9))
-      s.fail(s.has("box_max") ? "box_max" : "n",
-             "gives " + fmt_bound(count) + " particles along axis " + std::to_string(d) +
-                 "; at most 1e9 are allowed");
+      s.fail(s.has("box_max") ? "box_max" : "n", "gives " + fmt_bound(count) +
+                                                     " particles along axis " + std::to_string(d) +
+                                                     "; at most 1e9 are allowed");
     sc.counts[d] = static_cast<int>(count);
   }
   if (static_cast<double>(sc.counts[0]) * sc.counts[1] * sc.counts[2] > 1e9)
-    s.fail("n", "gives " + fmt_double(static_cast<double>(sc.counts[0]) * sc.counts[1] *
-                                      sc.counts[2]) +
+    s.fail("n", "gives " +
+                    fmt_double(static_cast<double>(sc.counts[0]) * sc.counts[1] * sc.counts[2]) +
                     " particles; at most 1e9 are allowed");
 }
 
 Key n_key() {
   Key k;
   k.name = "n";
-  k.doc = {"particles along x; dx = Lx/n; axis d gets round(L_d/dx) ≥ 1 particles (at most "
-           "1e9 in all)",
-           "[2, 1e8]", "**required**", "integer", ""};
+  k.doc = {.meaning =
+               "particles along x; dx = Lx/n; axis d gets round(L_d/dx) ≥ 1 particles (at most "
+               "1e9 in all)",
+           .allowed = "[2, 1e8]",
+           .fallback = "**required**",
+           .type = "integer"};
   k.read = read_n;
   k.value = [](const CaseConfig& c) { return std::to_string(c.scene.n); };
   return k;
@@ -137,8 +149,12 @@ Key ic_key() {
   k.name = "ic";
   const NameTable<std::string_view>& names = initial_condition_names();
   std::string allowed;
-  for (const auto& [name, value] : names) allowed += (allowed.empty() ? "`" : ", `") + std::string(name) + "`";
-  k.doc = {"initial condition", allowed, "**required**", "string", ""};
+  for (const auto& [name, value] : names)
+    allowed += (allowed.empty() ? "`" : ", `") + std::string(name) + "`";
+  k.doc = {.meaning = "initial condition",
+           .allowed = allowed,
+           .fallback = "**required**",
+           .type = "string"};
   k.read = [&names](Section& s, CaseConfig& c) {
     if (!s.has("ic")) s.missing("ic", casetext::one_of(names));
     c.scene.ic = std::string(*s.opt_enum("ic", names));
@@ -163,18 +179,20 @@ const Table& scene_table() {
       {dim_key(), corner_key("box_min", false), corner_key("box_max", true), periodic_key(),
        n_key(),
        then(choice("lattice", kLattices, +[](CaseConfig& c) -> Lattice& { return c.scene.lattice; },
-                   {"particle lattice", "`cubic`, `close_packed` (dim = 3 only)", "", "", ""}),
+                   {.meaning = "particle lattice",
+                    .allowed = "`cubic`, `close_packed` (dim = 3 only)"}),
             [](Section& s, CaseConfig& c) {
               if (c.scene.lattice == Lattice::close_packed && c.scene.dim != 3)
                 s.fail("lattice", "\"close_packed\" is allowed only for dim = 3 (here dim = " +
                                       std::to_string(c.scene.dim) + ")");
             }),
        number("rho0", kPositive, +[](CaseConfig& c) -> double& { return c.scene.rho0; },
-              {"background density", "", "", "", ""}),
+              {.meaning = "background density"}),
        [] {
          Key k;
          k.name = "t_end";
-         k.doc = {"end time", "> 0", "**required**", "number", ""};
+         k.doc = {
+             .meaning = "end time", .allowed = "> 0", .fallback = "**required**", .type = "number"};
          k.read = [](Section& s, CaseConfig& c) {
            c.scene.t_end = s.required_number("t_end", kPositive);
          };

@@ -82,7 +82,9 @@ Key optional_number(std::string name, const Range& range, Field<std::optional<do
                     KeyDoc doc) {
   Key k;
   k.name = name;
-  k.read = [name, range, field](Section& s, CaseConfig& c) { field(c) = s.opt_number(name, range); };
+  k.read = [name, range, field](Section& s, CaseConfig& c) {
+    field(c) = s.opt_number(name, range);
+  };
   k.value = [field](const CaseConfig& c) {
     return casetext::fmt_double(field(mutable_config(c)).value_or(0.0));
   };
@@ -155,7 +157,8 @@ Key table_key(std::string name, const Table& subtable, KeyDoc doc) {
   };
   if (doc.type.empty()) {
     doc.type = "table `{";
-    for (const Key& key : subtable.keys) doc.type += (doc.type.back() == '{' ? "" : ", ") + key.name;
+    for (const Key& key : subtable.keys)
+      doc.type += (doc.type.back() == '{' ? "" : ", ") + key.name;
     doc.type += "}`";
   }
   k.doc = std::move(doc);
@@ -210,8 +213,9 @@ std::string resolved_lines(const Table& table, const CaseConfig& c) {
 }
 
 std::string markdown_table(const Table& table) {
-  std::string out = "| key | type | default | allowed | meaning | used by |\n"
-                    "| --- | --- | --- | --- | --- | --- |\n";
+  std::string out =
+      "| key | type | default | allowed | meaning | used by |\n"
+      "| --- | --- | --- | --- | --- | --- |\n";
   for (const Key& key : table.keys) {
     const KeyDoc& d = key.doc;
     out += "| `" + key.name + "` | " + d.type + " | " + d.fallback + " | " + d.allowed + " | " +

@@ -20,12 +20,13 @@ namespace spmode::schema {
 
 // How docs/case-files.md shows a key: an empty field is filled from the definition (the
 // type and allowed values from the factory, the default from a default CaseConfig).
+// Written with designated initializers, {.meaning = "...", .allowed = "..."}, in this order.
 struct KeyDoc {
-  std::string meaning;
-  std::string allowed;   // e.g. "(0, 10]"
-  std::string fallback;  // the default, e.g. "1.2", "**required**"
-  std::string type;      // e.g. "number", "array of `dim` numbers"
-  std::string used_by;   // e.g. "method = erk"; empty: every case that has the table
+  std::string meaning{};
+  std::string allowed{};   // e.g. "(0, 10]"
+  std::string fallback{};  // the default, e.g. "1.2", "**required**"
+  std::string type{};      // e.g. "number", "array of `dim` numbers"
+  std::string used_by{};   // e.g. "method = erk"; empty: every case that has the table
 };
 
 struct Table;
@@ -101,7 +102,8 @@ Key choice(std::string name, const NameTable<E>& names, Field<E> field, KeyDoc d
   };
   if (doc.type.empty()) doc.type = "string";
   if (doc.allowed.empty()) {
-    for (const auto& [n, v] : names) doc.allowed += (doc.allowed.empty() ? "`" : ", `") + std::string(n) + "`";
+    for (const auto& [n, v] : names)
+      doc.allowed += (doc.allowed.empty() ? "`" : ", `") + std::string(n) + "`";
   }
   if (doc.fallback.empty()) {
     CaseConfig defaults;
@@ -113,8 +115,7 @@ Key choice(std::string name, const NameTable<E>& names, Field<E> field, KeyDoc d
 
 // A number of an initial condition that keeps no struct in SceneConfig: stored in
 // SceneConfig::parameters under "<table>.<name>" (read it with SceneConfig::parameter).
-Key parameter(std::string table, std::string name, double fallback, const Range& range,
-              KeyDoc doc);
+Key parameter(std::string table, std::string name, double fallback, const Range& range, KeyDoc doc);
 
 // Adds a check after a key's own reading (rules against keys read before it).
 Key then(Key key, std::function<void(Section&, CaseConfig&)> check);

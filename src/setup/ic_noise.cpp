@@ -26,9 +26,11 @@ void scales(const CaseConfig& c, double, double& v_pert, double&) {
 schema::Key amplitude_key() {
   schema::Key k;
   k.name = "amplitude";
-  k.doc = {"uniform random velocity in [−a, a] on each of the `dim` axis components",
-           "≥ 0; > 0 with ic = \"noise\"", "0 (off); 0.01 with ic = \"noise\"", "number",
-           "any ic"};
+  k.doc = {.meaning = "uniform random velocity in [−a, a] on each of the `dim` axis components",
+           .allowed = "≥ 0; > 0 with ic = \"noise\"",
+           .fallback = "0 (off); 0.01 with ic = \"noise\"",
+           .type = "number",
+           .used_by = "any ic"};
   k.read = [](Section& s, CaseConfig& c) {
     NoiseConfig& nz = c.scene.noise;
     if (c.scene.ic == "noise")
@@ -46,15 +48,15 @@ schema::Table table() {
           {amplitude_key(),
            schema::integer("seed", 0, kIntMax,
                            +[](CaseConfig& c) -> std::uint64_t& { return c.scene.noise.seed; },
-                           {"random seed", "", "", "", "any ic"})},
+                           {.meaning = "random seed", .used_by = "any ic"})},
           nullptr};
 }
 
 }  // namespace
 
 const InitialConditionType& ic_noise() {
-  static const InitialConditionType type{
-      "noise", table(), true, nullptr, perturb, nullptr, scales, nullptr};
+  static const InitialConditionType type{"noise", table(), true,   nullptr,
+                                         perturb, nullptr, scales, nullptr};
   return type;
 }
 

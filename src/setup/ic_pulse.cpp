@@ -23,20 +23,21 @@ void scales(const CaseConfig& c, double, double& v_pert, double&) {
 
 schema::Table table() {
   using schema::number;
-  return {"scene.pulse",
-          "(ic = \"pulse\": Iwasaki pulse v_x = amplitude · exp(−(x/(width·h0))²), h0 = hfact·dx)",
-          {number("amplitude", kAny, +[](CaseConfig& c) -> double& { return c.scene.pulse.amplitude; },
-                  {"velocity amplitude (code units)", "", "", "", "ic = pulse"}),
-           number("width", kPositive, +[](CaseConfig& c) -> double& { return c.scene.pulse.width; },
-                  {"width in units of h0", "", "", "", "ic = pulse"})},
-          nullptr};
+  return {
+      "scene.pulse",
+      "(ic = \"pulse\": Iwasaki pulse v_x = amplitude · exp(−(x/(width·h0))²), h0 = hfact·dx)",
+      {number("amplitude", kAny, +[](CaseConfig& c) -> double& { return c.scene.pulse.amplitude; },
+              {.meaning = "velocity amplitude (code units)", .used_by = "ic = pulse"}),
+       number("width", kPositive, +[](CaseConfig& c) -> double& { return c.scene.pulse.width; },
+              {.meaning = "width in units of h0", .used_by = "ic = pulse"})},
+      nullptr};
 }
 
 }  // namespace
 
 const InitialConditionType& ic_pulse() {
-  static const InitialConditionType type{
-      "pulse", table(), false, nullptr, perturb, nullptr, scales, nullptr};
+  static const InitialConditionType type{"pulse", table(), false,  nullptr,
+                                         perturb, nullptr, scales, nullptr};
   return type;
 }
 

@@ -1,9 +1,8 @@
 // The registry of initial conditions (initial_condition.hpp): one line per type, each
 // defined in its own file src/setup/ic_<name>.cpp.
-#include "setup/initial_condition.hpp"
-
 #include <string>
 
+#include "setup/initial_condition.hpp"
 #include "setup/lattice.hpp"
 
 // X(name): the type defined by ic_<name>.cpp as `const InitialConditionType& ic_<name>()`.
@@ -22,7 +21,8 @@ SPMODE_INITIAL_CONDITIONS(SPMODE_DECLARE_IC)
 
 const std::vector<const InitialConditionType*>& initial_conditions() {
 #define SPMODE_LIST_IC(name) &ic_##name(),
-  static const std::vector<const InitialConditionType*> all{SPMODE_INITIAL_CONDITIONS(SPMODE_LIST_IC)};
+  static const std::vector<const InitialConditionType*> all{
+      SPMODE_INITIAL_CONDITIONS(SPMODE_LIST_IC)};
 #undef SPMODE_LIST_IC
   return all;
 }

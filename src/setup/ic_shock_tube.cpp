@@ -20,8 +20,9 @@ ShockState& side(CaseConfig& c) {
 // rho; with the isothermal EOS its pressure cs^2 rho, which the resolved case writes as p.
 template <bool Left>
 schema::Key rho_key() {
-  schema::Key k = schema::number("rho", kPositive, +[](CaseConfig& c) -> double& { return side<Left>(c).rho; },
-                                 {"density", "", "", "", "ic = shock_tube"});
+  schema::Key k =
+      schema::number("rho", kPositive, +[](CaseConfig& c) -> double& { return side<Left>(c).rho; },
+                     {.meaning = "density", .used_by = "ic = shock_tube"});
   return schema::then(std::move(k), [](Section& s, CaseConfig& c) {
     if (c.physics.eos != EosKind::isothermal) return;
     const double p_iso = c.physics.cs * c.physics.cs * side<Left>(c).rho;
@@ -34,10 +35,11 @@ schema::Key rho_key() {
 
 template <bool Left>
 schema::Key p_key() {
-  schema::Key k = schema::number("p", kPositive, +[](CaseConfig& c) -> double& { return side<Left>(c).p; },
-                                 {"pressure (isothermal: cs²·rho, may be left out; a given "
-                                  "value must equal it)",
-                                  "", "", "", "ic = shock_tube"});
+  schema::Key k =
+      schema::number("p", kPositive, +[](CaseConfig& c) -> double& { return side<Left>(c).p; },
+                     {.meaning = "pressure (isothermal: cs²·rho, may be left out; a given "
+                                 "value must equal it)",
+                      .used_by = "ic = shock_tube"});
   k.read = [](Section& s, CaseConfig& c) {
     ShockState& state = side<Left>(c);
     if (c.physics.eos == EosKind::isothermal) {
@@ -61,10 +63,12 @@ const schema::Table& state_table() {
       Left ? "scene.shock_tube.left" : "scene.shock_tube.right",
       Left ? "(the state at x < x0)" : "(the state at x > x0)",
       {rho_key<Left>(), p_key<Left>(),
-       schema::vector3("v", +[](CaseConfig& c) -> std::array<double, 3>& { return side<Left>(c).v; },
-                       {"velocity", "", "", "", "ic = shock_tube"}),
-       schema::vector3("B", +[](CaseConfig& c) -> std::array<double, 3>& { return side<Left>(c).B; },
-                       {"magnetic field in `physics.units`", "", "", "", "ic = shock_tube"})},
+       schema::vector3("v",
+                       +[](CaseConfig& c) -> std::array<double, 3>& { return side<Left>(c).v; },
+                       {.meaning = "velocity", .used_by = "ic = shock_tube"}),
+       schema::vector3(
+           "B", +[](CaseConfig& c) -> std::array<double, 3>& { return side<Left>(c).B; },
+           {.meaning = "magnetic field in `physics.units`", .used_by = "ic = shock_tube"})},
       nullptr};
   return table;
 }
@@ -72,8 +76,11 @@ const schema::Table& state_table() {
 schema::Key x0_key() {
   schema::Key k;
   k.name = "x0";
-  k.doc = {"interface position", "inside the box, open interval", "box centre in x", "number",
-           "ic = shock_tube"};
+  k.doc = {.meaning = "interface position",
+           .allowed = "inside the box, open interval",
+           .fallback = "box centre in x",
+           .type = "number",
+           .used_by = "ic = shock_tube"};
   k.read = [](Section& s, CaseConfig& c) {
     const SceneConfig& sc = c.scene;
     ShockTubeConfig& st = c.scene.shock_tube;
@@ -89,10 +96,15 @@ schema::Table table() {
           "(ic = \"shock_tube\")",
           {x0_key(),
            schema::table_key("left", state_table<true>(),
-                             {"state at x < x0", "see below", "`{rho = 1, p = 1}`", "", "ic = shock_tube"}),
+                             {.meaning = "state at x < x0",
+                              .allowed = "see below",
+                              .fallback = "`{rho = 1, p = 1}`",
+                              .used_by = "ic = shock_tube"}),
            schema::table_key("right", state_table<false>(),
-                             {"state at x > x0", "see below", "`{rho = 0.125, p = 0.1}`", "",
-                              "ic = shock_tube"})},
+                             {.meaning = "state at x > x0",
+                              .allowed = "see below",
+                              .fallback = "`{rho = 0.125, p = 0.1}`",
+                              .used_by = "ic = shock_tube"})},
           nullptr};
 }
 
@@ -123,8 +135,10 @@ void place(SceneDraft& d) {
     for (int j = 0; j < counts[1]; ++j)
       for (double xi : xs) {
         d.x.push_back(xi);
-        if (scene.dim > 1) d.x.push_back(scene.box_min[1] + scene.length(1) / counts[1] * (j + 0.5));
-        if (scene.dim > 2) d.x.push_back(scene.box_min[2] + scene.length(2) / counts[2] * (k + 0.5));
+        if (scene.dim > 1)
+          d.x.push_back(scene.box_min[1] + scene.length(1) / counts[1] * (j + 0.5));
+        if (scene.dim > 2)
+          d.x.push_back(scene.box_min[2] + scene.length(2) / counts[2] * (k + 0.5));
       }
   d.dx = scene.dx;
   d.normalise_density = false;
@@ -179,8 +193,8 @@ double particle_count(const SceneConfig& s) {
 }  // namespace
 
 const InitialConditionType& ic_shock_tube() {
-  static const InitialConditionType type{
-      "shock_tube", table(), false, place, perturb, energy, scales, particle_count};
+  static const InitialConditionType type{"shock_tube", table(), false,  place,
+                                         perturb,      energy,  scales, particle_count};
   return type;
 }
 

@@ -18,28 +18,35 @@ const NameTable<WaveMode> kWaveModes{
 
 double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
-#define SPMODE_WAVE(member) +[](CaseConfig& c) -> auto& { return c.scene.wave.member; }
+#define SPMODE_WAVE(member)      \
+  +[](CaseConfig & c) -> auto& { \
+    return c.scene.wave.member;  \
+  }
 
 // kx_index, ky_index, kz_index: at most half the particles along their axis, 0 beyond dim;
 // after kz_index, at least one of them positive.
 schema::Key index_key(int axis) {
   static const std::array<const char*, 3> kNames{"kx_index", "ky_index", "kz_index"};
-  static const std::array<const char*, 3> kMeanings{
-      "whole wavelengths in the box along x", "along y", "along z"};
+  static const std::array<const char*, 3> kMeanings{"whole wavelengths in the box along x",
+                                                    "along y", "along z"};
   static const std::array<const char*, 3> kAllowed{
       "[0, counts_x/2]", "[0, counts_y/2]; 0 if dim < 2", "[0, counts_z/2]; 0 if dim < 3"};
   schema::Key k;
   const auto d = static_cast<std::size_t>(axis);
   k.name = kNames[d];
-  k.doc = {kMeanings[d], kAllowed[d], axis == 0 ? "1" : "0", "integer", "ic = wave"};
+  k.doc = {.meaning = kMeanings[d],
+           .allowed = kAllowed[d],
+           .fallback = axis == 0 ? "1" : "0",
+           .type = "integer",
+           .used_by = "ic = wave"};
   k.read = [d](Section& s, CaseConfig& c) {
     WaveConfig& w = c.scene.wave;
     const auto dim = static_cast<std::size_t>(c.scene.dim);
     const std::int64_t hi = d < dim ? c.scene.counts[d] / 2 : 0;
     std::string allowed = Section::integer_range(0, hi) +
                           (d < dim ? " (at most half the particles along that axis)"
-                                   : " (no axis " + std::to_string(d) + " for dim = " +
-                                         std::to_string(c.scene.dim) + ")");
+                                   : " (no axis " + std::to_string(d) +
+                                         " for dim = " + std::to_string(c.scene.dim) + ")");
     std::array<int*, 3> targets{&w.kx_index, &w.ky_index, &w.kz_index};
     if (auto v = s.opt_integer(kNames[d], 0, hi, allowed)) *targets[d] = static_cast<int>(*v);
     if (d == 2 && w.kx_index == 0 && w.ky_index == 0 && w.kz_index == 0)
@@ -55,17 +62,19 @@ schema::Key index_key(int axis) {
 
 schema::Table table() {
   using schema::KeyDoc;
-  return {"scene.wave",
-          "(ic = \"wave\": linear MHD eigenmode)",
-          {schema::choice("mode", kWaveModes, SPMODE_WAVE(mode),
-                          {"wave family", "", "", "", "ic = wave"}),
-           index_key(0), index_key(1), index_key(2),
-           schema::number("amplitude", {0.0, 1.0, true, false}, SPMODE_WAVE(amplitude),
-                          {"relative amplitude δv/v_phase (= δρ/ρ0 for a compressive mode)", "",
-                           "", "", "ic = wave"}),
-           schema::boolean("standing", SPMODE_WAVE(standing),
-                           {"standing wave (±k) instead of travelling", "", "", "", "ic = wave"})},
-          nullptr};
+  return {
+      "scene.wave",
+      "(ic = \"wave\": linear MHD eigenmode)",
+      {schema::choice("mode", kWaveModes, SPMODE_WAVE(mode),
+                      {.meaning = "wave family", .used_by = "ic = wave"}),
+       index_key(0), index_key(1), index_key(2),
+       schema::number("amplitude", {0.0, 1.0, true, false}, SPMODE_WAVE(amplitude),
+                      {.meaning = "relative amplitude δv/v_phase (= δρ/ρ0 for a compressive mode)",
+                       .used_by = "ic = wave"}),
+       schema::boolean(
+           "standing", SPMODE_WAVE(standing),
+           {.meaning = "standing wave (±k) instead of travelling", .used_by = "ic = wave"})},
+      nullptr};
 }
 
 #undef SPMODE_WAVE
@@ -117,10 +126,11 @@ WaveEigenmode continuum_eigenmode(WaveMode mode, const Vec3& k, const Vec3& b0, 
   // omega^2 D = cs^2 k k^T D + (1/rho0)[B0^2 k k^T - (B0.k)(k B0^T + B0 k^T) + (B0.k)^2 I] D
   Eigen::Vector3d kv(k[0], k[1], k[2]), bv(b0[0], b0[1], b0[2]);
   const double kb = kv.dot(bv);
-  Eigen::Matrix3d A = cs * cs * kv * kv.transpose() +
-                      (bv.squaredNorm() * kv * kv.transpose() -
-                       kb * (kv * bv.transpose() + bv * kv.transpose()) +
-                       kb * kb * Eigen::Matrix3d::Identity()) / rho0;
+  Eigen::Matrix3d A =
+      cs * cs * kv * kv.transpose() +
+      (bv.squaredNorm() * kv * kv.transpose() - kb * (kv * bv.transpose() + bv * kv.transpose()) +
+       kb * kb * Eigen::Matrix3d::Identity()) /
+          rho0;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(A);
   // The Alfven mode is polarised along k x B0 (or any direction normal to k if k || B0,
   // where the z axis is taken); slow and fast are the other two, in order of omega^2.
@@ -139,7 +149,9 @@ WaveEigenmode continuum_eigenmode(WaveMode mode, const Vec3& k, const Vec3& b0, 
   std::vector<int> others;
   for (int i = 0; i < 3; ++i)
     if (i != alfven) others.push_back(i);  // eigenvalues come sorted ascending
-  const int pick = mode == WaveMode::alfven ? alfven : mode == WaveMode::slow ? others[0] : others[1];
+  const int pick = mode == WaveMode::alfven ? alfven
+                   : mode == WaveMode::slow ? others[0]
+                                            : others[1];
   Eigen::Vector3d d = es.eigenvectors().col(pick);
   if (mode == WaveMode::alfven) d = perp;  // degenerate pairs: keep the pure polarisation
   if (d.dot(kv) < 0 || (std::abs(d.dot(kv)) < 1e-12 && d.sum() < 0)) d = -d;
@@ -150,8 +162,8 @@ WaveEigenmode continuum_eigenmode(WaveMode mode, const Vec3& k, const Vec3& b0, 
 }
 
 const InitialConditionType& ic_wave() {
-  static const InitialConditionType type{
-      "wave", table(), false, nullptr, perturb, nullptr, scales, nullptr};
+  static const InitialConditionType type{"wave",  table(), false,  nullptr,
+                                         perturb, nullptr, scales, nullptr};
   return type;
 }
 
