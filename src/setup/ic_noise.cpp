@@ -55,8 +55,8 @@ schema::Table table() {
 }  // namespace
 
 const InitialConditionType& ic_noise() {
-  static const InitialConditionType type{"noise", table(), true,   nullptr,
-                                         perturb, nullptr, scales, nullptr};
+  static const InitialConditionType type{
+      .name = "noise", .table = table(), .on_every_ic = true, .perturb = perturb, .scales = scales};
   return type;
 }
 

@@ -36,8 +36,8 @@ schema::Table table() {
 }  // namespace
 
 const InitialConditionType& ic_pulse() {
-  static const InitialConditionType type{"pulse", table(), false,  nullptr,
-                                         perturb, nullptr, scales, nullptr};
+  static const InitialConditionType type{
+      .name = "pulse", .table = table(), .perturb = perturb, .scales = scales};
   return type;
 }
 

@@ -193,8 +193,13 @@ double particle_count(const SceneConfig& s) {
 }  // namespace
 
 const InitialConditionType& ic_shock_tube() {
-  static const InitialConditionType type{"shock_tube", table(), false,  place,
-                                         perturb,      energy,  scales, particle_count};
+  static const InitialConditionType type{.name = "shock_tube",
+                                         .table = table(),
+                                         .place = place,
+                                         .perturb = perturb,
+                                         .energy = energy,
+                                         .scales = scales,
+                                         .particle_count = particle_count};
   return type;
 }
 

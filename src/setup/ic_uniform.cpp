@@ -4,7 +4,7 @@
 namespace spmode {
 
 const InitialConditionType& ic_uniform() {
-  static const InitialConditionType type{"uniform", {}, false};
+  static const InitialConditionType type{.name = "uniform"};
   return type;
 }
 

@@ -162,8 +162,8 @@ WaveEigenmode continuum_eigenmode(WaveMode mode, const Vec3& k, const Vec3& b0, 
 }
 
 const InitialConditionType& ic_wave() {
-  static const InitialConditionType type{"wave",  table(), false,  nullptr,
-                                         perturb, nullptr, scales, nullptr};
+  static const InitialConditionType type{
+      .name = "wave", .table = table(), .perturb = perturb, .scales = scales};
   return type;
 }
 

@@ -39,11 +39,12 @@ struct SceneDraft {
   std::size_t count() const { return x.size() / static_cast<std::size_t>(dim); }
 };
 
+// Written with designated initializers, {.name = "pulse", .table = table(), .perturb = ...}.
 struct InitialConditionType {
-  std::string_view name;  // scene.ic, and the table [scene.<name>] of its keys
+  std::string_view name{};  // scene.ic, and the table [scene.<name>] of its keys
   // Its keys (path "scene.<name>"; no keys: no table). Every registered table is read
   // whatever scene.ic is; the resolved case writes that of scene.ic.
-  schema::Table table;
+  schema::Table table{};
   // Applies on top of every initial condition (noise): its table is always written and
   // its perturbation and velocity scale always applied, after those of scene.ic.
   bool on_every_ic = false;
