@@ -9,6 +9,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -151,6 +152,53 @@ TEST_CASE("the schema documents each key with its type, default and allowed valu
   CHECK(docs.find("| `kernel` | string | `\"cubic\"` | `cubic`, `quintic`, `gaussian`, "
                   "`wendland2`, `wendland4` |") != std::string::npos);
   CHECK(docs.find("| `h_tolerance` | number | 1e-10 | (0, 0.01] |") != std::string::npos);
+}
+
+// The number a docs default shows ("1.2", "1e-10", "5/3", "1e7"), or nullopt for text.
+std::optional<double> doc_default_number(const std::string& text) {
+  const auto slash = text.find('/');
+  try {
+    std::size_t used = 0;
+    if (slash != std::string::npos) {
+      const double a = std::stod(text.substr(0, slash), &used);
+      if (used != slash) return std::nullopt;
+      const std::string rest = text.substr(slash + 1);
+      const double b = std::stod(rest, &used);
+      return used == rest.size() ? std::optional<double>(a / b) : std::nullopt;
+    }
+    const double x = std::stod(text, &used);
+    return used == text.size() ? std::optional<double>(x) : std::nullopt;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+TEST_CASE("the defaults the docs show are the values a case without the key gets") {
+  // A case that gives only the required keys: every other key holds its default.
+  // (Shock-tube pressures default as shown with the adiabatic EOS; isothermal, p = cs^2 rho.)
+  const CaseConfig c = parse(kScene1d + "ic = \"uniform\"\n");
+  const CaseConfig adiabatic =
+      parse(kScene1d + "ic = \"uniform\"\n[physics]\neos = \"adiabatic\"\n");
+  int compared = 0;
+  for (const schema::Table* t : schema::all_tables()) {
+    if (t->path == "scene") continue;  // dim, n, t_end and ic are given; box keys are set
+    for (const schema::Key& k : t->keys) {
+      if (k.subtable) continue;
+      CAPTURE(t->path);
+      CAPTURE(k.name);
+      const std::string& shown = k.doc.fallback;
+      const bool tube_state = t->path.rfind("scene.shock_tube.", 0) == 0;
+      const std::string value = k.value(tube_state ? adiabatic : c);
+      if (shown.size() > 4 && shown.rfind("`\"", 0) == 0) {  // `"name"`: a string default
+        CHECK(value == shown.substr(1, shown.size() - 2));
+        ++compared;
+      } else if (const auto x = doc_default_number(shown)) {
+        CHECK(std::stod(value) == doctest::Approx(*x).epsilon(1e-6));
+        ++compared;
+      }
+    }
+  }
+  CHECK(compared >= 30);
 }
 
 TEST_CASE("scene.ic takes the registered names, in the registry's order") {
