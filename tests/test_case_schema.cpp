@@ -270,11 +270,25 @@ TEST_CASE("ic = noise reads back from its resolved case to the same configuratio
 }
 
 TEST_CASE("every registered initial condition round-trips with its defaults") {
+  // A 2D periodic box with a background field, adiabatic: a scene every initial condition
+  // can be read in (one whose set-up refuses it, say for its dimension, is checked on the
+  // text alone and has its own test).
+  const std::string base =
+      "[physics]\neos = \"adiabatic\"\nbeta = 1.0\nb_angle = 0.5\n"
+      "[scene]\ndim = 2\nbox_min = [-0.5, -0.5]\nbox_max = [0.5, 0.5]\nn = 16\nt_end = 0.1\n";
   for (const InitialConditionType* ic : initial_conditions()) {
     CAPTURE(ic->name);
-    std::string text = kScene1d + "ic = \"" + std::string(ic->name) + "\"\n";
-    if (ic->name == "wave") text += "[physics]\nbeta = 1.0\n";
-    check_round_trip(parse(text));
+    const CaseConfig c = parse(base + "ic = \"" + std::string(ic->name) + "\"\n");
+    const std::string resolved = c.resolved_toml();
+    CHECK(body(parse_case(resolved, "resolved.toml").resolved_toml()) == body(resolved));
+    bool builds = true;
+    try {
+      build_scene(c);
+    } catch (const CaseError& e) {
+      builds = false;
+      MESSAGE(ic->name << " does not build in the common scene: " << e.what());
+    }
+    if (builds) check_round_trip(c);
   }
 }
 
