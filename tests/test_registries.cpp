@@ -1,13 +1,21 @@
-// The case schema (src/io/case.cpp) agrees with the kernel list (kernel_list.hpp) and the
-// method registry (integrators.hpp): every name parses to its value and is written back,
-// and the resolved [integrator] section holds exactly the keys the method uses.
+// The case schema (src/io/) agrees with the kernel list (kernel_list.hpp), the scheme list
+// (scheme_list.hpp) and the method registry (integrators.hpp): every name parses to its
+// value and is written back, every scheme builds a right-hand side through make_rhs, and
+// the resolved [integrator] section holds exactly the keys the method uses.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <vector>
 
+#include "spmode/core/scheme.hpp"
 #include "spmode/integrators/integrators.hpp"
 #include "spmode/io/case.hpp"
 #include "spmode/kernels/kernels.hpp"
+#include "spmode/schemes/gspm/gspm.hpp"
+#include "spmode/schemes/spm/spm.hpp"
+#include "spmode/setup/scene.hpp"
 
 using namespace spmode;
 
@@ -32,6 +40,29 @@ TEST_CASE("every kernel of the list is a case-file kernel") {
     const CaseConfig c = parse_case(kScene + "[physics]\nkernel = \"" + name + "\"\n", "k.toml");
     CHECK(c.physics.kernel == k);
     CHECK(c.resolved_toml().find("kernel = \"" + name + "\"") != std::string::npos);
+  }
+}
+
+TEST_CASE("every scheme of the list is a case-file scheme that make_rhs builds") {
+  REQUIRE(schemes().size() == scheme_names().size());
+  for (std::size_t i = 0; i < schemes().size(); ++i) {
+    const std::string name(scheme_names()[i]);
+    INFO(name);
+    CHECK(to_string(schemes()[i]) == name);
+    const CaseConfig c = parse_case(kScene + "[physics]\nscheme = \"" + name + "\"\n", "s.toml");
+    REQUIRE(c.physics.scheme == schemes()[i]);
+    CHECK(c.resolved_toml().find("scheme = \"" + name + "\"") != std::string::npos);
+    // The uniform tube is a steady state of every scheme: make_rhs dispatches to it, and
+    // its right-hand side at rest is zero to round-off.
+    const Scene scene = build_scene(c);
+    const auto rhs = make_rhs(scene.setup);
+    CHECK((dynamic_cast<SpmRhs*>(rhs.get()) != nullptr) == (schemes()[i] == Scheme::spm));
+    CHECK((dynamic_cast<GspmRhs*>(rhs.get()) != nullptr) == (schemes()[i] == Scheme::gspm));
+    std::vector<double> ydot(scene.y0.size(), 1.0);
+    REQUIRE(rhs->evaluate(0.0, scene.y0.data(), ydot.data()) == 0);
+    double largest = 0.0;
+    for (double v : ydot) largest = std::max(largest, std::abs(v));
+    CHECK(largest < 1e-12);
   }
 }
 

@@ -5,8 +5,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "spmode/schemes/gspm/gspm.hpp"
-#include "spmode/schemes/spm/spm.hpp"
 
 namespace spmode {
 
@@ -69,8 +67,10 @@ void validate_setup(const SchemeSetup& s) {
 
 std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup) {
   switch (setup.physics.scheme) {
-    case Scheme::spm: return make_spm(setup);
-    case Scheme::gspm: return make_gspm_rhs(setup);
+#define SPMODE_SCHEME_CASE(name) \
+  case Scheme::name: return make_##name##_rhs(setup);
+    SPMODE_SCHEME_LIST(SPMODE_SCHEME_CASE)
+#undef SPMODE_SCHEME_CASE
   }
   throw std::invalid_argument("scheme setup: unknown physics.scheme value " +
                               std::to_string(static_cast<int>(setup.physics.scheme)));

@@ -10,14 +10,16 @@ namespace {
 
 using casetext::fmt_double;
 
-const NameTable<Scheme> kSchemes{{"spm", Scheme::spm}, {"gspm", Scheme::gspm}};
-// The kernels by kernel_name(); the list of kinds stays here until the kernel registry
-// gives it.
+// The schemes of the scheme list (core/scheme_list.hpp), by their names.
+const NameTable<Scheme> kSchemes = [] {
+  NameTable<Scheme> t;
+  for (std::size_t i = 0; i < schemes().size(); ++i) t.emplace_back(scheme_names()[i], schemes()[i]);
+  return t;
+}();
+// The kernels of the kernel list (kernels/kernel_list.hpp), by their names.
 const NameTable<KernelKind> kKernels = [] {
   NameTable<KernelKind> t;
-  for (KernelKind k : {KernelKind::cubic, KernelKind::quintic, KernelKind::gaussian,
-                       KernelKind::wendland2, KernelKind::wendland4})
-    t.emplace_back(kernel_name(k), k);
+  for (std::size_t i = 0; i < kernel_kinds().size(); ++i) t.emplace_back(kernel_names()[i], kernel_kinds()[i]);
   return t;
 }();
 const NameTable<XiPolicy> kXiPolicies{{"constant", XiPolicy::constant},

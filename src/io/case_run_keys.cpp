@@ -11,12 +11,10 @@ namespace {
 using casetext::fmt_bound;
 using casetext::fmt_double;
 
-// The methods by method_name(); the list of methods stays here until the integrator
-// registry gives it.
+// The methods of the integrator registry (integrators/integrator_options.hpp), by name.
 const NameTable<Method> kMethods = [] {
   NameTable<Method> t;
-  for (Method m : {Method::erk, Method::cvode, Method::leapfrog, Method::bdf})
-    t.emplace_back(method_name(m), m);
+  for (std::string_view name : method_names()) t.emplace_back(name, *method_from_name(name));
   return t;
 }();
 const NameTable<OutputSchedule> kSchedules{{"count", OutputSchedule::count},
@@ -30,23 +28,10 @@ const std::array<std::string_view, kNumBlocks> kBlockNames{"position", "velocity
     return c.integrator.member;   \
   }
 
-// Which [integrator] keys a method uses: table by ERK alone; rtol and atol by the error
-// control (adaptive ERK, CVODE, BDF); cfl by the Courant-capped steps (adaptive ERK, the
-// leapfrog without fixed_dt); fixed_dt by ERK and the leapfrog; max_steps and min_dt by all.
-bool integrator_uses(const IntegratorOptions& in, std::string_view key) {
-  const bool fixed = in.fixed_dt > 0.0;
-  if (key == "table") return in.method == Method::erk;
-  if (key == "rtol" || key == "atol")
-    return in.method != Method::leapfrog && !(in.method == Method::erk && fixed);
-  if (key == "cfl") return (in.method == Method::erk || in.method == Method::leapfrog) && !fixed;
-  if (key == "fixed_dt") return in.method == Method::erk || in.method == Method::leapfrog;
-  return true;
-}
-
 // The resolved case writes only the keys the method uses (a re-read would refuse the others).
 Key used_by_method(Key key) {
   const std::string name = key.name;
-  key.written = [name](const CaseConfig& c) { return integrator_uses(c.integrator, name); };
+  key.written = [name](const CaseConfig& c) { return method_uses_key(c.integrator, name); };
   return key;
 }
 
@@ -62,7 +47,7 @@ void check_integrator_keys_used(Section& s, CaseConfig& c) {
       std::string(to_string(in.method)) + (fixed ? " with fixed_dt > 0" : "");
   const bool switched = s.from_override("method") || s.from_override("fixed_dt");
   for (const char* key : {"table", "rtol", "atol", "cfl"}) {
-    if (!s.has(key) || integrator_uses(in, key)) continue;
+    if (!s.has(key) || method_uses_key(in, key)) continue;
     if (switched && !s.from_override(key)) continue;
     s.fail(key,
            "is not used by method = " + method + "; remove it, or choose a method that uses it");

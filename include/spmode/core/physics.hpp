@@ -3,11 +3,11 @@
 // Code units: mu0 = 1 (Heaviside-Lorentz), magnetic pressure B^2/2, beta = 2P/B^2.
 #include <string>
 
+#include "spmode/core/scheme_list.hpp"    // Scheme
 #include "spmode/kernels/kernel_list.hpp"  // KernelKind
 
 namespace spmode {
 
-enum class Scheme { spm, gspm };
 enum class XiPolicy { constant, beta_ramp };     // beta_ramp: Phantom/SWIFT, METHOD.md §2
 enum class Induction { b_over_rho, b };          // evolved magnetic variable
 enum class EosKind { isothermal, adiabatic };

@@ -49,6 +49,12 @@ double mean_h0(const SchemeSetup& setup);
 // physics.scheme == gspm until GSPM exists.
 std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup);
 
+// Each scheme of the list (scheme_list.hpp) defines its factory make_<name>_rhs in its
+// own folder (src/schemes/<name>/), with the scheme's default options; make_rhs calls it.
+#define SPMODE_SCHEME_FACTORY(name) std::unique_ptr<RightHandSide> make_##name##_rhs(const SchemeSetup& setup);
+SPMODE_SCHEME_LIST(SPMODE_SCHEME_FACTORY)
+#undef SPMODE_SCHEME_FACTORY
+
 // Checks a setup (dimension, box, masses, h0, physics options); throws
 // std::invalid_argument with a message naming the key or particle. make_rhs calls it.
 void validate_setup(const SchemeSetup& setup);

@@ -21,6 +21,8 @@ std::unique_ptr<SpmRhs> make_spm(const SchemeSetup& setup, const SpmOptions& opt
   });
 }
 
+std::unique_ptr<RightHandSide> make_spm_rhs(const SchemeSetup& setup) { return make_spm(setup); }
+
 double xi_for(const PhysicsOptions& physics, double pressure, double b_squared) {
   if (physics.xi_policy == XiPolicy::constant) return physics.xi;
   if (!(b_squared > 0.0)) return 0.0;       // beta = infinity
