@@ -8,7 +8,7 @@
 //   bench_neighbours [max_n=1e6] [repeats=3] [order=as_found]
 //
 // order: the lists' ListOrder, as_found (the SPM right-hand side's: no sort) or ascending
-// (GSPM's; Rounds 1-8 in docs/performance.md measured this one).
+// (GSPM's).
 //
 // The search is the automatic one (the cell list here). "build" is wrapping + binning
 // (parallel from 2000 particles), "query" the neighbour search, exact pair filter and the

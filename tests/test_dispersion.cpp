@@ -1,4 +1,4 @@
-// Linear dispersion analysis (METHOD.md §4, docs/dispersion.md): lattice theory (★),
+// Linear dispersion analysis (docs/method.md §4, docs/dispersion.md): lattice theory (★),
 // its continuum limit, and the Bloch-projected Jacobian of the actual SPM right-hand side.
 #include <doctest/doctest.h>
 
@@ -83,7 +83,7 @@ TEST_CASE("dispersion: the out-of-lattice (Alfvén) branch of 1.5D/2.5D is ideal
 }
 
 TEST_CASE("dispersion: xi = 1/2 makes the slow wave along B exactly hydrodynamic") {
-  // METHOD.md §4: ω² = c²(2A − S²) + (2ξ − 1) v_A² (A − S²); at ξ = ½ the magnetic term
+  // docs/method.md §4: ω² = c²(2A − S²) + (2ξ − 1) v_A² (A − S²); at ξ = ½ the magnetic term
   // cancels identically. Tolerance 1e-12: round-off of (P0 + B²/2) − B²/2 with B² = 20 P0.
   for (int dim : {1, 2, 3})
     for (KernelKind kernel : {KernelKind::cubic, KernelKind::quintic, KernelKind::gaussian}) {

@@ -1,4 +1,4 @@
-// Tests for the SPH kernels (include/spmode/kernels/kernels.hpp, METHOD.md §5): normalisation,
+// Tests for the SPH kernels (include/spmode/kernels/kernels.hpp, docs/method.md §5): normalisation,
 // second moments, analytic derivatives, continuity/support, Fourier transforms, dispatch.
 #include <doctest/doctest.h>
 
@@ -32,7 +32,7 @@ void for_each_kernel(F&& f) {
 // Surface of the unit sphere in D dimensions (1D: the two points ±1).
 double unit_sphere(int dim) { return dim == 1 ? 2.0 : dim == 2 ? 2.0 * pi : 4.0 * pi; }
 
-// ---- Reference kernel shapes written independently from METHOD.md §5 / Dehnen & Aly ----
+// ---- Reference kernel shapes written independently from docs/method.md §5 / Dehnen & Aly ----
 
 double reference_f(KernelKind kind, int dim, double q) {
   const double t = q / 2.0;
@@ -191,7 +191,7 @@ std::string label(K) {
 
 }  // namespace
 
-TEST_CASE("kernel shapes match the METHOD.md / Dehnen & Aly forms pointwise") {
+TEST_CASE("kernel shapes match the docs/method.md §5 / Dehnen & Aly forms pointwise") {
   for_each_kernel([](auto kern) {
     using K = decltype(kern);
     INFO(label(kern));

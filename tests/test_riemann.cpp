@@ -1,4 +1,4 @@
-// Tests for the pairwise MHD Riemann solver (include/spmode/schemes/gspm/riemann.hpp, METHOD.md §3):
+// Tests for the pairwise MHD Riemann solver (include/spmode/schemes/gspm/riemann.hpp, docs/method.md §3):
 // exact isothermal/adiabatic single waves built analytically here, symmetric cases,
 // mirror symmetry, uniform states, method of characteristics by hand, robustness.
 #include <doctest/doctest.h>
@@ -177,7 +177,7 @@ TEST_CASE("a uniform state returns itself") {
 
 TEST_CASE("method of characteristics: hand-computed case and the Alfven jump relations") {
   // rho_L = 1, rho_R = 4 (sqrt: 1, 2); v_t,L = (1, 0), v_t,R = (0, 0.5);
-  // B_t,L = (0.5, 0), B_t,R = (1, -1). By hand from METHOD.md §3:
+  // B_t,L = (0.5, 0), B_t,R = (1, -1). By hand from docs/method.md §3:
   //   s = +1: B* = (0, 0),        v* = (1/2, 0)
   //   s = -1: B* = (4/3, -2/3),   v* = (1/6, 2/3)
   //   s =  0: B* = (2/3, -1/3),   v* = (1/3, 1/3)

@@ -359,7 +359,7 @@ TEST_CASE("a non-finite state is reported with the quantity, particle and positi
   CHECK(msg->find("(0.5)") != std::string::npos);
 }
 
-TEST_CASE("the Iwasaki pulse: xi = 1/2 travels at c_s, xi = 1 too fast (METHOD.md §2)") {
+TEST_CASE("the Iwasaki pulse: xi = 1/2 travels at c_s, xi = 1 too fast (docs/method.md §2)") {
   // 1D, beta = 0.1, M4 h = 1.2 dx, 200 particles to t = 0.3. d'Alembert: the peak sits at
   // c_s t. Measured at this resolution: xi = 1/2 within 5% of c_s (SPH's own dispersion at
   // k of the pulse, ~2.5%), xi = 1 at least 20% fast (the spurious B^2/2 pressure; ~1.3 c_s).

@@ -18,7 +18,7 @@ CaseConfig pulse(double xi, double beta = 0.1) {
 }  // namespace
 
 TEST_CASE("the forecast flags xi below (1 - beta)/2 and passes xi above it") {
-  // METHOD.md §4: at k dx = pi the tensile mode along B needs xi >= (1 - beta)/2 = 0.45 at
+  // docs/method.md §4: at k dx = pi the tensile mode along B needs xi >= (1 - beta)/2 = 0.45 at
   // beta = 0.1 (M4 h = 1.2 dx); the margin 0.01 is far above the theory's round-off.
   const auto unstable = forecast_instability(pulse(0.0));
   REQUIRE(unstable.has_value());

@@ -78,7 +78,7 @@ SlowWaveResult measure_slow_wave(const SlowWaveSpec& spec);
 std::string slow_wave_toml(const SlowWaveSpec& spec, double t_end);
 
 // ---------------------------------------------------------------------------------------
-// 1b. The Iwasaki pulse (METHOD.md §7)
+// 1b. The Iwasaki pulse (docs/method.md §7)
 
 struct PulseSpec {
   int dim = 1;
@@ -154,7 +154,7 @@ double state_error(const WorkPrecisionProblem& p, const std::vector<double>& y,
 
 struct ConservationSpec {
   int n = 16;                  // n x n particles in the unit square
-  double beta = 2.0;           // xi = 0 needs beta >= 1 (tensile, METHOD.md §4); 2 keeps a margin
+  double beta = 2.0;           // xi = 0 needs beta >= 1 (tensile, docs/method.md §4); 2 keeps a margin
   double angle = 0.5235987755982988;  // B0 angle from x (30 degrees)
   double xi = 0.0;
   double noise = 0.01;         // velocity noise amplitude / c_s

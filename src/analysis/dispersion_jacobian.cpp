@@ -1,5 +1,5 @@
 // Numerical linear analysis: the Jacobian of an actual right-hand side about a uniform
-// periodic lattice, projected on its Bloch modes, and the waves it carries (METHOD.md §4).
+// periodic lattice, projected on its Bloch modes, and the waves it carries (docs/method.md §4).
 #include <algorithm>
 #include <cmath>
 #include <numbers>

@@ -1,4 +1,4 @@
-// Lattice dispersion relation (★) of SPM and its continuum limit (METHOD.md §4).
+// Lattice dispersion relation (★) of SPM and its continuum limit (docs/method.md §4).
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -20,7 +20,7 @@ std::string_view branch_name(WaveBranch branch) {
 
 double effective_xi(const PhysicsOptions& physics, double beta) {
   if (physics.xi_policy == XiPolicy::constant) return physics.xi;
-  // Phantom / SWIFT ramp (METHOD.md §2): 1 for β < 2, (10 − β)/8 up to 10, 0 above.
+  // Phantom / SWIFT ramp (docs/method.md §2): 1 for β < 2, (10 − β)/8 up to 10, 0 above.
   if (beta < 2.0) return 1.0;
   if (beta < 10.0) return (10.0 - beta) / 8.0;
   return 0.0;

@@ -3,7 +3,8 @@
 // (no -march): the AVX-512 functions carry a function target attribute, SPMODE_TARGET_V4,
 // and run only where cpu_has_avx512() says the CPU and OS support x86-64-v4 (AVX-512 F,
 // BW, CD, DQ, VL). Used by the SPM pair loops (spm_impl.hpp) and the neighbour search
-// (neighbour_rows_avx512.hpp); measured in docs/performance.md, "Round 3" and "Round 4".
+// (neighbour_rows_avx512.hpp); their speed: docs/performance.md, "One RHS evaluation" and
+// "Neighbour lists".
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
 #define SPMODE_HAVE_AVX512_PATH 1
 #include <immintrin.h>

@@ -1,5 +1,5 @@
 // Native kick-drift-kick leapfrog with a predicted evaluation for the first-order fields
-// (METHOD.md §6). With a^n, dB^n, du^n the derivatives cached from the previous step:
+// (docs/method.md §6). With a^n, dB^n, du^n the derivatives cached from the previous step:
 //   v_half = v + dt/2 a^n                    (kick)
 //   x1     = x + dt v_half[0..dim)           (drift; positions have dim components)
 //   B_pred = B + dt [dB^n + dt/(2 dt_prev) (dB^n - dB^{n-1})]   (Adams-Bashforth 2; u alike)

@@ -1,7 +1,7 @@
 #pragma once
 // The SUNDIALS side of the ODE y' = f(t, y): a RAII SUNContext, N_Vector views of the
 // caller's flat state (no copy), and the per-block absolute tolerance vector
-// (METHOD.md §6: each block gets its own tolerance in physical scale).
+// (docs/method.md §6: each block gets its own tolerance in physical scale).
 #include <array>
 #include <memory>
 #include <type_traits>

@@ -5,7 +5,7 @@
 // of kBlock entries, then the blocks in order, so they too are the same for any thread
 // count (they differ from the serial vector's single running sum by round-off). Below
 // kThreadedMin entries everything runs on the calling thread: a fork/join would cost more.
-// Measured in docs/performance.md, Round 4.
+// Thread scaling: docs/performance.md, "Threads".
 #include <omp.h>
 
 #include <algorithm>

@@ -29,7 +29,7 @@ GlobalDiagnostics compute_diagnostics(const StateLayout& layout, const PhysicsOp
       d.momentum[k] += m * v[3 * a + k];
       d.vrms[k] += v[3 * a + k] * v[3 * a + k];
     }
-    // Isothermal: the thermal part of E = sum m (v^2/2 + c^2 ln rho + B^2/(2 rho)), METHOD.md §2.
+    // Isothermal: the thermal part of E = sum m (v^2/2 + c^2 ln rho + B^2/(2 rho)), docs/method.md §2.
     d.thermal += u ? m * u[a] : m * physics.cs * physics.cs * std::log(rho);
     const auto b = magnetic_field(layout, physics, y, fields.rho, a);
     d.magnetic += 0.5 * m * (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]) / rho;

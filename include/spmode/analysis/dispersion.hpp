@@ -1,5 +1,5 @@
 #pragma once
-// Linear dispersion analysis of SPM on a uniform lattice (METHOD.md §4), two ways:
+// Linear dispersion analysis of SPM on a uniform lattice (docs/method.md §4), two ways:
 //
 //  * theory: the lattice sums g(k), H(k), M = H - g g^T and the 3x3 problem (★)
 //        ω² D = c² g gᵀ D + (1/ρ0)[B0² g gᵀ − (B0·g)(g B0ᵀ + B0 gᵀ) + (B0·g)² I] D
@@ -59,10 +59,10 @@ struct Medium {
 };
 Medium medium_for(const DispersionSetup& setup);  // throws std::invalid_argument on bad input
 
-// Effective ξ for a policy at plasma β (METHOD.md §2: ramp 1 for β < 2, (10 − β)/8 to 10, 0 above).
+// Effective ξ for a policy at plasma β (docs/method.md §2: ramp 1 for β < 2, (10 − β)/8 to 10, 0 above).
 double effective_xi(const PhysicsOptions& physics, double beta);
 
-// Lattice sums of METHOD.md §4 (over b ≠ a inside the kernel support).
+// Lattice sums of docs/method.md §4 (over b ≠ a inside the kernel support).
 struct LatticeSums {
   Eigen::Vector3d g = Eigen::Vector3d::Zero();   // (m/ρ0) Σ sin(k·r_b) ∇W(r_b)
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();   // (m/ρ0) Σ (1 − cos k·r_b) ∇∇W(r_b), dim x dim block

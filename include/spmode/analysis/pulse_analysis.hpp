@@ -1,5 +1,5 @@
 #pragma once
-// Measuring the Iwasaki pulse (METHOD.md §7): the right-moving peak and the L1 error
+// Measuring the Iwasaki pulse (docs/method.md §7): the right-moving peak and the L1 error
 // against the d'Alembert solution v(x, t) = [v0(x - c t) + v0(x + c t)] / 2 (the linear
 // answer for an initial velocity pulse v0 with no density perturbation).
 #include <vector>

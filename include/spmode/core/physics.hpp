@@ -8,7 +8,7 @@
 
 namespace spmode {
 
-enum class XiPolicy { constant, beta_ramp };     // beta_ramp: Phantom/SWIFT, METHOD.md §2
+enum class XiPolicy { constant, beta_ramp };     // beta_ramp: Phantom/SWIFT, docs/method.md §2
 enum class Induction { b_over_rho, b };          // evolved magnetic variable
 enum class EosKind { isothermal, adiabatic };
 enum class Units { code, gaussian };             // gaussian input is divided by sqrt(4 pi)
@@ -37,7 +37,7 @@ struct PhysicsOptions {
   double alpha_resist = 1.0;
   bool resistivity_switch = false;  // Tricco & Price 2013: alpha_B = h |grad B| / |B|
 
-  // GSPM only (METHOD.md §3)
+  // GSPM only (docs/method.md §3)
   int gspm_order = 2;                   // 1 or 2
   std::string gspm_interpolation = "linear";  // point | linear | cubic
 };

@@ -18,7 +18,7 @@ struct ParticleFields {
   std::vector<double> h;         // smoothing length
   std::vector<double> omega;     // grad-h term (1 for fixed h)
   std::vector<double> pressure;  // gas pressure
-  std::vector<double> divb;      // (div B)_a, difference operator (METHOD.md §2)
+  std::vector<double> divb;      // (div B)_a, difference operator (docs/method.md §2)
   std::vector<double> divb_err;  // h |div B| / |B|
   std::vector<double> vsig;      // max signal speed over neighbours (Courant limit)
 };

@@ -1,6 +1,6 @@
 #pragma once
 // The shapes of the SPH kernels of kernel_list.hpp: W(r, h) = sigma_D h^-D f(q), q = r/h
-// (METHOD.md §5), in 1, 2, 3 D. Kernel<K, D> (kernels.hpp) builds W and its derivatives
+// (docs/method.md §5), in 1, 2, 3 D. Kernel<K, D> (kernels.hpp) builds W and its derivatives
 // from detail::Shape<K, D>: support, joins (q where the smooth pieces of f meet, from 0
 // to support), f, df, d2f (exact analytic derivatives in q) and sigma. A new kernel is one
 // Shape specialisation per dimension here and one line in kernel_list.hpp.

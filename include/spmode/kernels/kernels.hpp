@@ -1,5 +1,5 @@
 #pragma once
-// SPH smoothing kernels W(r, h) = sigma_D h^-D f(q), q = r/h (METHOD.md §5), in 1, 2, 3 D:
+// SPH smoothing kernels W(r, h) = sigma_D h^-D f(q), q = r/h (docs/method.md §5), in 1, 2, 3 D:
 // the kernels of kernel_list.hpp with the shapes f of kernel_shapes.hpp.
 //
 // Derivatives df, d2f are exact analytic expressions; dW/dh = -sigma h^-(D+1) [D f + q f'].
@@ -76,7 +76,7 @@ struct Kernel {
     const double hi = 1.0 / h;
     return sigma * detail::ipow<D>(hi) * hi * hi * d2f(r * hi);
   }
-  // dW/dh = -sigma h^-(D+1) [D f(q) + q f'(q)]  (METHOD.md §2, grad-h term)
+  // dW/dh = -sigma h^-(D+1) [D f(q) + q f'(q)]  (docs/method.md §2, grad-h term)
   static constexpr double dWdh(double r, double h) {
     const double hi = 1.0 / h, q = r * hi;
     return -sigma * detail::ipow<D>(hi) * hi * (D * f(q) + q * df(q));

@@ -1,5 +1,5 @@
 #pragma once
-// Global diagnostics of a state: energies, momentum and the div B error (METHOD.md §2).
+// Global diagnostics of a state: energies, momentum and the div B error (docs/method.md §2).
 // Code units (mu0 = 1): magnetic energy sum m B^2 / (2 rho).
 #include <array>
 #include <span>

@@ -56,8 +56,8 @@ std::optional<std::string> find_non_finite(const StateLayout& layout, const std:
 // more get their own mappings, returned to the system when freed. glibc's default raises
 // that threshold each time such an array is freed, after which the freed memory of the
 // scene set-up and of each neighbour-list build stays resident (more peak RSS per particle;
-// the price of returning it: each list build touches fresh pages; both measured in
-// docs/performance.md, Round 4). A MALLOC_MMAP_THRESHOLD_ set in the environment is left
+// the price of returning it: each list build touches fresh pages; docs/performance.md,
+// "Memory per particle"). A MALLOC_MMAP_THRESHOLD_ set in the environment is left
 // as it is. The spmode program calls this first thing; a program embedding the library
 // may too.
 void configure_allocator_for_runs();

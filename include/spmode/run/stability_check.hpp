@@ -1,7 +1,7 @@
 #pragma once
 // A warning before a run that will go unstable: the lattice theory (★) of the scene's
 // uniform background (docs/dispersion.md), evaluated for k along each lattice axis: along
-// B0 lives the tensile instability of SPM (METHOD.md §4: at k dx = pi it needs
+// B0 lives the tensile instability of SPM (docs/method.md §4: at k dx = pi it needs
 // xi >= (1 - beta)/2), and the 3D cubic lattice has transverse modes that grow too.
 #include <optional>
 #include <string>

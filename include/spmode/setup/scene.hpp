@@ -22,7 +22,7 @@ struct Scene {
 
 // Builds the scene of a case. On a uniform periodic lattice the masses are scaled so that
 // the SPH summation density equals scene.rho0 (the linear analysis assumes rho0 is the
-// lattice's own summation density, METHOD.md §4); shock tubes keep equal masses with the
+// lattice's own summation density, docs/method.md §4); shock tubes keep equal masses with the
 // spacing set by each side's density. Throws CaseError for a scene that cannot be built.
 Scene build_scene(const CaseConfig& config);
 
@@ -31,7 +31,7 @@ Scene build_scene(const CaseConfig& config);
 double scene_particle_count(const SceneConfig& scene);
 
 // The continuum ideal-MHD eigenmode of `mode` for wavevector k (code units): the unit
-// displacement direction and the phase speed omega/|k| (METHOD.md §4 with g -> -k, M -> 0).
+// displacement direction and the phase speed omega/|k| (docs/method.md §4 with g -> -k, M -> 0).
 struct WaveEigenmode {
   std::array<double, 3> displacement{};
   double phase_speed = 0;
