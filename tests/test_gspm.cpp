@@ -365,9 +365,11 @@ TEST_CASE("GSPM: linear slow wave along B: xi = 1/2 is hydro GSPM, xi = 1 too fa
       // xi = 1/2 equals hydro GSPM to the finite-difference accuracy of the Jacobian
       // (relative step 1e-4, 4th order: ~1e-8 of |omega|; tolerance 1e-6).
       CHECK(std::abs(w5 - wh) <= 1e-6 * (std::abs(wh) + 1e-3));
-      // Damped, never growing (Im omega <= 0 up to the same accuracy).
-      CHECK(w5.imag() <= 1e-6 * std::abs(w5));
-      CHECK(w1.imag() <= 1e-6 * std::abs(w1));
+      // Damped, never growing (Im omega <= 0 up to the same accuracy: at the zone edge
+      // xi = 1 has a zero-frequency mode, |omega| ~ 3e-12, whose Im is the round-off of
+      // the density sums; the floor 1e-3 is the one of the check above).
+      CHECK(w5.imag() <= 1e-6 * (std::abs(w5) + 1e-3));
+      CHECK(w1.imag() <= 1e-6 * (std::abs(w1) + 1e-3));
       // xi = 1: faster than hydro where hydro propagates (the spurious magnetic pressure).
       if (wh.real() > 0.0 && m < nk - 1) CHECK(w1.real() > wh.real());
       if (zero[m][WaveBranch::slow].omega.imag() > 1e-6) ++unstable;

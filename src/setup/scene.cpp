@@ -9,6 +9,7 @@
 
 #include "spmode/run/diagnostics.hpp"
 #include "spmode/kernels/kernels.hpp"
+#include "sph/summation_density.hpp"
 
 namespace spmode {
 
@@ -82,17 +83,14 @@ std::vector<double> shock_tube_positions(SceneConfig& scene, double& mass) {
   return x;
 }
 
-// Summation density of the particles at positions x (one RHS evaluation at v = B = 0).
+// Summation density of the particles at positions x: the SPH core's density pass
+// (sph/summation_density.hpp), no right-hand side.
 std::vector<double> summation_density(const SchemeSetup& setup, const std::vector<double>& x) {
-  auto rhs = make_rhs(setup);
-  const StateLayout& layout = rhs->layout();
-  std::vector<double> y(layout.size(), 0.0), ydot(layout.size(), 0.0);
-  std::copy(x.begin(), x.end(), y.begin());
-  if (layout.has_energy)
-    std::fill(y.begin() + static_cast<long>(layout.offset(Block::energy)), y.end(), 1.0);
-  if (int rc = rhs->evaluate(0.0, y.data(), ydot.data()); rc != 0)
-    throw CaseError("building the scene: the density pass failed: " + rhs->last_error());
-  return rhs->fields().rho;
+  try {
+    return sph::summation_density(setup, x);
+  } catch (const std::runtime_error& e) {  // (a bad setup throws std::invalid_argument)
+    throw CaseError(std::string("building the scene: the density pass failed: ") + e.what());
+  }
 }
 
 }  // namespace

@@ -1,6 +1,10 @@
 #pragma once
 // Private to the GSPM implementation: the class template Gspm<K, D> behind make_gspm().
 // Equations: include/spmode/schemes/gspm/gspm.hpp, METHOD.md §3 and docs/gspm.md.
+// The SPH core first: its floating-point options then hold for everything below
+// (sph_core.hpp).
+#include "sph/sph_core.hpp"
+
 #include <omp.h>
 
 #include <algorithm>
@@ -21,7 +25,6 @@
 #include "spmode/schemes/gspm/riemann.hpp"
 #include "spmode/schemes/gspm/gspm.hpp"
 #include "spmode/schemes/spm/spm.hpp"  // xi_for (the shared xi policies)
-#include "sph/parallel_threshold.hpp"
 
 namespace spmode::gspm_detail {
 
@@ -30,8 +33,8 @@ using Vec3 = std::array<double, 3>;
 // Quantities reconstructed at the pair midpoint (second order), in this order.
 enum Q : int { q_rho = 0, q_vx, q_vy, q_vz, q_bx, q_by, q_bz, q_p, kNumQ };
 
+// A particle's state for the pair solves (its position: the core's record).
 struct Particle {
-  double x[3] = {0, 0, 0};  // wrapped position
   double q[kNumQ] = {};     // rho, v, B (physical field), gas pressure
   double m = 0;             // mass
   double h = 0, omega = 1;  // smoothing length, grad-h term
@@ -47,57 +50,32 @@ inline constexpr double kBetaGas = 0.05;
 template <KernelKind K, int D>
 class Gspm final : public GspmRhs {
   using Kern = Kernel<K, D>;
+  using Core = sph::SphCore<K, D>;
 
  public:
   Gspm(const SchemeSetup& setup, const GspmOptions& options)
       : physics_(setup.physics),
-        box_(box_of<D>(setup)),
-        masses_(setup.masses),
+        core_(setup, core_options(options)),
         width_(options.force_kernel == GspmForceKernel::sqrt2_h ? std::sqrt(2.0) : 1.0),
         list_support_(width_ * Kern::support),
-        skin_(setup.skin_fraction * list_support_ * mean_h0(setup)),
-        list_(box_, list_support_, skin_),
-        brute_(options.brute_force_neighbours),
         interp_(volume_interpolation_from_name(setup.physics.gspm_interpolation)) {
     layout_ = layout_for(setup);
     n_ = layout_.n;
-    for (int d = 0; d < D; ++d) {
-      periodic_[d] = box_.periodic[d];
-      period_[d] = periodic_[d] ? box_.length(d) : 0.0;
-      half_period_[d] = periodic_[d] ? 0.5 * box_.length(d) : std::numeric_limits<double>::infinity();
-    }
-    const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
-    for (int d = 0; d < D; ++d)
-      if (periodic_[d] && !(box_.length(d) > 2.0 * (list_support_ * h_max + skin_)))
-        throw std::invalid_argument("GSPM: periodic box length " + std::to_string(box_.length(d)) +
-                                    " in dimension " + std::to_string(d) +
-                                    " must exceed 2 (force support * max h0 + skin) = " +
-                                    std::to_string(2.0 * (list_support_ * h_max + skin_)));
     riemann_.isothermal = physics_.eos == EosKind::isothermal;
     riemann_.cs = physics_.cs;
     riemann_.gamma = physics_.gamma;
     part_.resize(n_);
     grad_.assign(n_ * kNumQ * D, 0.0);
     bad_.assign(n_, 0);
-    fields_.rho.assign(n_, 0.0);
-    fields_.h = setup.h0;
-    fields_.omega.assign(n_, 1.0);
-    fields_.pressure.assign(n_, 0.0);
-    fields_.divb.assign(n_, 0.0);
-    fields_.divb_err.assign(n_, 0.0);
-    fields_.vsig.assign(n_, 0.0);
-    h_built_ = setup.h0;
   }
 
   const StateLayout& layout() const override { return layout_; }
   double courant_dt() const override { return courant_dt_; }
   const std::string& last_error() const override { return error_; }
-  const ParticleFields& fields() const override { return fields_; }
-  std::span<const double> masses() const override { return masses_; }
+  const ParticleFields& fields() const override { return core_.fields(); }
+  std::span<const double> masses() const override { return core_.masses(); }
   const GspmCounters& counters() const override { return counters_; }
-  NeighbourWork neighbour_work() const override {
-    return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
-  }
+  NeighbourWork neighbour_work() const override { return core_.neighbour_work(); }
 
   int evaluate(double /*t*/, const double* y, double* ydot) override {
     error_.clear();
@@ -111,210 +89,52 @@ class Gspm final : public GspmRhs {
 
  private:
 
+  static sph::CoreOptions core_options(const GspmOptions& options) {
+    sph::CoreOptions c;
+    c.scheme = "GSPM";
+    c.width = options.force_kernel == GspmForceKernel::sqrt2_h ? std::sqrt(2.0) : 1.0;
+    c.order = ListOrder::ascending;  // solve_pairs finds the pairs b > a by binary search
+    c.brute_force = options.brute_force_neighbours;
+    return c;
+  }
+
+  std::span<const std::uint32_t> neighbours(std::size_t a) const { return core_.neighbours(a); }
+  std::string where(std::size_t a) const { return core_.where(a); }
+  const double* position(std::size_t a) const { return core_.particles()[a].x; }
   // dx = x_a - x_b at its minimum image; returns r^2.
-  double separation(const double* xa, const double* xb, double* dx) const {
-    double r2 = 0.0;
-    for (int d = 0; d < D; ++d) {
-      double delta = xa[d] - xb[d];
-      delta -= delta > half_period_[d] ? period_[d] : 0.0;
-      delta += delta < -half_period_[d] ? period_[d] : 0.0;
-      dx[d] = delta;
-      r2 += delta * delta;
-    }
-    return r2;
-  }
-
-  std::span<const std::uint32_t> neighbours(std::size_t a) const {
-    if (brute_) return {brute_lists_[a].data(), brute_lists_[a].size()};
-    return list_.of(a);
-  }
-
-  std::string where(std::size_t a) const {
-    std::ostringstream os;
-    os.precision(10);
-    os << "particle " << a << " at x = (";
-    for (int d = 0; d < D; ++d) os << (d ? ", " : "") << part_[a].x[d];
-    os << "), h = " << fields_.h[a];
-    return os.str();
-  }
-
-  // Threads only where there is work (parallel_threshold.hpp). At a quarter of SPM's
-  // threshold the RJ1a tube (1600 particles, ~11000 listed + particles) still ran 3.7x
-  // slower on 2 spinning threads than on 1 under load, so GSPM uses the same one.
-  // load() runs before the list update and uses the last evaluation's value.
-  void update_parallel() {
-    parallel_ = detail::enough_work_for_threads(n_, brute_, brute_lists_, list_);
-    counters_.threaded = parallel_;
-  }
-
-  void build_brute(std::span<const double> x) {
-    brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, list_support_, skin_);
-    h_built_ = fields_.h;
-    ++brute_builds_;
+  double separation(std::size_t a, std::size_t b, double* dx) const {
+    return sph::separation(core_.min_image(), position(a), position(b), dx);
   }
 
   int evaluate_impl(const double* y, double* ydot) {
     const std::span<const double> x(y, n_ * D);
-    if (int rc = load(y); rc != 0) return rc;
-    if (brute_) build_brute(x);
-    else if (list_.update(x, fields_.h)) h_built_ = fields_.h;
-    update_parallel();
-    if (physics_.fixed_h) {
-      density_pass_fixed();
-    } else if (int rc = density_variable_h(x); rc != 0) {
-      return rc;
-    }
+    if (int rc = core_.load(y, layout_, error_); rc != 0) return rc;
+    core_.update_lists(x);
+    counters_.threaded = core_.parallel();
+    if (int rc = core_.density(x, error_); rc != 0) return rc;
     if (int rc = particle_state(y); rc != 0) return rc;
     if (physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic) gradients();
     const int rc = force(ydot);
-    counters_.neighbour_builds = brute_ ? brute_builds_ : list_.rebuild_count();
+    counters_.neighbour_builds = core_.builds();
     return rc;
   }
 
-  int load(const double* y) {
-    const double* x = y;
-    const double* v = y + layout_.offset(Block::velocity);
-    std::size_t first_bad = n_;
-#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad)
-    for (std::size_t a = 0; a < n_; ++a) {
-      Particle& P = part_[a];
-      bool ok = true;
-      for (int d = 0; d < D; ++d) {
-        ok = ok && std::isfinite(x[a * D + d]);
-        P.x[d] = box_.wrap(x[a * D + d], d);
-      }
-      for (int k = 0; k < 3; ++k) {
-        P.q[q_vx + k] = v[a * 3 + k];
-        ok = ok && std::isfinite(v[a * 3 + k]);
-      }
-      P.m = masses_[a];
-      if (!ok) first_bad = std::min(first_bad, a);
-    }
-    if (first_bad < n_) {
-      error_ = "GSPM: non-finite position or velocity of particle " + std::to_string(first_bad);
-      return 1;
-    }
-    return 0;
-  }
-
-  // rho_a = sum_b m_b W(r_ab, h_a) (self term included), Omega_a = 1.
-  void density_pass_fixed() {
-#pragma omp parallel for if (parallel_) schedule(static)
-    for (std::size_t a = 0; a < n_; ++a) {
-      const double h = fields_.h[a], hinv = 1.0 / h;
-      double sum = part_[a].m * Kern::f(0.0);
-      for (std::uint32_t b : neighbours(a)) {
-        double dx[D];
-        sum += part_[b].m * Kern::f(std::sqrt(separation(part_[a].x, part_[b].x, dx)) * hinv);
-      }
-      fields_.rho[a] = Kern::sigma * detail::ipow<D>(hinv) * sum;
-      fields_.omega[a] = 1.0;
-    }
-  }
-
-  // Variable h: Newton (bracketed) on rho_sum(h) - m hfact^D / h^D = 0 per particle, as
-  // SPM (docs/spm.md); Omega_a = 1 + h_a/(D rho_a) sum_b m_b dW/dh. Returns 0, 1 (failure,
-  // message set) or 2 (some h outgrew the list: rebuild and redo).
-  int solve_h_pass() {
-    const int max_it = physics_.h_max_iterations;
-    const double tol = physics_.h_tolerance, eta_d = std::pow(physics_.hfact, D);
-    double h_limit = std::numeric_limits<double>::infinity();
-    for (int d = 0; d < D; ++d)
-      if (periodic_[d]) h_limit = std::min(h_limit, (1.0 - 1e-9) * (half_period_[d] - skin_) / list_support_);
-    std::size_t first_bad = n_;
-    int any_short = 0;
-#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad) reduction(| : any_short)
-    for (std::size_t a = 0; a < n_; ++a) {
-      const Particle& A = part_[a];
-      const double target = A.m * eta_d;  // rho h^D at the solution
-      // The list holds pairs out to list_support h_built + skin; the density needs support h.
-      const double h_cover = (list_support_ * h_built_[a] + skin_) / Kern::support;
-      const double cap = std::min(h_cover, h_limit);
-      double h = fields_.h[a], lo = 0.0, hi = std::numeric_limits<double>::infinity();
-      double rho = 0.0, dsum = 0.0;
-      int status = 1;  // 0 ok, 1 no convergence, 2 Omega <= 0, 3 box limit, 4 list too short
-      for (int it = 0; it < max_it; ++it) {
-        const double hinv = 1.0 / h;
-        double sf = A.m * Kern::f(0.0), sg = A.m * D * Kern::f(0.0);
-        for (std::uint32_t b : neighbours(a)) {
-          double dx[D];
-          const double q = std::sqrt(separation(A.x, part_[b].x, dx)) * hinv;
-          sf += part_[b].m * Kern::f(q);
-          sg += part_[b].m * (D * Kern::f(q) + q * Kern::df(q));
-        }
-        const double norm = Kern::sigma * detail::ipow<D>(hinv);
-        rho = norm * sf;
-        dsum = -norm * hinv * sg;  // sum_b m_b dW/dh
-        const double fval = rho - target * detail::ipow<D>(hinv);
-        const double dfdh = dsum + D * target * detail::ipow<D>(hinv) * hinv;
-        if (fval > 0.0) hi = std::min(hi, h); else lo = std::max(lo, h);
-        double h_new = h - fval / dfdh;
-        if (!(h_new > lo && h_new < hi) || !std::isfinite(h_new))
-          h_new = std::isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * h;
-        if (h_new > cap) {  // trial beyond what the list (or the box) allows: try the cap
-          if (h >= cap) { status = h_cover < h_limit ? 4 : 3; break; }
-          h_new = cap;
-        }
-        const bool done = std::abs(h_new - h) < tol * h;
-        h = h_new;
-        if (done) { status = 0; break; }
-      }
-      if (status == 0) {
-        const double omega = 1.0 + h / (D * rho) * dsum;
-        if (!(omega > 0.0 && std::isfinite(omega))) status = 2;
-        fields_.omega[a] = omega;
-      }
-      fields_.h[a] = h;
-      fields_.rho[a] = rho;
-      bad_[a] = status;
-      if (status == 4) any_short = 1;
-      else if (status != 0) first_bad = std::min(first_bad, a);
-    }
-    if (first_bad < n_) {
-      const int s = bad_[first_bad];
-      error_ = "GSPM variable h: " + where(first_bad) + ": the h-rho iteration " +
-               (s == 1 ? "did not converge in h_max_iterations"
-                : s == 2 ? "gave Omega <= 0"
-                         : "needs support*h + skin beyond half the periodic box");
-      return 1;
-    }
-    return any_short ? 2 : 0;
-  }
-
-  int density_variable_h(std::span<const double> x) {
-    for (int redo = 0;; ++redo) {
-      const int rc = solve_h_pass();
-      if (rc == 1) return 1;
-      bool stale = false;
-      if (brute_) {  // built at these positions: only the growth of h matters (skin rule (S))
-        double dh = 0.0;
-        for (std::size_t a = 0; a < n_; ++a) dh = std::max(dh, fields_.h[a] - h_built_[a]);
-        stale = list_support_ * dh > skin_;
-      } else {
-        stale = list_.needs_rebuild(x, fields_.h);
-      }
-      if (rc == 0 && !stale) return 0;
-      if (redo == 12) {
-        error_ = "GSPM variable h: neighbour list still too short after 12 rebuilds";
-        return 1;
-      }
-      if (brute_) build_brute(x);
-      else { list_.build(x, fields_.h); h_built_ = fields_.h; }
-    }
-  }
-
   int particle_state(const double* y) {
+    ParticleFields& fields = core_.fields();
     const double* bstate = y + layout_.offset(Block::magnetic);
     const double* u = layout_.has_energy ? y + layout_.offset(Block::energy) : nullptr;
     const bool adiabatic = physics_.eos == EosKind::adiabatic;
     const double cs2 = physics_.cs * physics_.cs, gamma = physics_.gamma;
     std::size_t first_bad = n_;
-#pragma omp parallel for if (parallel_) schedule(static) reduction(min : first_bad)
+#pragma omp parallel for if (core_.parallel()) schedule(static) reduction(min : first_bad)
     for (std::size_t a = 0; a < n_; ++a) {
       Particle& P = part_[a];
-      const double rho = fields_.rho[a];
-      P.h = fields_.h[a];
-      P.omega = fields_.omega[a];
+      const sph::ParticleData& R = core_.particles()[a];
+      const double rho = fields.rho[a];
+      P.m = R.m;
+      for (int k = 0; k < 3; ++k) P.q[q_vx + k] = R.v[k];
+      P.h = fields.h[a];
+      P.omega = fields.omega[a];
       P.q[q_rho] = rho;
       double pressure = cs2 * rho, c2 = cs2;
       if (adiabatic) {
@@ -331,7 +151,7 @@ class Gspm final : public GspmRhs {
       P.q[q_p] = pressure;
       P.cf = std::sqrt(c2 + b2 / rho);
       P.xi = xi_for(physics_, pressure, b2);
-      fields_.pressure[a] = pressure;
+      fields.pressure[a] = pressure;
     }
     if (first_bad < n_) {
       error_ = "GSPM: " + where(first_bad) +
@@ -344,14 +164,14 @@ class Gspm final : public GspmRhs {
 
   // (grad q)_a = 1/(Omega_a rho_a) sum_b m_b (q_b - q_a) grad_a W_ab(h_a) for every q in Q.
   void gradients() {
-#pragma omp parallel for if (parallel_) schedule(static)
+#pragma omp parallel for if (core_.parallel()) schedule(static)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       double g[kNumQ][D] = {};
       for (std::uint32_t b : neighbours(a)) {
         const Particle& B = part_[b];
         double dx[D];
-        const double r2 = separation(A.x, B.x, dx);
+        const double r2 = separation(a, b, dx);
         if (r2 == 0.0) continue;
         const double r = std::sqrt(r2);
         const double w = B.m * Kern::dWdr(r, A.h) / r;  // m_b dW/dr / r
@@ -441,7 +261,7 @@ class Gspm final : public GspmRhs {
     }
     if (pair_star_.size() < 6 * upper_offset_[n_]) pair_star_.resize(6 * upper_offset_[n_]);
     std::size_t solves = 0, first_bad = n_;
-#pragma omp parallel for if (parallel_) schedule(dynamic, 64) reduction(min : first_bad) reduction(+ : solves)
+#pragma omp parallel for if (core_.parallel()) schedule(dynamic, 64) reduction(min : first_bad) reduction(+ : solves)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
@@ -452,7 +272,7 @@ class Gspm final : public GspmRhs {
         for (auto it = first; it != list.end(); ++it, slot += 6) {
           const Particle& B = part_[*it];
           double dx[D];
-          const double r2 = separation(A.x, B.x, dx);
+          const double r2 = separation(a, *it, dx);
           if (!in_force_support(A, B, r2)) continue;
           ++solves;
           const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(*it) * kNumQ * D : nullptr;
@@ -490,6 +310,7 @@ class Gspm final : public GspmRhs {
 
   // The pair loop (gather form). Momentum, correction, induction, energy (header comment).
   int force(double* ydot) {
+    ParticleFields& fields = core_.fields();
     double* xdot = ydot;
     double* vdot = ydot + layout_.offset(Block::velocity);
     double* bdot = ydot + layout_.offset(Block::magnetic);
@@ -503,7 +324,7 @@ class Gspm final : public GspmRhs {
       return 1;
     }
     double min_dt = std::numeric_limits<double>::infinity();
-#pragma omp parallel for if (parallel_) schedule(static) reduction(min : min_dt)
+#pragma omp parallel for if (core_.parallel()) schedule(static) reduction(min : min_dt)
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
@@ -514,7 +335,7 @@ class Gspm final : public GspmRhs {
         for (std::uint32_t b : neighbours(a)) {
           const Particle& B = part_[b];
           double dx[D];
-          const double r2 = separation(A.x, B.x, dx);
+          const double r2 = separation(a, b, dx);
           if (!in_force_support(A, B, r2)) continue;
           const double r = std::sqrt(r2);
           Vec3 e{0, 0, 0}, n{0, 0, 0};  // e = e_ab = (r_a - r_b)/r, n = -e
@@ -631,9 +452,9 @@ class Gspm final : public GspmRhs {
       }
       const double divb = -div / (A.omega * A.q[q_rho]);
       const double bmag = std::sqrt(A.q[q_bx] * A.q[q_bx] + A.q[q_by] * A.q[q_by] + A.q[q_bz] * A.q[q_bz]);
-      fields_.divb[a] = divb;
-      fields_.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
-      fields_.vsig[a] = vsig;
+      fields.divb[a] = divb;
+      fields.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
+      fields.vsig[a] = vsig;
       if (vsig > 0.0) min_dt = std::min(min_dt, A.h / vsig);
     }
     courant_dt_ = min_dt;
@@ -641,20 +462,11 @@ class Gspm final : public GspmRhs {
   }
 
   PhysicsOptions physics_;
+  Core core_;  // particles, lists, density and h (src/sph/sph_core.hpp)
   StateLayout layout_;
   std::size_t n_ = 0;
-  Box<D> box_;
-  std::vector<double> masses_;
-  double width_, list_support_, skin_;
-  NeighbourList<D> list_;
-  bool brute_;
+  double width_, list_support_;  // the force kernel W(r, width h) and its support
   VolumeInterpolation interp_;
-  std::vector<std::vector<std::uint32_t>> brute_lists_;
-  std::size_t brute_builds_ = 0;
-  bool parallel_ = false;  // run the passes on OpenMP threads (update_parallel)
-  std::vector<double> h_built_;
-  double period_[D], half_period_[D];
-  bool periodic_[D];
   RiemannOptions riemann_;
   std::vector<Particle> part_;
   std::vector<double> grad_;
@@ -662,7 +474,6 @@ class Gspm final : public GspmRhs {
   std::vector<std::size_t> upper_offset_;  // per particle: first slot of its pairs b > a
   std::vector<double> pair_star_;          // 6 per slot: (T.n)*, v* (solve_pairs)
   std::size_t pair_failed_ = 0;
-  ParticleFields fields_;
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;
   GspmCounters counters_;

@@ -38,30 +38,15 @@
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/neighbours/neighbours.hpp"
 #include "spmode/schemes/spm/spm.hpp"
-#include "sph/parallel_threshold.hpp"
+#include "sph/sph_core.hpp"
 
 namespace spmode::spm_detail {
 
 inline double sq(double x) { return x * x; }
-
-// Everything the pair loops read about a neighbour b, packed in two cache lines.
-// dW/dr(r, h) = sigma h^-(D+1) f'(r/h) is evaluated as f'(r hinv) times a per-particle
-// factor, so no division by h happens per pair.
-struct alignas(64) ParticleData {
-  // line 1: what the density and pressure parts read
-  double x[3];    // position wrapped into the box (first D used)
-  double hinv;    // 1 / h
-  double g;       // sigma h^-(D+1) / (Omega rho^2): dW/dr(h) / (Omega rho^2) = g f'(q)
-  double p;       // isotropic part of -T: P + B^2/2
-  double m;       // mass
-  double alpha_b; // resistivity strength of this particle
-  // line 2: velocity, signal speed, field, density
-  double v[3];
-  double cf;      // fast speed sqrt(c^2 + B^2/rho)
-  double B[3];    // magnetic field (not B/rho)
-  double rho;     // density
-};
-static_assert(sizeof(ParticleData) == 128);
+using sph::MinImage;
+using sph::PairScratch;
+using sph::ParticleData;
+using sph::separation;
 
 // r = sqrt(r2) and rinv = 1/r (0 for r2 = 0: coincident particles, grad W(0) = 0) for n
 // values, two at a time with SSE2 where available (the same IEEE results as the scalar
@@ -83,57 +68,9 @@ inline void sqrt_and_inverse(const double* r2, double* r, double* rinv, std::siz
   }
 }
 
-// One thread's buffers for the force loop's compaction pass (index, dx, r^2, r, 1/r of the
-// pairs inside the support), sized to the longest neighbour list at each list build. The
-// columns start on 64-byte boundaries, so every thread's scratch has the same alignment
-// and a vectorised loop over it splits its work (peel, vector body, tail) the same way
-// on every thread: same bits for any thread count.
-struct PairScratch {
-  // dx[0..2], r2, r, rinv of the kept pairs, then the neighbour data the pair physics reads,
-  // gathered from the 128-byte records into columns (structure of arrays).
-  enum Column : int { dx0, dx1, dx2, r2, r, rinv, hinv, m, mg, p, cf, v0, v1, v2, B0, B1, B2, rho, alpha_b, kColumns };
-  std::vector<std::uint32_t> index;
-  std::vector<double> buf;
-  std::size_t stride = 0;  // doubles per column: a multiple of 8, with 8 to spare
-  double* base = nullptr;  // 64-byte aligned start of column 0 inside buf
-
-  std::size_t capacity() const { return stride >= 8 ? stride - 8 : 0; }
-  // Room for n pairs, plus 8 past the end that the vector passes may write (vcompress
-  // stores a whole vector, blocks of 8 run past a count that is not a multiple of 8).
-  void resize(std::size_t n) {
-    stride = (n + 7) / 8 * 8 + 8;
-    index.assign(stride, 0);
-    buf.assign(kColumns * stride + 8, 0.0);
-    const auto addr = reinterpret_cast<std::uintptr_t>(buf.data());
-    base = buf.data() + ((64 - addr % 64) % 64) / sizeof(double);
-  }
-  double* column(int k) { return base + static_cast<std::size_t>(k) * stride; }
-};
-
 #if SPMODE_HAVE_AVX512_PATH
-using simd::cpu_has_avx512;
 using simd::lanes_left;
-
-// x_a - x_b at the minimum image for 8 listed neighbours (their record offsets `off`,
-// lanes `live`), each component into dx[d], and returns r^2 (the operations of
-// separation(); GCC contracts the r^2 sum into FMAs here).
-template <int D>
-SPMODE_TARGET_V4 inline __m512d min_image_avx512(const double* base, __m256i off, __mmask8 live,
-                                                 const double* xa, const double* period,
-                                                 const double* half, __m512d* dx) {
-  const __m512d zero = _mm512_setzero_pd();
-  __m512d r2 = zero;
-  for (int d = 0; d < D; ++d) {
-    const __m512d xb = _mm512_mask_i32gather_pd(zero, live, off, base + d, 8);
-    const __m512d p = _mm512_set1_pd(period[d]);
-    __m512d delta = _mm512_sub_pd(_mm512_set1_pd(xa[d]), xb);
-    delta = _mm512_mask_sub_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(half[d]), _CMP_GT_OQ), delta, p);
-    delta = _mm512_mask_add_pd(delta, _mm512_cmp_pd_mask(delta, _mm512_set1_pd(-half[d]), _CMP_LT_OQ), delta, p);
-    dx[d] = delta;
-    r2 = _mm512_add_pd(r2, _mm512_mul_pd(delta, delta));
-  }
-  return r2;
-}
+using sph::min_image_avx512;
 
 // The force loop's compaction pass, 8 listed neighbours at a time: gathers of x_b and
 // 1/h_b from the records, dx at its minimum image and r^2 (the operations of
@@ -180,25 +117,6 @@ SPMODE_TARGET_V4 inline __m512d rsqrt_avx512(__m512d x) {
   y = _mm512_mul_pd(y, _mm512_fnmadd_pd(half_x, _mm512_mul_pd(y, y), three_halves));
   y = _mm512_mul_pd(y, _mm512_fnmadd_pd(half_x, _mm512_mul_pd(y, y), three_halves));
   return _mm512_maskz_mov_pd(positive, y);
-}
-
-// The density passes' inputs, 8 listed neighbours at a time: r = |x_a - x_b| at the
-// minimum image (as sqrt(separation()), the r^2 sum FMA-contracted) and m_b, into columns.
-// (rsqrt_avx512 here instead of vsqrtpd measured no gain: kept exact.)
-template <int D>
-SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32_t* nb, std::size_t n,
-                                       const double* xa, const double* period, const double* half,
-                                       double* r, double* m) {
-  const double* const base = reinterpret_cast<const double*>(pd);
-  const __m512d zero = _mm512_setzero_pd();
-  for (std::size_t j = 0; j < n; j += 8) {
-    const __mmask8 live = lanes_left(n - j);
-    const __m256i off = _mm256_slli_epi32(_mm256_maskz_loadu_epi32(live, nb + j), 4);
-    __m512d dx[3];
-    const __m512d r2 = min_image_avx512<D>(base, off, live, xa, period, half, dx);
-    _mm512_store_pd(r + j, _mm512_maskz_sqrt_pd(0xFF, r2));
-    _mm512_store_pd(m + j, _mm512_mask_i32gather_pd(zero, live, off, base + offsetof(ParticleData, m) / 8, 8));
-  }
 }
 
 // r = |r_ab| and 1/r (0 for r2 = 0) for the kept pairs, 8 at a time: 1/r by rsqrt_avx512,
@@ -253,68 +171,30 @@ SPMODE_TARGET_V4 void gather_avx512(const ParticleData* pd, const std::uint32_t*
 template <KernelKind K, int D>
 class Spm final : public SpmRhs {
   using Kern = Kernel<K, D>;
+  using Core = sph::SphCore<K, D>;
   static constexpr double kSupport = Kern::support;
 
  public:
   Spm(const SchemeSetup& setup, const SpmOptions& options)
-      : physics_(setup.physics),
-        box_(box_of<D>(setup)),
-        masses_(setup.masses),
-        skin_(setup.skin_fraction * kSupport * mean_h0(setup)),
-        list_(box_, kSupport, skin_),
-        brute_(options.brute_force_neighbours) {
-    // The sums over a list do not need it sorted (neighbours.hpp, ListOrder).
-    list_.set_order(ListOrder::as_found);
-    layout_ = layout_for(setup);
+      : physics_(setup.physics), core_(setup, core_options(options)), layout_(layout_for(setup)) {
     n_ = layout_.n;
-#if SPMODE_HAVE_AVX512_PATH
-    // The gathers address records by 32-bit offsets index * 16 doubles: n < 2^27.
-    wide_ = !options.portable_force_loop && cpu_has_avx512() && n_ < (std::size_t{1} << 27);
-#endif
-    for (int d = 0; d < D; ++d) {
-      length_[d] = box_.length(d);
-      half_length_[d] = 0.5 * box_.length(d);
-      periodic_[d] = box_.periodic[d];
-      min_image_.period[d] = periodic_[d] ? length_[d] : 0.0;
-      min_image_.half[d] = periodic_[d] ? half_length_[d] : std::numeric_limits<double>::infinity();
-    }
-    const double h_max = *std::max_element(setup.h0.begin(), setup.h0.end());
-    for (int d = 0; d < D; ++d)
-      if (periodic_[d] && !(length_[d] > 2.0 * (kSupport * h_max + skin_)))
-        throw std::invalid_argument(
-            "SPM: periodic box length " + std::to_string(length_[d]) + " in dimension " +
-            std::to_string(d) + " must exceed 2 (support * max h0 + skin) = " +
-            std::to_string(2.0 * (kSupport * h_max + skin_)) + " (h0 too large for the box)");
-    pd_.resize(n_);
-    status_.assign(n_, 0);
     xi_.assign(n_, 0.0);
-    fields_.rho.assign(n_, 0.0);
-    fields_.h = setup.h0;
-    fields_.omega.assign(n_, 1.0);
-    fields_.pressure.assign(n_, 0.0);
-    fields_.divb.assign(n_, 0.0);
-    fields_.divb_err.assign(n_, 0.0);
-    fields_.vsig.assign(n_, 0.0);
-    if (!physics_.fixed_h) h_built_ = setup.h0;  // fixed h: h is always h0, nothing to track
-    hfact_pow_d_ = std::pow(physics_.hfact, D);
   }
 
   const StateLayout& layout() const override { return layout_; }
   double courant_dt() const override { return courant_dt_; }
   const std::string& last_error() const override { return error_; }
-  const ParticleFields& fields() const override { return fields_; }
-  std::span<const double> masses() const override { return masses_; }
+  const ParticleFields& fields() const override { return core_.fields(); }
+  std::span<const double> masses() const override { return core_.masses(); }
   const SpmCounters& counters() const override { return counters_; }
-  NeighbourWork neighbour_work() const override {
-    return brute_ ? NeighbourWork{brute_builds_, 0.0} : NeighbourWork{list_.rebuild_count(), list_.total_build_seconds()};
-  }
+  NeighbourWork neighbour_work() const override { return core_.neighbour_work(); }
 
   Rebuild rebuild_neighbours(const double* y) override {
     const std::span<const double> x(y, n_ * D);
     const auto t0 = std::chrono::steady_clock::now();
     Rebuild r;
-    rebuild_lists(x);
-    if (!brute_) r.binning_seconds = list_.last_timings().tree_seconds;
+    core_.rebuild_lists(x);
+    r.binning_seconds = core_.last_binning_seconds();
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return r;
   }
@@ -330,66 +210,43 @@ class Spm final : public SpmRhs {
   }
 
  private:
-  // ---- per-pair geometry ---------------------------------------------------------
-  // Periods of the box (0 in open dimensions) and half-periods (infinity there). The pair
-  // loops copy it into a local first, so the compiler sees plain values it may select
-  // between (a member read inside the conditional would be a conditional load).
-  struct MinImage {
-    double period[D], half[D];
-  };
-  // dx = x_a - x_b at its minimum image (both wrapped, so one shift suffices); returns r^2.
-  // Branch-free: open dimensions have period 0 and half-period infinity.
-  static double separation(const MinImage& mi, const double* xa, const double* xb, double* dx) {
-    double r2 = 0.0;
-    for (int d = 0; d < D; ++d) {
-      double delta = xa[d] - xb[d];
-      delta -= delta > mi.half[d] ? mi.period[d] : 0.0;
-      delta += delta < -mi.half[d] ? mi.period[d] : 0.0;
-      dx[d] = delta;
-      r2 += delta * delta;
-    }
-    return r2;
+  static sph::CoreOptions core_options(const SpmOptions& options) {
+    sph::CoreOptions c;
+    c.scheme = "SPM";
+    c.order = ListOrder::as_found;  // the sums over a list do not need it sorted
+    c.brute_force = options.brute_force_neighbours;
+    c.portable = options.portable_force_loop;
+    return c;
   }
+
   // sigma h^-(D+1) = sigma hinv^(D+1)
   static double dw_norm(double hinv) { return Kern::sigma * detail::ipow<D>(hinv) * hinv; }
 
-  std::span<const std::uint32_t> neighbours(std::size_t a) const {
-    if (brute_) return {brute_lists_[a].data(), brute_lists_[a].size()};
-    return list_.of(a);
-  }
+  std::span<const std::uint32_t> neighbours(std::size_t a) const { return core_.neighbours(a); }
+#if SPMODE_HAVE_AVX512_PATH
+  bool use_wide(std::size_t a) const { return core_.use_wide(a); }
+#endif
+  std::string where(std::size_t a) const { return core_.where(a); }
 
-  std::string where(std::size_t a) const {
-    std::ostringstream os;
-    os.precision(10);
-    os << "particle " << a << " at x = (";
-    for (int d = 0; d < D; ++d) os << (d ? ", " : "") << pd_[a].x[d];
-    os << "), h = " << fields_.h[a];
-    return os.str();
+  // What the core's passes did, into this scheme's counters.
+  void copy_core_counters() {
+    const sph::CoreCounters& c = core_.counters();
+    counters_.density_passes = c.density_passes;
+    counters_.h_rebuild_redos = c.h_rebuild_redos;
+    counters_.threaded = c.threaded;
   }
 
   // ---- the evaluation ------------------------------------------------------------
   int evaluate_impl(const double* y, double* ydot) {
     const std::span<const double> x(y, n_ * D);
-    if (int rc = load_particles(y); rc != 0) return rc;
-
-    // Neighbour list for the current positions and the current (or last) h.
-    if (brute_) {
-      build_brute(x);
-    } else if (list_.update(x, fields_.h) && !physics_.fixed_h) {
-      h_built_ = fields_.h;
-    }
-    counters_.h_rebuild_redos = 0;
-    counters_.density_passes = 0;
-    update_parallel();
-
-    if (physics_.fixed_h) {
-      density_fixed_h();
-    } else {
-      if (int rc = density_variable_h(x); rc != 0) return rc;
-    }
+    if (int rc = core_.load(y, layout_, error_); rc != 0) return rc;
+    core_.update_lists(x);  // for the current positions and the current (or last) h
+    const int density_rc = core_.density(x, error_);
+    copy_core_counters();
+    if (density_rc != 0) return density_rc;
     if (int rc = particle_state(y); rc != 0) return rc;
 
-    size_scratch();
+    core_.size_scratch();
     const bool magnetic = any_field_;
     const bool correction = magnetic && any_xi_;
     const bool dissipation = physics_.viscosity || (physics_.resistivity && magnetic);
@@ -407,307 +264,15 @@ class Spm final : public SpmRhs {
       if (dissipation) force<false, false, true>(ydot);
       else force<false, false, false>(ydot);
     }
-    counters_.listed_pairs = 0;
-    if (brute_) {
-      for (const auto& l : brute_lists_) counters_.listed_pairs += l.size();
-    } else {
-      counters_.listed_pairs = list_.total_pairs();
-    }
-    counters_.neighbour_builds = brute_ ? brute_builds_ : list_.rebuild_count();
+    counters_.listed_pairs = core_.listed_pairs();
+    counters_.neighbour_builds = core_.builds();
     return 0;
-  }
-
-  // Scratch for the force loop: one per thread, as long as the longest list. Resized only
-  // after a list build (or a change of the thread count), so evaluate() does not allocate.
-  void size_scratch() {
-    const std::size_t builds = brute_ ? brute_builds_ : list_.rebuild_count();
-    const std::size_t threads = static_cast<std::size_t>(std::max(1, omp_get_max_threads()));
-    if (builds == scratch_builds_ && scratch_.size() >= threads) return;
-    std::size_t longest = 0;
-    for (std::size_t a = 0; a < n_; ++a) longest = std::max(longest, neighbours(a).size());
-    if (scratch_.size() < threads) scratch_.resize(threads);
-    for (PairScratch& s : scratch_)
-      if (s.capacity() < longest || s.base == nullptr) s.resize(longest);
-    scratch_builds_ = builds;
-  }
-
-  // Threads only where there is work (parallel_threshold.hpp).
-  void update_parallel() {
-    parallel_ = detail::enough_work_for_threads(n_, brute_, brute_lists_, list_);
-    counters_.threaded = parallel_;
-  }
-
-  void build_brute(std::span<const double> x) {
-    brute_lists_ = brute_force_neighbours<D>(box_, x, fields_.h, kSupport, skin_);
-    if (!physics_.fixed_h) h_built_ = fields_.h;
-    ++brute_builds_;
-  }
-
-  // The lists rebuilt now, at x and the current h, whatever the skin says.
-  void rebuild_lists(std::span<const double> x) {
-    if (brute_) {
-      build_brute(x);
-    } else {
-      list_.build(x, fields_.h);
-      if (!physics_.fixed_h) h_built_ = fields_.h;
-    }
-  }
-
-  // Wrapped positions, masses, velocities and h into pd_; rejects non-finite input.
-  int load_particles(const double* y) {
-    const double* x = y;
-    const double* v = y + layout_.offset(Block::velocity);
-    std::size_t first_bad = n_;
-#pragma omp parallel for schedule(static) reduction(min : first_bad) if (parallel_)
-    for (std::size_t a = 0; a < n_; ++a) {
-      ParticleData& P = pd_[a];
-      bool ok = true;
-      for (int d = 0; d < 3; ++d) P.x[d] = 0.0;
-      for (int d = 0; d < D; ++d) {
-        const double xd = x[a * D + d];
-        ok = ok && std::isfinite(xd);
-        P.x[d] = box_.wrap(xd, d);
-      }
-      for (int k = 0; k < 3; ++k) {
-        P.v[k] = v[a * 3 + k];
-        ok = ok && std::isfinite(P.v[k]);
-      }
-      P.m = masses_[a];
-      if (!ok) first_bad = std::min(first_bad, a);
-    }
-    if (first_bad < n_) {
-      error_ = "SPM: non-finite position or velocity of particle " + std::to_string(first_bad);
-      return 1;
-    }
-    return 0;
-  }
-
-  // rho_a = sum_b m_b W(r_ab, h_a), self term included; h fixed, Omega = 1.
-  // Branch-free over the listed neighbours: f(q) = 0 beyond the support.
-  void density_fixed_h() {
-    size_scratch();
-#pragma omp parallel for schedule(static) if (parallel_)
-    for (std::size_t a = 0; a < n_; ++a) {
-      const double hinv = 1.0 / fields_.h[a];
-#if SPMODE_HAVE_AVX512_PATH
-      const double sum = use_wide(a) ? density_sum_avx512(a, hinv) : density_sum(a, hinv);
-#else
-      const double sum = density_sum(a, hinv);
-#endif
-      const double rho = Kern::sigma * detail::ipow<D>(hinv) * sum;  // W = sigma h^-D f(q)
-      fields_.rho[a] = rho;
-      fields_.omega[a] = 1.0;
-    }
-    counters_.density_passes = n_;
-  }
-
-  // sum_b m_b f(r_ab / h_a), self term included (portable: an SSE2 simd loop).
-  double density_sum(std::size_t a, double hinv) const {
-    const ParticleData* const pd = pd_.data();
-    const ParticleData& A = pd[a];
-    const MinImage mi = min_image_;
-    double sum = A.m * Kern::f(0.0);
-    const std::span<const std::uint32_t> nb = neighbours(a);
-    const std::size_t count = nb.size();
-    const std::uint32_t* idx = nb.data();
-#pragma omp simd reduction(+ : sum)
-    for (std::size_t j = 0; j < count; ++j) {
-      const ParticleData& B = pd[idx[j]];
-      double dx[D];
-      const double r2 = separation(mi, A.x, B.x, dx);
-      sum += B.m * Kern::f(std::sqrt(r2) * hinv);
-    }
-    return sum;
-  }
-#if SPMODE_HAVE_AVX512_PATH
-  // The same sum on the AVX-512 path: r and m_b of all listed neighbours into this
-  // thread's scratch by gathers, then an 8-wide simd sum of the kernel.
-  SPMODE_TARGET_V4 double density_sum_avx512(std::size_t a, double hinv) {
-    PairScratch& S = scratch_[omp_get_thread_num()];
-    const std::size_t count = neighbours(a).size();
-    double* const r = S.column(PairScratch::r);
-    double* const m = S.column(PairScratch::m);
-    distances_wide(a, r, m);
-    double sum = pd_[a].m * Kern::f(0.0);
-#pragma omp simd reduction(+ : sum)
-    for (std::size_t j = 0; j < count; ++j) sum += m[j] * Kern::f(r[j] * hinv);
-    return sum;
-  }
-#endif
-
-  // Variable h: solve rho_a = sum_b m_b W(r_ab, h_a) and h_a = hfact (m_a/rho_a)^(1/D)
-  // jointly, per particle, by Newton on f(h) = rho_sum(h) - m hfact^D / h^D with a
-  // bracket [lo, hi] kept from the signs of f (bisection when Newton leaves it).
-  // Omega_a = 1 + h_a/(D rho_a) sum_b m_b dW/dh (METHOD.md §2).
-  // Returns 0, or 1 (recoverable) naming the first particle that failed.
-  int solve_h_pass() {
-    const int max_it = physics_.h_max_iterations;
-    const double tol = physics_.h_tolerance;
-    double h_limit = std::numeric_limits<double>::infinity();  // min-image validity
-    for (int d = 0; d < D; ++d)
-      if (periodic_[d])  // the list needs L > 2 (support h + skin); keep clear of round-off
-        h_limit = std::min(h_limit, (1.0 - 1e-9) * (half_length_[d] - skin_) / kSupport);
-    std::size_t first_bad = n_, passes = 0;
-    int any_short = 0;
-    size_scratch();  // after a list rebuild: room for the longest list
-#pragma omp parallel for schedule(static) reduction(min : first_bad) reduction(+ : passes) \
-    reduction(| : any_short) if (parallel_)
-    for (std::size_t a = 0; a < n_; ++a) {
-      const ParticleData& A = pd_[a];
-      // r_ab and m_b of the listed neighbours, once: only h changes between iterations.
-      PairScratch& S = scratch_[omp_get_thread_num()];
-      double* const r_of = S.column(PairScratch::r);
-      double* const m_of = S.column(PairScratch::m);
-      const std::size_t count = neighbours(a).size();
-#if SPMODE_HAVE_AVX512_PATH
-      const bool wide = use_wide(a);
-      if (wide) distances_wide(a, r_of, m_of);
-      else distances(a, r_of, m_of);
-#else
-      distances(a, r_of, m_of);
-#endif
-      const double m_eta = A.m * hfact_pow_d_;
-      double h = fields_.h[a], lo = 0.0, hi = std::numeric_limits<double>::infinity();
-      // The list covers this particle's neighbours up to about h_built + skin/support; past
-      // that the sums would miss particles, so stop and ask for a wider list (status 4).
-      const double h_cover = h_built_[a] + skin_ / kSupport;
-      int status = 1;  // 1: no convergence, 2: Omega <= 0, 3: h beyond the box limit, 4: list too short
-      int it = 0;
-      double rho = 0.0, dsum = 0.0;
-      bool polished = false;
-      for (it = 1; it <= max_it || polished; ++it) {  // a polish sum may be the (max_it+1)-th
-        // rho = sigma h^-D sum m f(q),  sum m dW/dh = -sigma h^-(D+1) sum m [D f + q f']
-        const double hinv = 1.0 / h;
-        double sum_f = A.m * Kern::f(0.0), sum_g = A.m * D * Kern::f(0.0);
-#if SPMODE_HAVE_AVX512_PATH
-        if (wide) h_sums_avx512(r_of, m_of, count, hinv, sum_f, sum_g);
-        else h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
-#else
-        h_sums(r_of, m_of, count, hinv, sum_f, sum_g);
-#endif
-        const double norm = Kern::sigma * detail::ipow<D>(hinv);
-        rho = norm * sum_f;
-        dsum = -norm * hinv * sum_g;
-        const double rho_target = m_eta * detail::ipow<D>(1.0 / h);
-        const double f = rho - rho_target;
-        const double fprime = dsum + D * rho_target / h;
-        if (polished) { status = 0; break; }
-        if (f < 0.0) lo = h; else hi = h;
-        const double step = -f / fprime;
-        if (fprime > 0.0 && std::abs(step) <= tol * h) {
-          // Converged. Unless the step is at round-off already, take it and sum once more:
-          // the h error drops from ~tol to ~tol^2, so h (and f) is smooth in the state and
-          // identical configurations get identical h whatever their iteration history.
-          if (std::abs(step) <= 4.0 * std::numeric_limits<double>::epsilon() * h) { status = 0; break; }
-          h += step;
-          polished = true;
-          continue;
-        }
-        double h_new = h + step;
-        if (!(fprime > 0.0 && h_new > lo && h_new < hi))  // leave Newton: bisect or expand
-          h_new = std::isinf(hi) ? 2.0 * h : 0.5 * (lo + hi);
-        if (hi - lo <= tol * h) { status = 0; break; }  // bracket collapsed (non-smooth kernel)
-        h = h_new;
-        if (!(h < h_limit)) { status = 3; break; }
-        if (h > h_cover) { status = 4; break; }
-      }
-      passes += static_cast<std::size_t>(std::min(it, max_it + 1));
-      if (status == 0) {
-        const double omega = 1.0 + h / (D * rho) * dsum;
-        if (!(omega > 0.0 && std::isfinite(omega))) status = 2;
-        fields_.omega[a] = omega;
-      }
-      fields_.h[a] = h;
-      fields_.rho[a] = rho;
-      status_[a] = status;
-      if (status == 4) any_short = 1;
-      else if (status != 0) first_bad = std::min(first_bad, a);
-    }
-    counters_.density_passes += passes;
-    if (first_bad < n_) {
-      const std::size_t a = first_bad;
-      const char* why = status_[a] == 1 ? "did not converge in h_max_iterations"
-                        : status_[a] == 2 ? "gave Omega <= 0 (grad-h term)"
-                                          : "needs support*h + skin beyond half the periodic box";
-      error_ = "SPM variable h: " + where(a) + ", rho = " + std::to_string(fields_.rho[a]) +
-               ": the h-rho iteration " + why;
-      return 1;
-    }
-    return any_short ? 2 : 0;
-  }
-
-  // r_ab = |x_a - x_b| (minimum image) and m_b of a's listed neighbours into r, m.
-  void distances(std::size_t a, double* r, double* m) const {
-    const ParticleData& A = pd_[a];
-    const MinImage mi = min_image_;
-    std::size_t j = 0;
-    for (std::uint32_t b : neighbours(a)) {
-      const ParticleData& B = pd_[b];
-      double dx[D];
-      r[j] = std::sqrt(separation(mi, A.x, B.x, dx));
-      m[j] = B.m;
-      ++j;
-    }
-  }
-  // The h iteration's sums (portable: in list order, one at a time):
-  // sum_f += m f(q), sum_g += m [D f(q) + q f'(q)], q = r / h.
-  static void h_sums(const double* r, const double* m, std::size_t n, double hinv, double& sum_f,
-                     double& sum_g) {
-    for (std::size_t j = 0; j < n; ++j) {
-      const double q = r[j] * hinv;
-      const double fq = Kern::f(q);
-      sum_f += m[j] * fq;
-      sum_g += m[j] * (D * fq + q * Kern::df(q));
-    }
-  }
-#if SPMODE_HAVE_AVX512_PATH
-  SPMODE_TARGET_V4 void distances_wide(std::size_t a, double* r, double* m) const {
-    const std::span<const std::uint32_t> nb = neighbours(a);
-    distances_avx512<D>(pd_.data(), nb.data(), nb.size(), pd_[a].x, min_image_.period, min_image_.half, r, m);
-  }
-  SPMODE_TARGET_V4 static void h_sums_avx512(const double* r, const double* m, std::size_t n, double hinv,
-                                             double& sum_f, double& sum_g) {
-    double sf = sum_f, sg = sum_g;
-#pragma omp simd reduction(+ : sf, sg)
-    for (std::size_t j = 0; j < n; ++j) {
-      const double q = r[j] * hinv;
-      const double fq = Kern::f(q);
-      sf += m[j] * fq;
-      sg += m[j] * (D * fq + q * Kern::df(q));
-    }
-    sum_f = sf;
-    sum_g = sg;
-  }
-#endif
-
-  bool list_is_stale(std::span<const double> x) const {
-    if (!brute_) return list_.needs_rebuild(x, fields_.h);
-    double dh = 0.0;  // brute force: built at these very positions, only h matters
-    for (std::size_t a = 0; a < n_; ++a) dh = std::max(dh, fields_.h[a] - h_built_[a]);
-    return kSupport * dh > skin_;
-  }
-
-  int density_variable_h(std::span<const double> x) {
-    constexpr int kMaxRedo = 12;
-    for (int redo = 0;; ++redo) {
-      const int rc = solve_h_pass();
-      if (rc == 1) return rc;
-      // Did some h grow past what the list covers (skin rule (S) of neighbours.hpp)?
-      if (rc == 0 && !list_is_stale(x)) return 0;
-      if (redo == kMaxRedo) {
-        std::size_t a = 0;
-        while (a + 1 < n_ && status_[a] != 4) ++a;
-        error_ = "SPM variable h: " + where(a) + ": h keeps growing, neighbour list still too short after " +
-                 std::to_string(kMaxRedo) + " rebuilds";
-        return 1;
-      }
-      rebuild_lists(x);  // (variable h: h_built_ follows)
-      ++counters_.h_rebuild_redos;
-    }
   }
 
   // Per-particle P, B, sound and fast speeds, xi; flags for the force loop.
   int particle_state(const double* y) {
+    ParticleData* const pd = core_.particles().data();
+    ParticleFields& fields = core_.fields();
     const double* bstate = y + layout_.offset(Block::magnetic);
     const double* u = layout_.has_energy ? y + layout_.offset(Block::energy) : nullptr;
     const bool b_over_rho = physics_.induction == Induction::b_over_rho;
@@ -717,13 +282,13 @@ class Spm final : public SpmRhs {
     int any_field = 0, any_xi = 0;
     std::size_t first_bad = n_;
 #pragma omp parallel for schedule(static) reduction(| : any_field, any_xi) reduction(min : first_bad) \
-    if (parallel_)
+    if (core_.parallel())
     for (std::size_t a = 0; a < n_; ++a) {
-      ParticleData& P = pd_[a];
-      const double rho = fields_.rho[a];
-      P.hinv = 1.0 / fields_.h[a];
+      ParticleData& P = pd[a];
+      const double rho = fields.rho[a];
+      P.hinv = 1.0 / fields.h[a];
       P.rho = rho;
-      P.g = dw_norm(P.hinv) / (fields_.omega[a] * rho * rho);
+      P.g = dw_norm(P.hinv) / (fields.omega[a] * rho * rho);
       double pressure, c2;
       if (adiabatic) {
         pressure = (gamma - 1.0) * rho * u[a];       // P = (gamma - 1) rho u
@@ -746,7 +311,7 @@ class Spm final : public SpmRhs {
       P.alpha_b = alpha_b;
       xi_[a] = xi_for(physics_, pressure, b2);
       if (xi_[a] != 0.0) any_xi |= 1;
-      fields_.pressure[a] = pressure;
+      fields.pressure[a] = pressure;
     }
     if (first_bad < n_) {
       error_ = "SPM: " + where(first_bad) +
@@ -763,15 +328,17 @@ class Spm final : public SpmRhs {
   // Tricco & Price (2013) switch: alpha_B,a = min(h_a |grad B|_a / |B_a|, alpha_resist),
   // |grad B| the Frobenius norm of (grad B)_a = -1/(Omega_a rho_a) sum_b m_b (B_a - B_b) (x) grad_a W_ab(h_a).
   void resistivity_switch() {
+    ParticleData* const pd = core_.particles().data();
+    const ParticleFields& fields = core_.fields();
     const double alpha_max = physics_.alpha_resist;
-#pragma omp parallel for schedule(static) if (parallel_)
+#pragma omp parallel for schedule(static) if (core_.parallel())
     for (std::size_t a = 0; a < n_; ++a) {
-      const ParticleData& A = pd_[a];
-      const MinImage mi = min_image_;
-      const double h = fields_.h[a], r2max = sq(kSupport * h);
+      const ParticleData& A = pd[a];
+      const MinImage<D> mi = core_.min_image();
+      const double h = fields.h[a], r2max = sq(kSupport * h);
       double g[D][3] = {};
       for (std::uint32_t b : neighbours(a)) {
-        const ParticleData& B = pd_[b];
+        const ParticleData& B = pd[b];
         double dx[D];
         const double r2 = separation(mi, A.x, B.x, dx);
         if (!(r2 < r2max) || r2 == 0.0) continue;
@@ -784,8 +351,8 @@ class Spm final : public SpmRhs {
       for (int i = 0; i < D; ++i)
         for (int k = 0; k < 3; ++k) norm2 += g[i][k] * g[i][k];
       for (int k = 0; k < 3; ++k) b2 += A.B[k] * A.B[k];
-      const double grad = std::sqrt(norm2) / (fields_.omega[a] * A.rho);  // 1/(Omega rho)
-      pd_[a].alpha_b = b2 > 0.0 ? std::min(alpha_max, h * grad / std::sqrt(b2)) : alpha_max;
+      const double grad = std::sqrt(norm2) / (fields.omega[a] * A.rho);  // 1/(Omega rho)
+      pd[a].alpha_b = b2 > 0.0 ? std::min(alpha_max, h * grad / std::sqrt(b2)) : alpha_max;
     }
   }
 
@@ -823,9 +390,9 @@ class Spm final : public SpmRhs {
     c.resist_on = physics_.resistivity ? 1.0 : 0.0;
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
-#pragma omp parallel if (parallel_)
+#pragma omp parallel if (core_.parallel())
     {
-      PairScratch& S = scratch_[omp_get_thread_num()];
+      PairScratch& S = core_.scratch(omp_get_thread_num());
 #pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
       for (std::size_t a = 0; a < n_; ++a) {
 #if SPMODE_HAVE_AVX512_PATH
@@ -869,11 +436,12 @@ class Spm final : public SpmRhs {
   template <bool Mag, bool Corr, bool Diss, bool Wide>
   [[gnu::always_inline]] inline ForceResult force_body(std::size_t a, PairScratch& S, const ForceSetup& c) {
     constexpr double support2 = kSupport * kSupport;
-    const ParticleData* const pd = pd_.data();
+    const ParticleData* const pd = core_.particles().data();
+    ParticleFields& fields = core_.fields();
     const ParticleData& A = pd[a];
-    const MinImage mi = min_image_;
-    const double h_a = fields_.h[a];
-    const double s_a = 1.0 / (fields_.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
+    const MinImage<D> mi = core_.min_image();
+    const double h_a = fields.h[a];
+    const double s_a = 1.0 / (fields.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
     const double norm_a = dw_norm(A.hinv);                       // dW/dr(h_a) = norm_a f'(q_a)
     std::uint32_t* const kept = S.index.data();
     using C = PairScratch::Column;
@@ -1040,53 +608,26 @@ class Spm final : public SpmRhs {
       }
       const double divb = -inv_omega_rho * div;
       const double bmag = std::sqrt(A.B[0] * A.B[0] + A.B[1] * A.B[1] + A.B[2] * A.B[2]);
-      fields_.divb[a] = divb;
-      fields_.divb_err[a] = bmag > 0.0 ? h_a * std::abs(divb) / bmag : 0.0;
+      fields.divb[a] = divb;
+      fields.divb_err[a] = bmag > 0.0 ? h_a * std::abs(divb) / bmag : 0.0;
     } else {
       for (int k = 0; k < 3; ++k) c.bdot[a * 3 + k] = 0.0;
-      fields_.divb[a] = 0.0;
-      fields_.divb_err[a] = 0.0;
+      fields.divb[a] = 0.0;
+      fields.divb_err[a] = 0.0;
     }
     // du/dt = P_a/(Omega_a rho_a^2) sum m_b v_ab . grad W_a + heating
-    if (c.udot) c.udot[a] = fields_.pressure[a] * s_a * vgrad + heat;
-    fields_.vsig[a] = vsig;
+    if (c.udot) c.udot[a] = fields.pressure[a] * s_a * vgrad + heat;
+    fields.vsig[a] = vsig;
     return {vsig > 0.0 ? h_a / vsig : std::numeric_limits<double>::infinity(), inside_count};
   }
 
   // ---- data ----------------------------------------------------------------------
   PhysicsOptions physics_;
+  Core core_;  // particles, lists, density and h (src/sph/sph_core.hpp)
   StateLayout layout_;
   std::size_t n_ = 0;
-  Box<D> box_;
-  std::vector<double> masses_;
-  double skin_;
-  NeighbourList<D> list_;
-  bool brute_;
-  std::vector<std::vector<std::uint32_t>> brute_lists_;
-  std::size_t brute_builds_ = 0;
-  std::vector<double> h_built_;  // h at the last list build (variable h only)
-  double length_[D], half_length_[D];
-  MinImage min_image_;
-  bool periodic_[D];
-  double hfact_pow_d_ = 1.0;
-
-  std::vector<ParticleData> pd_;
-  std::vector<PairScratch> scratch_;  // per thread (size_scratch)
-  std::size_t scratch_builds_ = 0;    // list builds when scratch_ was last sized
-  std::vector<int> status_;
   std::vector<double> xi_;
-  ParticleFields fields_;
   bool any_field_ = false, any_xi_ = false;
-  bool parallel_ = false;             // run the passes on OpenMP threads (update_parallel)
-#if SPMODE_HAVE_AVX512_PATH
-  bool wide_ = false;                 // the AVX-512 loops (the CPU has them, not opted out)
-  // ... for the particles with at least this many listed neighbours: the vector path costs
-  // ~200 cycles per particle more (horizontal sums of 14 accumulators, masks, calls), which
-  // short lists do not win back (1D pulse, ~6 listed: +45 % CPU with it; 2D, ~24: -18 %).
-  // The path then depends only on the list, so results stay the same for any thread count.
-  static constexpr std::size_t kWideMinList = 12;
-  bool use_wide(std::size_t a) const { return wide_ && neighbours(a).size() >= kWideMinList; }
-#endif
   double courant_dt_ = std::numeric_limits<double>::infinity();
   std::string error_;
   SpmCounters counters_;
