@@ -130,11 +130,16 @@ TEST_CASE("SPM and GSPM get bitwise the same h, rho and Omega from the one core"
     CHECK(spm.rho == gspm.rho);
     CHECK(spm.omega == gspm.omega);
     CHECK(max_rel_difference(spm.h, s.setup.h0) > 0.05);  // h was solved for
-    // GSPM's default lists reach sqrt(2) further and are sorted; SPM's are in search
-    // order: the same sums in another order, equal to round-off.
+    // The neighbour lists (sorted, the same support and skin): bitwise again.
     const Density spm_list = spm_density(s, false);
-    const Density gspm_wide = gspm_density(s, false, GspmForceKernel::sqrt2_h);
+    const Density gspm_list = gspm_density(s, false, GspmForceKernel::h);
+    CHECK(spm_list.h == gspm_list.h);
+    CHECK(spm_list.rho == gspm_list.rho);
+    CHECK(spm_list.omega == gspm_list.omega);
     CHECK(max_rel_difference(spm_list.h, spm.h) < 1e-13);
+    // GSPM's default lists reach sqrt(2) further: the same terms and exact zeros, which
+    // move the others between the lanes of the vectorised sums: equal to round-off.
+    const Density gspm_wide = gspm_density(s, false, GspmForceKernel::sqrt2_h);
     CHECK(max_rel_difference(gspm_wide.h, spm.h) < 1e-13);
     CHECK(max_rel_difference(gspm_wide.rho, spm.rho) < 1e-13);
     CHECK(max_rel_difference(gspm_wide.omega, spm.omega) < 1e-13);

@@ -516,6 +516,34 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are thread
   omp_set_num_threads(saved);
 }
 
+// 7b. With fixed h, f is a function of the state alone: a list built at other positions
+// (reused within its skin) gives the same bits as one built here. Its order and its
+// pairs in the skin differ (the AVX-512 cell search orders by x_0 at the build; particles
+// cross the skin); the sums run over sorted lists and skip the pairs beyond the support
+// (docs/spm.md, determinism). A restarted run relies on it (tests/test_run.cpp). (The
+// portable density sum, 2 wide over the whole list, only agrees to round-off.)
+TEST_CASE("SPM: fixed h, f depends on the state alone, not on where the list was built") {
+  Scene s = full_physics_scene(3, true);
+  std::vector<double> moved = s.y;
+  std::mt19937_64 rng(71);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double dx = 1.0 / 8;  // full_physics_scene's 3D lattice spacing
+  for (std::size_t i = 0; i < s.n() * 3; ++i) moved[i] += 0.04 * dx * u(rng);  // within the skin
+  auto built_before = make_spm(s.setup), built_here = make_spm(s.setup);
+  evaluate(*built_before, s.y);
+  const auto f_reused = evaluate(*built_before, moved);
+  REQUIRE(built_before->counters().neighbour_builds == 1);  // the list of s.y, reused
+  const auto f_fresh = evaluate(*built_here, moved);
+  const char* portable_env = std::getenv("SPMODE_PORTABLE_SIMD");
+  const bool portable = portable_env && *portable_env && std::string(portable_env) != "0";
+  if (!portable) {
+    CHECK(std::memcmp(f_reused.data(), f_fresh.data(), f_fresh.size() * sizeof(double)) == 0);
+    CHECK(built_before->fields().rho == built_here->fields().rho);
+  }
+  for (std::size_t i = 0; i < f_fresh.size(); ++i)
+    REQUIRE(std::abs(f_reused[i] - f_fresh[i]) <= 1e-12 * (1.0 + std::abs(f_fresh[i])));
+}
+
 // 6c. Where the CPU has AVX-512 the density passes and the force loop run their
 // vectorised versions (vector compaction, gathers into columns, 8-wide sums with FMA);
 // SpmOptions::portable_force_loop forces the SSE2 ones. They differ only by round-off (contraction,

@@ -44,7 +44,9 @@ struct CoreOptions {
   // The lists hold the pairs within width * support * max(h_a, h_b) + skin (GSPM's force
   // kernel W(r, sqrt(2) h) reaches further than the density's W(r, h)).
   double width = 1.0;
-  ListOrder order = ListOrder::as_found;  // GSPM needs ascending lists
+  // Ascending: the sums' order follows from the state alone (docs/spm.md, determinism),
+  // and GSPM finds the pairs b > a by binary search. (as_found: the search's order.)
+  ListOrder order = ListOrder::ascending;
   bool brute_force = false;               // tests: O(N^2) lists on every evaluation
   bool portable = false;                  // tests: the portable loops on an AVX-512 CPU
 };
@@ -75,6 +77,24 @@ SPMODE_TARGET_V4 void distances_avx512(const ParticleData* pd, const std::uint32
     _mm512_store_pd(m + j, _mm512_mask_i32gather_pd(zero, live, off, base + offsetof(ParticleData, m) / 8, 8));
   }
 }
+
+// Packs the entries of (r, m) with r hinv < support to the front, in order, 8 at a time
+// with vcompress (in place: each block's stores end inside the block already read);
+// returns their count. Columns 64-byte aligned and padded (writes up to 8 past the count).
+SPMODE_TARGET_V4 inline std::size_t inside_support_avx512(double* r, double* m, std::size_t n, double hinv,
+                                                          double support) {
+  const __m512d limit = _mm512_set1_pd(support), scale = _mm512_set1_pd(hinv);
+  std::size_t count = 0;
+  for (std::size_t j = 0; j < n; j += 8) {
+    const __mmask8 live = simd::lanes_left(n - j);
+    const __m512d rj = _mm512_load_pd(r + j), mj = _mm512_load_pd(m + j);
+    const __mmask8 keep = _mm512_mask_cmp_pd_mask(live, _mm512_mul_pd(rj, scale), limit, _CMP_LT_OQ);
+    _mm512_storeu_pd(r + count, _mm512_maskz_compress_pd(keep, rj));
+    _mm512_storeu_pd(m + count, _mm512_maskz_compress_pd(keep, mj));
+    count += static_cast<std::size_t>(__builtin_popcount(keep));
+  }
+  return count;
+}
 #endif
 
 template <KernelKind K, int D>
@@ -95,7 +115,6 @@ class SphCore {
         brute_(options.brute_force),
         n_(setup.masses.size()),
         min_image_(MinImage<D>::of(box_)) {
-    // A list is a set: the sums over it do not need it sorted (neighbours.hpp, ListOrder).
     list_.set_order(options.order);
 #if SPMODE_HAVE_AVX512_PATH
     // The gathers address records by 32-bit offsets index * 16 doubles: n < 2^27.
@@ -304,9 +323,13 @@ class SphCore {
     double* const r = S.column(PairScratch::r);
     double* const m = S.column(PairScratch::m);
     distances_wide(a, r, m);
+    // Only the pairs inside the support, in list order: the 8-wide sum's lanes then hold
+    // the same terms whatever else the list holds (pairs in the skin depend on where it
+    // was built), so rho is a function of the state alone.
+    const std::size_t kept = inside_support_avx512(r, m, count, hinv, kSupport);
     double sum = pd_[a].m * Kern::f(0.0);
 #pragma omp simd reduction(+ : sum)
-    for (std::size_t j = 0; j < count; ++j) sum += m[j] * Kern::f(r[j] * hinv);
+    for (std::size_t j = 0; j < kept; ++j) sum += m[j] * Kern::f(r[j] * hinv);
     return sum;
   }
 #endif

@@ -213,7 +213,8 @@ class Spm final : public SpmRhs {
   static sph::CoreOptions core_options(const SpmOptions& options) {
     sph::CoreOptions c;
     c.scheme = "SPM";
-    c.order = ListOrder::as_found;  // the sums over a list do not need it sorted
+    // Sorted: the sums' order then follows from the state alone (docs/spm.md, determinism).
+    c.order = ListOrder::ascending;
     c.brute_force = options.brute_force_neighbours;
     c.portable = options.portable_force_loop;
     return c;
