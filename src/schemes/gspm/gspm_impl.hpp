@@ -22,25 +22,12 @@
 #include "spmode/core/box.hpp"
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/neighbours/neighbours.hpp"
+#include "schemes/gspm/gspm_pair.hpp"
 #include "spmode/schemes/gspm/riemann.hpp"
 #include "spmode/schemes/gspm/gspm.hpp"
 #include "spmode/schemes/spm/spm.hpp"  // xi_for (the shared xi policies)
 
 namespace spmode::gspm_detail {
-
-using Vec3 = std::array<double, 3>;
-
-// Quantities reconstructed at the pair midpoint (second order), in this order.
-enum Q : int { q_rho = 0, q_vx, q_vy, q_vz, q_bx, q_by, q_bz, q_p, kNumQ };
-
-// A particle's state for the pair solves (its position: the core's record).
-struct Particle {
-  double q[kNumQ] = {};     // rho, v, B (physical field), gas pressure
-  double m = 0;             // mass
-  double h = 0, omega = 1;  // smoothing length, grad-h term
-  double cf = 0;            // fast speed sqrt(c^2 + B^2/rho)
-  double xi = 0;            // BOT correction strength
-};
 
 // Plasma beta below which the adiabatic energy equation leaves the exactly conservative
 // form (w = 1 above kBetaExact, 0 below kBetaGas; docs/gspm.md §5).
@@ -308,16 +295,32 @@ class Gspm final : public GspmRhs {
     return mirrored;
   }
 
+  // G_ab = V2_ab(h_a)/Omega_a dW(r, s h_a) + V2_ab(h_b)/Omega_b dW(r, s h_b) (times m_b),
+  // V2 interpolated as physics.gspm_interpolation says; ga, gb: the particles' gradients.
+  double pair_weight(const Particle& A, const Particle& B, const double* ga, const double* gb, const Vec3& n,
+                     double r) const {
+    const double va = 1.0 / A.q[q_rho], vb = 1.0 / B.q[q_rho];
+    double v2a, v2b;
+    if (interp_ == VolumeInterpolation::point) {
+      v2a = va * va;
+      v2b = vb * vb;
+    } else {
+      double dva = 0.0, dvb = 0.0;  // dV/ds along n = -(grad rho).n / rho^2
+      if (interp_ == VolumeInterpolation::cubic)
+        for (int d = 0; d < D; ++d) {
+          dva -= ga[q_rho * D + d] * n[d] * va * va;
+          dvb -= gb[q_rho * D + d] * n[d] * vb * vb;
+        }
+      v2a = interpolated_v2(interp_, va, vb, dva, dvb, r, A.h);
+      v2b = interpolated_v2(interp_, va, vb, dva, dvb, r, B.h);
+    }
+    return B.m * (v2a / A.omega * Kern::dWdr(r, width_ * A.h) + v2b / B.omega * Kern::dWdr(r, width_ * B.h));
+  }
+
   // The pair loop (gather form). Momentum, correction, induction, energy (header comment).
   int force(double* ydot) {
-    ParticleFields& fields = core_.fields();
-    double* xdot = ydot;
-    double* vdot = ydot + layout_.offset(Block::velocity);
-    double* bdot = ydot + layout_.offset(Block::magnetic);
-    double* udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
     const bool need_grad = physics_.gspm_order == 2 || interp_ == VolumeInterpolation::cubic;
     const bool adiabatic = layout_.has_energy;
-    const double width = width_;
     counters_.riemann_solves = solve_pairs();
     if (pair_failed_ < n_) {
       error_ = "GSPM: the pair Riemann problem of " + where(pair_failed_) + " failed (bad state)";
@@ -328,137 +331,69 @@ class Gspm final : public GspmRhs {
     for (std::size_t a = 0; a < n_; ++a) {
       const Particle& A = part_[a];
       const double* ga = need_grad ? grad_.data() + a * kNumQ * D : nullptr;
-      const double va = 1.0 / A.q[q_rho];
-      double acc[3] = {0, 0, 0}, ind[3] = {0, 0, 0};
-      double corr = 0.0, heat = 0.0, heat_gas = 0.0, div = 0.0, krho = 0.0, vsig = A.cf;
-      {
-        for (std::uint32_t b : neighbours(a)) {
-          const Particle& B = part_[b];
-          double dx[D];
-          const double r2 = separation(a, b, dx);
-          if (!in_force_support(A, B, r2)) continue;
-          const double r = std::sqrt(r2);
-          Vec3 e{0, 0, 0}, n{0, 0, 0};  // e = e_ab = (r_a - r_b)/r, n = -e
-          for (int d = 0; d < D; ++d) { e[d] = dx[d] / r; n[d] = -e[d]; }
-          const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(b) * kNumQ * D : nullptr;
-          double mirrored[6];
-          const double* sol = stored_pair(a, b, mirrored);
-          const Vec3 tn{sol[0], sol[1], sol[2]};  // (T.n)*, = -(T.e_ab)*
-          const Vec3 vstar{sol[3], sol[4], sol[5]};
-          double bbar_e = 0.0;
-          for (int k = 0; k < 3; ++k) bbar_e += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * e[k];
-
-          // G_ab = V2_ab(h_a)/Omega_a dW(r, s h_a) + V2_ab(h_b)/Omega_b dW(r, s h_b)
-          double v2a, v2b;
-          const double vb = 1.0 / B.q[q_rho];
-          if (interp_ == VolumeInterpolation::point) {
-            v2a = va * va;
-            v2b = vb * vb;
-          } else {
-            double dva = 0.0, dvb = 0.0;  // dV/ds along n = -(grad rho).n / rho^2
-            if (interp_ == VolumeInterpolation::cubic)
-              for (int d = 0; d < D; ++d) {
-                dva -= ga[q_rho * D + d] * n[d] * va * va;
-                dvb -= gb[q_rho * D + d] * n[d] * vb * vb;
-              }
-            v2a = interpolated_v2(interp_, va, vb, dva, dvb, r, A.h);
-            v2b = interpolated_v2(interp_, va, vb, dva, dvb, r, B.h);
-          }
-          const double G = B.m * (v2a / A.omega * Kern::dWdr(r, width * A.h) +
-                                  v2b / B.omega * Kern::dWdr(r, width * B.h));
-          for (int k = 0; k < 3; ++k) acc[k] -= tn[k] * G;  // (T.e_ab)* G
-          // Induction (docs/gspm.md §4): SPM's B/rho operator with the density kernel W(h_a),
-          // the pair velocity difference v_a - v_b upwinded by the Riemann solution in its
-          // transverse part only: w = (v_a - v_b) + [2 (vbar - v*)]_t. The normal part stays
-          // v_a - v_b, so B_n/rho follows the summation density exactly (B_x stays uniform in
-          // 1D and xi = 1/2 cancels the magnetic force along B, as in SPM).
-          {
-            const double dwa_ind = B.m * Kern::dWdr(r, A.h);
-            double c[3], ce = 0.0, bae = 0.0;
-            for (int k = 0; k < 3; ++k) {
-              c[k] = A.q[q_vx + k] + B.q[q_vx + k] - 2.0 * vstar[k];
-              ce += c[k] * e[k];
-              bae += A.q[q_bx + k] * e[k];
-            }
-            for (int k = 0; k < 3; ++k)
-              ind[k] += (A.q[q_vx + k] - B.q[q_vx + k] + c[k] - ce * e[k]) * bae * dwa_ind;
-          }
-          corr += bbar_e * G;
-          if (adiabatic) {
-            // Work of the interface stress on the interface velocity, relative to v_a
-            // (docs/gspm.md §5): (T.e_ab)* . (v* - v_a) G = (T.n)* . (v_a - v*) G. The
-            // total-energy flux (T.e_ab)*.v* G is antisymmetric in the pair, so
-            // sum m (v^2/2 + u + B^2/2rho) is conserved once the magnetic energy change
-            // is subtracted below.
-            double work = 0.0, work_n = 0.0, ptstar = 0.0, bn = 0.0, bta2 = 0.0, btb2 = 0.0;
-            for (int k = 0; k < 3; ++k) {
-              work += tn[k] * (A.q[q_vx + k] - vstar[k]);
-              work_n += (A.q[q_vx + k] - vstar[k]) * e[k];
-              ptstar -= tn[k] * n[k];
-              bn += 0.5 * (A.q[q_bx + k] + B.q[q_bx + k]) * n[k];
-            }
-            heat += work * G;
-            // Low-beta fallback (below): the gas share of the star pressure does the p*v*
-            // work, P*_gas = P_t* Pbar/Pbar_t with P_t* = -(T.n)*.n + B_n^2/2.
-            ptstar += 0.5 * bn * bn;
-            double ban = 0.0, bbn = 0.0, ba2 = 0.0, bb2 = 0.0;
-            for (int k = 0; k < 3; ++k) {
-              ban += A.q[q_bx + k] * n[k];
-              bbn += B.q[q_bx + k] * n[k];
-              ba2 += A.q[q_bx + k] * A.q[q_bx + k];
-              bb2 += B.q[q_bx + k] * B.q[q_bx + k];
-            }
-            bta2 = ba2 - ban * ban;
-            btb2 = bb2 - bbn * bbn;
-            const double pg = 0.5 * (A.q[q_p] + B.q[q_p]);
-            heat_gas += ptstar * pg / (pg + 0.25 * (bta2 + btb2)) * work_n * G;
-          }
-          // diagnostics: div B with the density kernel, signal speed
-          const double dwa = B.m * Kern::dWdr(r, A.h);
-          double dbe = 0.0, vabe = 0.0;
-          for (int k = 0; k < 3; ++k) {
-            dbe += (A.q[q_bx + k] - B.q[q_bx + k]) * e[k];
-            vabe += (A.q[q_vx + k] - B.q[q_vx + k]) * e[k];
-          }
-          div += dbe * dwa;
-          krho += vabe * dwa;  // Omega_a drho_a/dt = sum_b m_b v_ab.e_ab dW(r, h_a)/dr
-          vsig = std::max(vsig, std::max(A.cf, B.cf) + std::max(0.0, -vabe));
-        }
+      PairSums s;
+      s.vsig = A.cf;
+      for (std::uint32_t b : neighbours(a)) {
+        const Particle& B = part_[b];
+        double dx[D];
+        const double r2 = separation(a, b, dx);
+        if (!in_force_support(A, B, r2)) continue;
+        const double r = std::sqrt(r2);
+        Vec3 e{0, 0, 0}, n{0, 0, 0};  // e = e_ab = (r_a - r_b)/r, n = -e
+        for (int d = 0; d < D; ++d) { e[d] = dx[d] / r; n[d] = -e[d]; }
+        const double* gb = need_grad ? grad_.data() + static_cast<std::size_t>(b) * kNumQ * D : nullptr;
+        double mirrored[6];
+        const double* sol = stored_pair(a, b, mirrored);
+        const Vec3 tn{sol[0], sol[1], sol[2]};  // (T.n)*, = -(T.e_ab)*
+        const Vec3 vstar{sol[3], sol[4], sol[5]};
+        const double G = pair_weight(A, B, ga, gb, n, r);
+        add_pair_terms(A, B, e, n, tn, vstar, G, B.m * Kern::dWdr(r, A.h), adiabatic, s);
       }
-      for (int d = 0; d < D; ++d) xdot[a * D + d] = A.q[q_vx + d];
-      const double xc = A.xi * corr;
-      for (int k = 0; k < 3; ++k) {
-        vdot[a * 3 + k] = acc[k] - xc * A.q[q_bx + k];
-        bdot[a * 3 + k] = -ind[k] / (A.omega * A.q[q_rho] * A.q[q_rho]);  // -1/(Omega rho^2) sum
-      }
-      if (adiabatic) {
-        // du_a/dt = work - d(B_a^2/2rho_a)/dt, d(rho b^2/2)/dt = (b^2/2) drho/dt + B.db/dt
-        // (b = B/rho): the magnetic energy change of the induction equation, so that the
-        // thermal energy takes up exactly what the pair work leaves (docs/gspm.md §5).
-        const double rho = A.q[q_rho];
-        double b2 = 0.0, bdb = 0.0;
-        for (int k = 0; k < 3; ++k) {
-          b2 += A.q[q_bx + k] * A.q[q_bx + k];
-          bdb += A.q[q_bx + k] * bdot[a * 3 + k];
-        }
-        // Low beta: the total-energy thermal rate is the small difference of the large
-        // magnetic work and magnetic energy change (two kernels, docs/gspm.md §5) and can
-        // drive u negative in a strong expansion; below beta_exact it is blended linearly
-        // into the gas-share p*v* rate (w = 0 at beta_gas). E is exactly conserved where
-        // every particle has beta >= beta_exact.
-        const double beta = 2.0 * A.q[q_p] / std::max(b2, std::numeric_limits<double>::min());
-        const double w = std::clamp((beta - kBetaGas) / (kBetaExact - kBetaGas), 0.0, 1.0);
-        udot[a] = w * (heat - 0.5 * b2 / (rho * rho) * krho / A.omega - bdb) + (1.0 - w) * heat_gas;
-      }
-      const double divb = -div / (A.omega * A.q[q_rho]);
-      const double bmag = std::sqrt(A.q[q_bx] * A.q[q_bx] + A.q[q_by] * A.q[q_by] + A.q[q_bz] * A.q[q_bz]);
-      fields.divb[a] = divb;
-      fields.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
-      fields.vsig[a] = vsig;
-      if (vsig > 0.0) min_dt = std::min(min_dt, A.h / vsig);
+      finish(a, s, ydot);
+      if (s.vsig > 0.0) min_dt = std::min(min_dt, A.h / s.vsig);
     }
     courant_dt_ = min_dt;
     return 0;
+  }
+
+  // Particle a's derivatives from its sums (header comment) and its div B, vsig.
+  void finish(std::size_t a, const PairSums& s, double* ydot) {
+    ParticleFields& fields = core_.fields();
+    double* xdot = ydot;
+    double* vdot = ydot + layout_.offset(Block::velocity);
+    double* bdot = ydot + layout_.offset(Block::magnetic);
+    double* udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
+    const Particle& A = part_[a];
+    for (int d = 0; d < D; ++d) xdot[a * D + d] = A.q[q_vx + d];
+    const double xc = A.xi * s.corr;
+    for (int k = 0; k < 3; ++k) {
+      vdot[a * 3 + k] = s.acc[k] - xc * A.q[q_bx + k];
+      bdot[a * 3 + k] = -s.ind[k] / (A.omega * A.q[q_rho] * A.q[q_rho]);  // -1/(Omega rho^2) sum
+    }
+    if (udot) {
+      // du_a/dt = work - d(B_a^2/2rho_a)/dt, d(rho b^2/2)/dt = (b^2/2) drho/dt + B.db/dt
+      // (b = B/rho): the magnetic energy change of the induction equation, so that the
+      // thermal energy takes up exactly what the pair work leaves (docs/gspm.md §5).
+      const double rho = A.q[q_rho];
+      double b2 = 0.0, bdb = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        b2 += A.q[q_bx + k] * A.q[q_bx + k];
+        bdb += A.q[q_bx + k] * bdot[a * 3 + k];
+      }
+      // Low beta: the total-energy thermal rate is the small difference of the large
+      // magnetic work and magnetic energy change (two kernels, docs/gspm.md §5) and can
+      // drive u negative in a strong expansion; below beta_exact it is blended linearly
+      // into the gas-share p*v* rate (w = 0 at beta_gas). E is exactly conserved where
+      // every particle has beta >= beta_exact.
+      const double beta = 2.0 * A.q[q_p] / std::max(b2, std::numeric_limits<double>::min());
+      const double w = std::clamp((beta - kBetaGas) / (kBetaExact - kBetaGas), 0.0, 1.0);
+      udot[a] = w * (s.heat - 0.5 * b2 / (rho * rho) * s.krho / A.omega - bdb) + (1.0 - w) * s.heat_gas;
+    }
+    const double divb = -s.div / (A.omega * A.q[q_rho]);
+    const double bmag = std::sqrt(A.q[q_bx] * A.q[q_bx] + A.q[q_by] * A.q[q_by] + A.q[q_bz] * A.q[q_bz]);
+    fields.divb[a] = divb;
+    fields.divb_err[a] = bmag > 0.0 ? A.h * std::abs(divb) / bmag : 0.0;
+    fields.vsig[a] = s.vsig;
   }
 
   PhysicsOptions physics_;

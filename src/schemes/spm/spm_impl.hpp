@@ -38,6 +38,7 @@
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/neighbours/neighbours.hpp"
 #include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_pair.hpp"
 #include "sph/sph_core.hpp"
 
 namespace spmode::spm_detail {
@@ -364,17 +365,27 @@ class Spm final : public SpmRhs {
     double* bdot;
     double* udot;  // nullptr without an energy equation
     bool b_form;
-    double alpha_v, beta_v;
-    double visc_on;    // the 1/2 of q = (1/2) rho v_sig w, or 0 (viscosity off)
-    double resist_on;  // 1 or 0
+    PairCoefficients coeffs;
   };
   // What one particle adds to the loop's reductions.
   struct ForceResult {
     double dt;          // h_a / v_sig,a (infinity for v_sig = 0)
     std::size_t pairs;  // pairs inside support max(h_a, h_b)
   };
+  // Particle a's sums over its pairs (the spm_pair terms added up).
+  struct PairSums {
+    double acc[3];  // dv_a/dt without the correction
+    double ind[3];  // sum m_b v_ab (B_a . G^a_ab)
+    double res[3];  // resistive sum K_ab B_ab
+    double corr;    // symmetric div B / rho operator D_a
+    double div;     // sum m_b (B_a - B_b) . G^a_ab
+    double vgrad;   // sum m_b v_ab . G^a_ab  (= Omega_a drho_a/dt)
+    double heat;    // dissipative heating
+    double vsig;
+    std::size_t inside;
+  };
 
-  // The force loop (METHOD.md §2), gather form: particle a sums over its own neighbours
+  // The force loop (docs/spm.md), gather form: particle a sums over its own neighbours
   // and writes only its own derivatives. Template flags: Mag (any B != 0), Corr (any
   // xi_a != 0), Diss (viscosity, or resistivity with B).
   template <bool Mag, bool Corr, bool Diss>
@@ -385,10 +396,10 @@ class Spm final : public SpmRhs {
     c.bdot = ydot + layout_.offset(Block::magnetic);
     c.udot = layout_.has_energy ? ydot + layout_.offset(Block::energy) : nullptr;
     c.b_form = physics_.induction == Induction::b;
-    c.alpha_v = physics_.alpha_visc;
-    c.beta_v = physics_.beta_visc;
-    c.visc_on = physics_.viscosity ? 0.5 : 0.0;
-    c.resist_on = physics_.resistivity ? 1.0 : 0.0;
+    c.coeffs.alpha_v = physics_.alpha_visc;
+    c.coeffs.beta_v = physics_.beta_visc;
+    c.coeffs.visc_on = physics_.viscosity ? 0.5 : 0.0;
+    c.coeffs.resist_on = physics_.resistivity ? 1.0 : 0.0;
     double min_dt = std::numeric_limits<double>::infinity();
     std::size_t pairs = 0;
 #pragma omp parallel if (core_.parallel())
@@ -414,201 +425,184 @@ class Spm final : public SpmRhs {
   // pair within support max(h_a, h_b) + skin; those beyond support max(h_a, h_b)
   // (1 + 1e-12) have q_a, q_b >= support, where f' is exactly 0, so they would add exact
   // zeros: keep the others (index, dx, r^2) in this thread's scratch (~30% fewer pairs
-  // with a 10% skin), then r and 1/r of the kept pairs. (2) The pair physics over the
-  // kept pairs, an `omp simd` loop with all sums as reductions. On the AVX-512 path
-  // (force_particle_avx512) the compaction is a vector loop (gathers, vcompress), the
-  // kept neighbours' data are gathered into aligned columns and GCC vectorises the pair
-  // physics 8 wide with FMAs; the portable path (SSE2) reads the records in the loop.
+  // with a 10% skin), then r and 1/r of the kept pairs. (2) The pair terms (spm_pair)
+  // over the kept pairs, an `omp simd` loop with all sums as reductions. On the AVX-512
+  // path (force_particle_avx512) the compaction is a vector loop (gathers, vcompress),
+  // the kept neighbours' data are gathered into aligned columns and GCC vectorises the
+  // pair loop 8 wide with FMAs; the portable path (SSE2) reads the records in the loop.
   // Only vsig and the pair count test the exact support.
   template <bool Mag, bool Corr, bool Diss>
   ForceResult force_particle(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    return force_body<Mag, Corr, Diss, false>(a, S, c);
+    const std::size_t count = compact<Mag, Diss, false>(a, S);
+    const PairSelf self = pair_self(a);
+    return finish<Mag, Corr>(a, self, pair_sums<Mag, Diss, false>(self, S, count, c.coeffs), c);
   }
 #if SPMODE_HAVE_AVX512_PATH
   template <bool Mag, bool Corr, bool Diss>
   SPMODE_TARGET_V4 ForceResult force_particle_avx512(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    return force_body<Mag, Corr, Diss, true>(a, S, c);
+    const std::size_t count = compact<Mag, Diss, true>(a, S);
+    const PairSelf self = pair_self(a);
+    return finish<Mag, Corr>(a, self, pair_sums<Mag, Diss, true>(self, S, count, c.coeffs), c);
   }
 #endif
 
-  // Wide: the AVX-512 data movement (vector compaction and gathers); the pair physics is
-  // the same source either way, vectorised by the compiler for the instruction set of the
-  // function it is inlined into.
-  template <bool Mag, bool Corr, bool Diss, bool Wide>
-  [[gnu::always_inline]] inline ForceResult force_body(std::size_t a, PairScratch& S, const ForceSetup& c) {
-    constexpr double support2 = kSupport * kSupport;
+  // Pass (1): the kept pairs' index, dx, r^2, r, 1/r into the scratch; Wide: by the
+  // AVX-512 data movement, which also gathers the neighbours' data into columns.
+  template <bool Mag, bool Diss, bool Wide>
+  [[gnu::always_inline]] inline std::size_t compact(std::size_t a, PairScratch& S) const {
+    constexpr double keep2 = kSupport * kSupport * (1.0 + 1e-12);
     const ParticleData* const pd = core_.particles().data();
-    ParticleFields& fields = core_.fields();
     const ParticleData& A = pd[a];
     const MinImage<D> mi = core_.min_image();
-    const double h_a = fields.h[a];
-    const double s_a = 1.0 / (fields.omega[a] * A.rho * A.rho);  // 1/(Omega rho^2)
-    const double norm_a = dw_norm(A.hinv);                       // dW/dr(h_a) = norm_a f'(q_a)
-    std::uint32_t* const kept = S.index.data();
     using C = PairScratch::Column;
-    double* const kdx0 = S.column(C::dx0);
-    double* const kdx1 = S.column(C::dx1);
-    double* const kdx2 = S.column(C::dx2);
+    std::uint32_t* const kept = S.index.data();
     double* const kr2 = S.column(C::r2);
-    double* const kr = S.column(C::r);
-    double* const krinv = S.column(C::rinv);
-    std::size_t count = 0;
-    constexpr double keep2 = support2 * (1.0 + 1e-12);
     const std::span<const std::uint32_t> nb = neighbours(a);
+    std::size_t count = 0;
 #if SPMODE_HAVE_AVX512_PATH
     if constexpr (Wide) {
       double* col[PairScratch::kColumns];
       for (int k = 0; k < PairScratch::kColumns; ++k) col[k] = S.column(k);
       count = compact_avx512<D>(pd, nb.data(), nb.size(), A.x, A.hinv, mi.period, mi.half, keep2, kept, col, kr2);
-      sqrt_and_inverse_avx512(kr2, kr, krinv, count);
+      sqrt_and_inverse_avx512(kr2, S.column(C::r), S.column(C::rinv), count);
       gather_avx512<Mag, Diss>(pd, kept, count, col);
     }
 #endif
     if constexpr (!Wide) {
+      double* const kdx[3] = {S.column(C::dx0), S.column(C::dx1), S.column(C::dx2)};
       for (std::uint32_t b : nb) {
         const ParticleData& B = pd[b];
         double dx[D];
         const double r2 = separation(mi, A.x, B.x, dx);
         const double hinv_min = std::min(A.hinv, B.hinv);
         kept[count] = b;
-        kdx0[count] = dx[0];
-        if constexpr (D > 1) kdx1[count] = dx[1];
-        if constexpr (D > 2) kdx2[count] = dx[2];
+        for (int d = 0; d < D; ++d) kdx[d][count] = dx[d];
         kr2[count] = r2;
         count += r2 * (hinv_min * hinv_min) < keep2;  // branch-free compaction
       }
-      sqrt_and_inverse(kr2, kr, krinv, count);
+      sqrt_and_inverse(kr2, S.column(C::r), S.column(C::rinv), count);
     }
-    // The neighbour data the pair physics reads: columns filled by the gathers (AVX-512),
-    // or the records themselves (portable: a copy would cost more than it saves there).
-    double* const bhinv = S.column(C::hinv);
-    double* const bm = S.column(C::m);
-    double* const bmg = S.column(C::mg);
-    double* const bp = S.column(C::p);
-    double* const bcf = S.column(C::cf);
-    double* const bv0 = S.column(C::v0);
-    double* const bv1 = S.column(C::v1);
-    double* const bv2 = S.column(C::v2);
-    double* const bB0 = S.column(C::B0);
-    double* const bB1 = S.column(C::B1);
-    double* const bB2 = S.column(C::B2);
-    double* const brho = S.column(C::rho);
-    double* const balpha = S.column(C::alpha_b);
-    // Particle a's data as plain locals (the simd loop must read nothing through `this`).
-    const double hinv_a = A.hinv, cf_a = A.cf, p_a = A.p, rho_a = A.rho, alpha_a = A.alpha_b;
-    const double va0 = A.v[0], va1 = A.v[1], va2 = A.v[2];
-    const double Ba0 = A.B[0], Ba1 = A.B[1], Ba2 = A.B[2];
-    const double alpha_v = c.alpha_v, beta_v = c.beta_v, visc_on = c.visc_on, resist_on = c.resist_on;
-    double acc0 = 0.0, acc1 = 0.0, acc2 = 0.0;  // dv_a/dt without the correction
-    double ind0 = 0.0, ind1 = 0.0, ind2 = 0.0;  // sum m_b v_ab (B_a . grad W_a)
-    double res0 = 0.0, res1 = 0.0, res2 = 0.0;  // resistive sum m_b K_ab B_ab
-    double corr = 0.0;                          // symmetric div B / rho operator
-    double div = 0.0;                           // sum m_b (B_a - B_b) . grad W_a
-    double vgrad = 0.0;                         // sum m_b v_ab . grad W_a  (= Omega_a drho_a/dt)
-    double heat = 0.0;                          // dissipative heating
-    double vsig = cf_a;
-    std::size_t inside_count = 0;
+    return count;
+  }
+
+  PairSelf pair_self(std::size_t a) const {
+    const ParticleData& A = core_.particles()[a];
+    PairSelf s;
+    s.hinv = A.hinv;
+    s.cf = A.cf;
+    s.p = A.p;
+    s.rho = A.rho;
+    s.alpha_b = A.alpha_b;
+    for (int k = 0; k < 3; ++k) {
+      s.v[k] = A.v[k];
+      s.B[k] = A.B[k];
+    }
+    s.norm = dw_norm(A.hinv);
+    s.s = 1.0 / (core_.fields().omega[a] * A.rho * A.rho);
+    return s;
+  }
+
+  // Pass (2): spm_pair over the kept pairs, summed. The neighbour data come from the
+  // gathered columns (Wide) or from the records; the simd loop reads nothing through `this`.
+  template <bool Mag, bool Diss, bool Wide>
+  [[gnu::always_inline]] inline PairSums pair_sums(const PairSelf& self, PairScratch& S, std::size_t count,
+                                                   const PairCoefficients& coeffs) const {
+    const ParticleData* const pd = core_.particles().data();
+    const std::uint32_t* const kept = S.index.data();
+    using C = PairScratch::Column;
+    const double* const col_dx0 = S.column(C::dx0);
+    const double* const col_dx1 = S.column(C::dx1);
+    const double* const col_dx2 = S.column(C::dx2);
+    const double* const col_r2 = S.column(C::r2);
+    const double* const col_r = S.column(C::r);
+    const double* const col_rinv = S.column(C::rinv);
+    const double* const col_hinv = S.column(C::hinv);
+    const double* const col_m = S.column(C::m);
+    const double* const col_mg = S.column(C::mg);
+    const double* const col_p = S.column(C::p);
+    const double* const col_cf = S.column(C::cf);
+    const double* const col_v0 = S.column(C::v0);
+    const double* const col_v1 = S.column(C::v1);
+    const double* const col_v2 = S.column(C::v2);
+    const double* const col_B0 = S.column(C::B0);
+    const double* const col_B1 = S.column(C::B1);
+    const double* const col_B2 = S.column(C::B2);
+    const double* const col_rho = S.column(C::rho);
+    const double* const col_alpha = S.column(C::alpha_b);
+    const PairSelf a = self;
+    const PairCoefficients c = coeffs;
+    double acc0 = 0.0, acc1 = 0.0, acc2 = 0.0, ind0 = 0.0, ind1 = 0.0, ind2 = 0.0;
+    double res0 = 0.0, res1 = 0.0, res2 = 0.0, corr = 0.0, div = 0.0, vgrad = 0.0, heat = 0.0;
+    double vsig = a.cf;
+    std::size_t inside = 0;
 #pragma omp simd reduction(+ : acc0, acc1, acc2, ind0, ind1, ind2, res0, res1, res2, corr, div, vgrad, \
-                               heat, inside_count) reduction(max : vsig)
+                               heat, inside) reduction(max : vsig)
     for (std::size_t j = 0; j < count; ++j) {
-      const ParticleData& Bn = pd[kept[j]];  // read on the portable path only
-      const double b_hinv = Wide ? bhinv[j] : Bn.hinv;
-      const double b_m = Wide ? bm[j] : Bn.m;
-      const double b_mg = Wide ? bmg[j] : Bn.m * Bn.g;
-      const double b_p = Wide ? bp[j] : Bn.p;
-      const double b_cf = Wide ? bcf[j] : Bn.cf;
-      const double b_v0 = Wide ? bv0[j] : Bn.v[0];
-      const double b_v1 = Wide ? bv1[j] : Bn.v[1];
-      const double b_v2 = Wide ? bv2[j] : Bn.v[2];
-      const double b_B0 = Mag ? (Wide ? bB0[j] : Bn.B[0]) : 0.0;
-      const double b_B1 = Mag ? (Wide ? bB1[j] : Bn.B[1]) : 0.0;
-      const double b_B2 = Mag ? (Wide ? bB2[j] : Bn.B[2]) : 0.0;
-      const double b_rho = Diss ? (Wide ? brho[j] : Bn.rho) : 0.0;
-      const double b_alpha = Diss ? (Wide ? balpha[j] : Bn.alpha_b) : 0.0;
-      const double r2 = kr2[j];
-      const double hinv_min = std::min(hinv_a, b_hinv);
-      const bool inside = r2 * (hinv_min * hinv_min) < support2;  // r < support max(h_a, h_b)
-      inside_count += inside;
-      const double r = kr[j];
-      const double rinv = krinv[j];  // 1/r, 0 for coincident particles: grad W(0) = 0
-      const double e0 = kdx0[j] * rinv;
-      const double e1 = D > 1 ? kdx1[j] * rinv : 0.0;
-      const double e2 = D > 2 ? kdx2[j] * rinv : 0.0;
-      const double dfa = Kern::df(r * hinv_a), dfb = Kern::df(r * b_hinv);
-      const double fa = b_m * norm_a * dfa;  // m_b dW/dr(h_a)
-      const double ga = fa * s_a;            // m_b dW/dr(h_a) / (Omega_a rho_a^2)
-      const double gb = b_mg * dfb;     // m_b dW/dr(h_b) / (Omega_b rho_b^2)
-      const double vab0 = va0 - b_v0, vab1 = va1 - b_v1, vab2 = va2 - b_v2;
-      double vdote = vab0 * e0;
-      if constexpr (D > 1) vdote += vab1 * e1;
-      if constexpr (D > 2) vdote += vab2 * e2;
-      vgrad += vdote * fa;
-      const double approach = std::max(0.0, -vdote);
-      const double vsig_ab = std::max(cf_a, b_cf) + approach;
-      vsig = std::max(vsig, inside ? vsig_ab : 0.0);
-
-      // isotropic stress -(P + B^2/2) I, plus the viscous pressure q of approaching pairs
-      double pe = -(p_a * ga + b_p * gb);
-      if constexpr (Diss) {
-        // q = (1/2) rho v_sig w, w = max(0, -v_ab.e), v_sig = alpha c_f + beta w
-        // (visc_on = 1/2 or 0: a factor, not a branch, so the loop stays vectorisable)
-        const double qa = visc_on * rho_a * (alpha_v * cf_a + beta_v * approach) * approach;
-        const double qb = visc_on * b_rho * (alpha_v * b_cf + beta_v * approach) * approach;
-        pe -= qa * ga + qb * gb;
-        heat += qa * ga * vdote;
-      }
-      acc0 += pe * e0;
-      if constexpr (D > 1) acc1 += pe * e1;
-      if constexpr (D > 2) acc2 += pe * e2;
-
+      const ParticleData& R = pd[kept[j]];  // read on the portable path only
+      PairOther b;
+      b.hinv = Wide ? col_hinv[j] : R.hinv;
+      b.m = Wide ? col_m[j] : R.m;
+      b.mg = Wide ? col_mg[j] : R.m * R.g;
+      b.p = Wide ? col_p[j] : R.p;
+      b.cf = Wide ? col_cf[j] : R.cf;
+      b.v[0] = Wide ? col_v0[j] : R.v[0];
+      b.v[1] = Wide ? col_v1[j] : R.v[1];
+      b.v[2] = Wide ? col_v2[j] : R.v[2];
+      b.B[0] = Mag ? (Wide ? col_B0[j] : R.B[0]) : 0.0;
+      b.B[1] = Mag ? (Wide ? col_B1[j] : R.B[1]) : 0.0;
+      b.B[2] = Mag ? (Wide ? col_B2[j] : R.B[2]) : 0.0;
+      b.rho = Diss ? (Wide ? col_rho[j] : R.rho) : 0.0;
+      b.alpha_b = Diss ? (Wide ? col_alpha[j] : R.alpha_b) : 0.0;
+      const PairGeometry g{{col_dx0[j], D > 1 ? col_dx1[j] : 0.0, D > 2 ? col_dx2[j] : 0.0},
+                           col_r2[j], col_r[j], col_rinv[j]};
+      const PairTerms t = spm_pair<Kern, D, Mag, Diss>(a, b, g, c);
+      inside += t.inside;
+      vgrad += t.vgrad;
+      vsig = std::max(vsig, t.vsig);
+      acc0 += t.iso[0];
+      if constexpr (D > 1) acc1 += t.iso[1];
+      if constexpr (D > 2) acc2 += t.iso[2];
+      if constexpr (Diss) heat += t.heat_visc;
       if constexpr (Mag) {
-        double bae = Ba0 * e0, bbe = b_B0 * e0;
-        if constexpr (D > 1) {
-          bae += Ba1 * e1;
-          bbe += b_B1 * e1;
-        }
-        if constexpr (D > 2) {
-          bae += Ba2 * e2;
-          bbe += b_B2 * e2;
-        }
-        const double ta = bae * ga, tb = bbe * gb;  // B B^T part of the stress
-        acc0 += Ba0 * ta + b_B0 * tb;
-        acc1 += Ba1 * ta + b_B1 * tb;
-        acc2 += Ba2 * ta + b_B2 * tb;
-        if constexpr (Corr) corr += ta + tb;
-        const double bf = bae * fa;
-        ind0 += vab0 * bf;
-        ind1 += vab1 * bf;
-        ind2 += vab2 * bf;
-        div += (bae - bbe) * fa;
+        acc0 += t.mag[0];
+        acc1 += t.mag[1];
+        acc2 += t.mag[2];
+        corr += t.corr;
+        ind0 += t.ind[0];
+        ind1 += t.ind[1];
+        ind2 += t.ind[2];
+        div += t.div;
         if constexpr (Diss) {
-          // resist_on = 1 or 0 (a factor, not a branch).
-          // K_ab = (1/2) alpha_ab v_sig,ab m_b [dW_a/(Omega_a rho_a^2) + dW_b/(Omega_b rho_b^2)],
-          // alpha_ab = (alpha_a + alpha_b)/2, v_sig,ab = (c_f,a + c_f,b)/2
-          const double kab = resist_on * 0.125 * (alpha_a + b_alpha) * (cf_a + b_cf) * (ga + gb);
-          const double bab0 = Ba0 - b_B0, bab1 = Ba1 - b_B1, bab2 = Ba2 - b_B2;
-          res0 += kab * bab0;
-          res1 += kab * bab1;
-          res2 += kab * bab2;
-          heat -= 0.5 * kab * (bab0 * bab0 + bab1 * bab1 + bab2 * bab2);
+          res0 += t.res[0];
+          res1 += t.res[1];
+          res2 += t.res[2];
+          heat -= t.heat_res;
         }
       }
     }
+    return {{acc0, acc1, acc2}, {ind0, ind1, ind2}, {res0, res1, res2}, corr, div, vgrad, heat, vsig, inside};
+  }
 
-    const double acc[3] = {acc0, acc1, acc2}, ind[3] = {ind0, ind1, ind2}, res[3] = {res0, res1, res2};
-    for (int d = 0; d < D; ++d) c.xdot[a * D + d] = A.v[d];
-    const double xi_corr = Corr ? xi_[a] * corr : 0.0;
-    for (int k = 0; k < 3; ++k) c.vdot[a * 3 + k] = acc[k] - xi_corr * A.B[k];
+  // Particle a's derivatives from its sums (docs/spm.md): dx/dt = v, dv/dt with the
+  // correction -xi_a B_a D_a, the induction in the chosen form, du/dt; and div B, vsig.
+  template <bool Mag, bool Corr>
+  ForceResult finish(std::size_t a, const PairSelf& self, const PairSums& s, const ForceSetup& c) {
+    ParticleFields& fields = core_.fields();
+    const double h_a = fields.h[a], s_a = self.s, rho_a = self.rho;
+    const double* const B = self.B;
+    for (int d = 0; d < D; ++d) c.xdot[a * D + d] = self.v[d];
+    const double xi_corr = Corr ? xi_[a] * s.corr : 0.0;
+    for (int k = 0; k < 3; ++k) c.vdot[a * 3 + k] = s.acc[k] - xi_corr * B[k];
     if constexpr (Mag) {
-      const double inv_omega_rho = s_a * A.rho;  // 1 / (Omega rho)
+      const double inv_omega_rho = s_a * rho_a;  // 1 / (Omega rho)
       for (int k = 0; k < 3; ++k) {
         if (c.b_form)  // dB/dt = -1/(Omega rho) sum m_b [v_ab (B_a.gradW) - B_a (v_ab.gradW)]
-          c.bdot[a * 3 + k] = -inv_omega_rho * (ind[k] - A.B[k] * vgrad) + A.rho * res[k];
+          c.bdot[a * 3 + k] = -inv_omega_rho * (s.ind[k] - B[k] * s.vgrad) + rho_a * s.res[k];
         else           // d(B/rho)/dt = -1/(Omega rho^2) sum m_b v_ab (B_a.gradW)
-          c.bdot[a * 3 + k] = -s_a * ind[k] + res[k];
+          c.bdot[a * 3 + k] = -s_a * s.ind[k] + s.res[k];
       }
-      const double divb = -inv_omega_rho * div;
-      const double bmag = std::sqrt(A.B[0] * A.B[0] + A.B[1] * A.B[1] + A.B[2] * A.B[2]);
+      const double divb = -inv_omega_rho * s.div;
+      const double bmag = std::sqrt(B[0] * B[0] + B[1] * B[1] + B[2] * B[2]);
       fields.divb[a] = divb;
       fields.divb_err[a] = bmag > 0.0 ? h_a * std::abs(divb) / bmag : 0.0;
     } else {
@@ -617,9 +611,9 @@ class Spm final : public SpmRhs {
       fields.divb_err[a] = 0.0;
     }
     // du/dt = P_a/(Omega_a rho_a^2) sum m_b v_ab . grad W_a + heating
-    if (c.udot) c.udot[a] = fields.pressure[a] * s_a * vgrad + heat;
-    fields.vsig[a] = vsig;
-    return {vsig > 0.0 ? h_a / vsig : std::numeric_limits<double>::infinity(), inside_count};
+    if (c.udot) c.udot[a] = fields.pressure[a] * s_a * s.vgrad + s.heat;
+    fields.vsig[a] = s.vsig;
+    return {s.vsig > 0.0 ? h_a / s.vsig : std::numeric_limits<double>::infinity(), s.inside};
   }
 
   // ---- data ----------------------------------------------------------------------
