@@ -25,7 +25,7 @@
 
 #include "bench_clock.hpp"
 #include "spmode/core/scheme.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 
 using namespace spmode;
 using spmode::bench::cpu_now;
@@ -82,7 +82,7 @@ Measured measure(int dim, bool magnetic, int reps) {
   }
   std::vector<double> y1 = y0;
   for (std::size_t i = 0; i < n * dim; ++i) y1[i] += 1e-3 * dx * u(rng);
-  auto rhs = make_spm(s);
+  auto rhs = make_spm(s, {});
   std::vector<double> ydot(y0.size());
   auto eval = [&](const std::vector<double>& y) {
     if (rhs->evaluate(0.0, y.data(), ydot.data()) != 0) {

@@ -35,7 +35,7 @@
 #include "spmode/integrators/integrators.hpp"
 #include "spmode/run/run.hpp"
 #include "spmode/setup/scene.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 
 using namespace spmode;
 using spmode::bench::cpu_now;
@@ -107,7 +107,7 @@ int run_bench(int argc, char** argv) {
         omp_set_num_threads(th);
         Scene scene = build_scene(config);
         scene.setup.skin_fraction = skin;
-        auto spm = make_spm(scene.setup);
+        auto spm = make_spm(scene.setup, {});
         TimedRhs rhs(*spm);
         std::vector<double> y = scene.y0;
         double t = 0.0;

@@ -32,7 +32,7 @@
 #include "bench_clock.hpp"
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/core/scheme.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 
 using namespace spmode;
 using spmode::bench::cpu_now;
@@ -144,7 +144,7 @@ Scene make_scene(int nside, const Config& c) {
 Result run(int nside, const Config& c, int threads, int reps) {
   omp_set_num_threads(threads);
   Scene s = make_scene(nside, c);
-  auto rhs = make_spm(s.setup);
+  auto rhs = make_spm(s.setup, {});
   std::vector<double> ydot(s.y0.size());
   auto eval = [&](const std::vector<double>& y) {
     if (rhs->evaluate(0.0, y.data(), ydot.data()) != 0) {

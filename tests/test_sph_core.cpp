@@ -13,7 +13,7 @@
 #include "spmode/core/physics.hpp"
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/schemes/gspm/gspm.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 #include "sph/summation_density.hpp"
 #include "test_spm_support.hpp"
 

@@ -34,7 +34,7 @@ PhysicsOptions base_physics(bool fixed_h, EosKind eos, Induction induction, doub
 void set_field(Scene& s, const std::function<std::array<double, 3>(std::size_t)>& B) {
   std::vector<double> rho(s.n(), 1.0);
   if (s.setup.physics.induction == Induction::b_over_rho) {
-    auto rhs = make_spm(s.setup);
+    auto rhs = make_spm(s.setup, {});
     evaluate(*rhs, s.y);
     rho = rhs->fields().rho;
   }
@@ -72,7 +72,7 @@ TEST_CASE("SPM: uniform lattice with uniform B and v is an exact equilibrium") {
             set_energy(s, 1.3);
             double* v = s.block(Block::velocity);
             for (std::size_t a = 0; a < s.n(); ++a) { v[a * 3] = 0.3; v[a * 3 + 1] = -0.2; v[a * 3 + 2] = 0.1; }
-            auto rhs = make_spm(s.setup);
+            auto rhs = make_spm(s.setup, {});
             const auto f = evaluate(*rhs, s.y);
             const auto& fl = rhs->fields();
             const double rho = fl.rho[0], h = fl.h[0], P = fl.pressure[0];
@@ -107,7 +107,7 @@ TEST_CASE("SPM: every kernel keeps the 2D lattice in equilibrium") {
     p.hfact = k == KernelKind::cubic ? 1.2 : k == KernelKind::quintic || k == KernelKind::gaussian ? 1.0 : 1.5;
     Scene s = lattice(2, 14, p);
     set_field(s, [](std::size_t) { return std::array<double, 3>{0.5, 0.3, 0.2}; });
-    auto rhs = make_spm(s.setup);
+    auto rhs = make_spm(s.setup, {});
     const auto f = evaluate(*rhs, s.y);
     const auto& fl = rhs->fields();
     const double scale = (fl.pressure[0] + 0.38) / (fl.rho[0] * fl.h[0]);
@@ -137,7 +137,7 @@ TEST_CASE("SPM: div B, induction and pressure force match analytic derivatives")
       const double B0 = 0.5;
       const double* x = s.block(Block::position);
       set_field(s, [&](std::size_t a) { return std::array<double, 3>{B0 * std::sin(k * x[a * 2]), 0.3, 0.0}; });
-      auto rhs = make_spm(s.setup);
+      auto rhs = make_spm(s.setup, {});
       evaluate(*rhs, s.y);
       norm = s.setup.masses[0] / (rhs->fields().rho[0] * std::pow(1.0 / nside, 2));
       double e = 0.0;
@@ -153,7 +153,7 @@ TEST_CASE("SPM: div B, induction and pressure force match analytic derivatives")
       const double* x = s.block(Block::position);
       double* v = s.block(Block::velocity);
       for (std::size_t a = 0; a < s.n(); ++a) v[a * 3] = v0 * std::sin(k * x[a * 2 + 1]);
-      auto rhs = make_spm(s.setup);
+      auto rhs = make_spm(s.setup, {});
       const auto f = evaluate(*rhs, s.y);
       const double* bdot = f.data() + s.layout.offset(Block::magnetic);
       double e = 0.0;
@@ -171,7 +171,7 @@ TEST_CASE("SPM: div B, induction and pressure force match analytic derivatives")
       const double eps = 0.01;
       const double* x = s.block(Block::position);
       for (std::size_t a = 0; a < s.n(); ++a) s.setup.masses[a] *= 1.0 + eps * std::sin(k * x[a * 2]);
-      auto rhs = make_spm(s.setup);
+      auto rhs = make_spm(s.setup, {});
       const auto f = evaluate(*rhs, s.y);
       const double* vdot = f.data() + s.layout.offset(Block::velocity);
       double e = 0.0;
@@ -217,7 +217,7 @@ TEST_CASE("SPM: momentum conservation and the correction's momentum rate") {
           Scene s = lattice(3, 7, p, 0.25, 0.2, 11);
           randomise(s, Block::velocity, 0.3, 12);
           randomise(s, Block::magnetic, 1.0, 13);
-          auto rhs = make_spm(s.setup);
+          auto rhs = make_spm(s.setup, {});
           const auto f = evaluate(*rhs, s.y);
           const double* vdot = f.data() + s.layout.offset(Block::velocity);
           const auto& fl = rhs->fields();
@@ -272,7 +272,7 @@ TEST_CASE("SPM: dE/dt = 0 for the conservative scheme, isothermal and adiabatic"
             double* u = s.block(Block::energy);
             for (std::size_t a = 0; a < s.n(); ++a) u[a] += 1.0;
           }
-          auto rhs = make_spm(s.setup);
+          auto rhs = make_spm(s.setup, {});
           const auto f = evaluate(*rhs, s.y);
           const Rate r = dim == 2 ? energy_rate<2>(s, *rhs, f) : energy_rate<3>(s, *rhs, f);
           CAPTURE(r.value); CAPTURE(r.scale);
@@ -289,7 +289,7 @@ TEST_CASE("SPM: dE/dt = 0 for the conservative scheme, isothermal and adiabatic"
                 sp.block(Block::position)[a * dim + d] += eps * v[a * 3 + d];
                 sm.block(Block::position)[a * dim + d] -= eps * v[a * 3 + d];
               }
-            auto rp = make_spm(sp.setup), rm = make_spm(sm.setup);
+            auto rp = make_spm(sp.setup, {}), rm = make_spm(sm.setup, {});
             evaluate(*rp, sp.y);
             evaluate(*rm, sm.y);
             double worst = 0.0, size = max_abs(drho.data(), drho.size());
@@ -315,7 +315,7 @@ TEST_CASE("SPM: dissipation conserves total energy (adiabatic) and only removes 
         randomise(s, Block::velocity, 0.5, 32);
         randomise(s, Block::magnetic, 1.0, 33);
         set_energy(s, 1.0);
-        auto rhs = make_spm(s.setup);
+        auto rhs = make_spm(s.setup, {});
         const auto f = evaluate(*rhs, s.y);
         const Rate r = energy_rate<2>(s, *rhs, f);
         CHECK(std::abs(r.value) <= 1e-12 * r.scale);
@@ -325,7 +325,7 @@ TEST_CASE("SPM: dissipation conserves total energy (adiabatic) and only removes 
         Scene si = lattice(2, 12, q, 0.3, 0.2, 31);
         randomise(si, Block::velocity, 0.5, 32);
         randomise(si, Block::magnetic, 1.0, 33);
-        auto ri = make_spm(si.setup);
+        auto ri = make_spm(si.setup, {});
         const auto fi = evaluate(*ri, si.y);
         const Rate rate_i = energy_rate<2>(si, *ri, fi);
         CHECK(rate_i.value < -1e-6 * rate_i.scale);
@@ -354,7 +354,7 @@ TEST_CASE("SPM: exact 1D cancellation at xi = 1/2, constant pressure B^2/2 at xi
         return s;
       };
       Scene half = scene(0.5), one = scene(1.0);
-      auto r_half = make_spm(half.setup), r_one = make_spm(one.setup);
+      auto r_half = make_spm(half.setup, {}), r_one = make_spm(one.setup, {});
       const auto f_half = evaluate(*r_half, half.y);
       const auto f_one = evaluate(*r_one, one.y);
       const auto& fl = r_half->fields();
@@ -367,7 +367,7 @@ TEST_CASE("SPM: exact 1D cancellation at xi = 1/2, constant pressure B^2/2 at xi
       std::copy(one.block(Block::velocity), one.block(Block::velocity) + one.n() * 3, gas.block(Block::velocity));
       for (std::size_t a = 0; a < gas.n(); ++a)
         gas.block(Block::energy)[a] = 0.5 * Bx * Bx / ((pg.gamma - 1.0) * fl.rho[a]);
-      auto r_gas = make_spm(gas.setup);
+      auto r_gas = make_spm(gas.setup, {});
       const auto f_gas = evaluate(*r_gas, gas.y);
       for (std::size_t a = 0; a < one.n(); ++a) {
         REQUIRE(r_gas->fields().rho[a] == fl.rho[a]);
@@ -409,7 +409,7 @@ TEST_CASE("SPM: neighbour list and brute-force neighbours give the same f") {
     for (bool fixed_h : {true, false}) {
       CAPTURE(dim); CAPTURE(fixed_h);
       Scene s = full_physics_scene(dim, fixed_h);
-      auto tree = make_spm(s.setup);
+      auto tree = make_spm(s.setup, {});
       SpmOptions o;
       o.brute_force_neighbours = true;
       auto brute = make_spm(s.setup, o);
@@ -450,7 +450,7 @@ TEST_CASE("SPM: f does not depend on the neighbour skin") {
       std::vector<std::vector<double>> fs;
       for (double skin : {0.0, 0.1, 0.4}) {
         s.setup.skin_fraction = skin;
-        auto rhs = make_spm(s.setup);
+        auto rhs = make_spm(s.setup, {});
         fs.push_back(evaluate(*rhs, s.y));
         if (skin > 0.0) CHECK(rhs->counters().listed_pairs > rhs->counters().force_pairs);
       }
@@ -471,10 +471,10 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads") {
   for (bool fixed_h : {true, false}) {
     Scene s = full_physics_scene(3, fixed_h);
     omp_set_num_threads(1);
-    auto r1 = make_spm(s.setup);
+    auto r1 = make_spm(s.setup, {});
     const auto f1 = evaluate(*r1, s.y);
     omp_set_num_threads(2);
-    auto r2 = make_spm(s.setup);
+    auto r2 = make_spm(s.setup, {});
     const auto f2 = evaluate(*r2, s.y);
     CHECK(std::memcmp(f1.data(), f2.data(), f1.size() * sizeof(double)) == 0);
     const auto &a = r1->fields(), &b = r2->fields();
@@ -500,10 +500,10 @@ TEST_CASE("SPM: same bits with 1 and 2 OpenMP threads when the passes are thread
     randomise(s, Block::magnetic, 1.0, 63);
     set_energy(s, 0.8);
     omp_set_num_threads(1);
-    auto r1 = make_spm(s.setup);
+    auto r1 = make_spm(s.setup, {});
     const auto f1 = evaluate(*r1, s.y);
     omp_set_num_threads(2);
-    auto r2 = make_spm(s.setup);
+    auto r2 = make_spm(s.setup, {});
     const auto f2 = evaluate(*r2, s.y);
     CHECK(r2->counters().threaded);
     CHECK(std::memcmp(f1.data(), f2.data(), f1.size() * sizeof(double)) == 0);
@@ -529,7 +529,7 @@ TEST_CASE("SPM: fixed h, f depends on the state alone, not on where the list was
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const double dx = 1.0 / 8;  // full_physics_scene's 3D lattice spacing
   for (std::size_t i = 0; i < s.n() * 3; ++i) moved[i] += 0.04 * dx * u(rng);  // within the skin
-  auto built_before = make_spm(s.setup), built_here = make_spm(s.setup);
+  auto built_before = make_spm(s.setup, {}), built_here = make_spm(s.setup, {});
   evaluate(*built_before, s.y);
   const auto f_reused = evaluate(*built_before, moved);
   REQUIRE(built_before->counters().neighbour_builds == 1);  // the list of s.y, reused
@@ -558,7 +558,7 @@ TEST_CASE("SPM: the AVX-512 and the portable loops agree to round-off") {
       Scene s = full_physics_scene(dim, fixed_h);
       SpmOptions portable;
       portable.portable_force_loop = true;
-      auto wide = make_spm(s.setup), wide_again = make_spm(s.setup), narrow = make_spm(s.setup, portable);
+      auto wide = make_spm(s.setup, {}), wide_again = make_spm(s.setup, {}), narrow = make_spm(s.setup, portable);
       const auto fw = evaluate(*wide, s.y), fw2 = evaluate(*wide_again, s.y), fn = evaluate(*narrow, s.y);
       CHECK(std::memcmp(fw.data(), fw2.data(), fw.size() * sizeof(double)) == 0);
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(SPMODE_NO_AVX512)
@@ -592,12 +592,12 @@ TEST_CASE("SPM: skipping B, correction and dissipation does not change f when th
   Scene s = lattice(2, 12, p, 0.3, 0.2, 61);
   randomise(s, Block::velocity, 0.5, 62);
   set_energy(s, 1.0);
-  auto r0 = make_spm(s.setup);
+  auto r0 = make_spm(s.setup, {});
   const auto f0 = evaluate(*r0, s.y);
   Scene t = s;
   t.setup.physics.xi = 1.0;
   for (std::size_t a = 0; a < t.n(); ++a) t.block(Block::magnetic)[a * 3] = 1e-150;  // B^2 = 1e-300 > 0
-  auto r1 = make_spm(t.setup);
+  auto r1 = make_spm(t.setup, {});
   const auto f1 = evaluate(*r1, t.y);
   for (std::size_t i = 0; i < s.layout.offset(Block::magnetic); ++i) REQUIRE(f0[i] == f1[i]);
   for (std::size_t i = s.layout.offset(Block::energy); i < s.layout.size(); ++i) REQUIRE(f0[i] == f1[i]);

@@ -13,7 +13,7 @@
 #include "spmode/core/box.hpp"
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/core/scheme.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 
 namespace spm_test {
 

@@ -1,6 +1,6 @@
 // SPM: run-time dispatch on the kernel to the instantiations in src/spm_<kernel>.cpp,
 // and the xi policies (METHOD.md §2).
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 
 #include <stdexcept>
 #include <string>

@@ -37,7 +37,7 @@
 #include "spmode/core/box.hpp"
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/neighbours/neighbours.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 #include "schemes/spm/spm_pair.hpp"
 #include "sph/sph_core.hpp"
 
