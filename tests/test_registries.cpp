@@ -14,7 +14,7 @@
 #include "spmode/io/case.hpp"
 #include "spmode/kernels/kernels.hpp"
 #include "spmode/schemes/gspm/gspm.hpp"
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 #include "spmode/setup/scene.hpp"
 
 using namespace spmode;

@@ -1,6 +1,6 @@
 // SPM: run-time dispatch on kernel and dimension to the instantiations of
 // spm_instances.cpp.in, and the xi policies (METHOD.md §2).
-#include "spmode/schemes/spm/spm.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 
 #include "spmode/kernels/kernels.hpp"
 
