@@ -1,4 +1,4 @@
-// GSPM right-hand side (METHOD.md §3, docs/gspm.md): equilibrium, conservation, the
+// GSPM right-hand side (docs/method.md §3, docs/gspm.md): equilibrium, conservation, the
 // Riemann force at a velocity jump, the V^2 interpolation, options and errors, thread
 // determinism, and the linear analysis of the slow wave along B (dispersion.hpp).
 #include <doctest/doctest.h>
@@ -312,7 +312,7 @@ TEST_CASE("GSPM: bad input gives one clear error") {
   CHECK(rhs->last_error().find("particle 5") != std::string::npos);
 }
 
-// 7. Linear analysis (METHOD.md §4) of first-order GSPM through the Bloch Jacobian of the
+// 7. Linear analysis (docs/method.md §4) of first-order GSPM through the Bloch Jacobian of the
 // actual RHS: slow (sound) wave along B, isothermal, beta = 0.1, M4 kernel, h = 1.2 dx.
 // Findings (docs/gspm.md §6): xi = 1/2 is EXACTLY hydro GSPM (the induction keeps B_x/rho
 // on the summation density, the force terms along B cancel); xi = 1 is too fast (the

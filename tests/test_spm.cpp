@@ -1,4 +1,4 @@
-// SPM right-hand side (METHOD.md §2, docs/spm.md): equilibria, operators against analytic
+// SPM right-hand side (docs/method.md §2, docs/spm.md): equilibria, operators against analytic
 // derivatives, conservation identities, the exact 1D property, neighbour-list equivalence
 // and thread determinism.
 #include <doctest/doctest.h>
@@ -332,7 +332,7 @@ TEST_CASE("SPM: dissipation conserves total energy (adiabatic) and only removes 
       }
 }
 
-// 5. Exact 1D property (METHOD.md §2): B = (B_x, 0, 0) on a perturbed 1D set, P = 0.
+// 5. Exact 1D property (docs/method.md §2): B = (B_x, 0, 0) on a perturbed 1D set, P = 0.
 // The magnetic + correction force is (1/2 - xi) B_x^2 sum_b m_b [...]: exactly zero for
 // xi = 1/2, and for xi = 1 the force of a constant pressure B_x^2/2 (computed by the same
 // scheme with B = 0 and an adiabatic u giving P = B_x^2/2). Tolerance 1e-12 of

@@ -1,6 +1,6 @@
 #pragma once
 // Test helpers for the SPM tests: particle scenes (lattices, perturbed sets) and
-// independent brute-force pair sums written straight from METHOD.md §2, used to check
+// independent brute-force pair sums written straight from docs/method.md §2, used to check
 // the scheme's right-hand side by the chain rule.
 #include <doctest/doctest.h>
 

@@ -1,6 +1,6 @@
 #pragma once
 // Private to the GSPM implementation: the class template Gspm<K, D> behind make_gspm().
-// Equations: include/spmode/schemes/gspm/gspm.hpp, METHOD.md §3 and docs/gspm.md.
+// Equations: include/spmode/schemes/gspm/gspm.hpp, docs/method.md §3 and docs/gspm.md.
 // The SPH core first: its floating-point options then hold for everything below
 // (sph_core.hpp).
 #include "sph/sph_core.hpp"

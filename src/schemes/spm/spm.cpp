@@ -1,5 +1,5 @@
 // SPM: run-time dispatch on kernel and dimension to the instantiations of
-// spm_instances.cpp.in, and the xi policies (METHOD.md §2).
+// spm_instances.cpp.in, and the xi policies (docs/method.md §2).
 #include "schemes/spm/spm_rhs.hpp"
 
 #include "spmode/kernels/kernels.hpp"

@@ -10,7 +10,7 @@
 #pragma GCC optimize("no-trapping-math")
 // Private to the SPM implementation: the class template Spm<K, D> behind make_spm().
 // Included only by src/spm_<kernel>.cpp, each of which instantiates one kernel in 1-3D.
-// Equations: METHOD.md §2 and docs/spm.md (code units, mu0 = 1).
+// Equations: docs/method.md §2 and docs/spm.md (code units, mu0 = 1).
 #include <omp.h>
 #if defined(__SSE2__)
 #include <emmintrin.h>

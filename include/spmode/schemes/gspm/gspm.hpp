@@ -1,5 +1,5 @@
 #pragma once
-// Godunov SPM (GSPM; Iwasaki & Inutsuka 2011, Inutsuka 2002; METHOD.md §3, docs/gspm.md).
+// Godunov SPM (GSPM; Iwasaki & Inutsuka 2011, Inutsuka 2002; docs/method.md §3, docs/gspm.md).
 //
 // Density by summation with W(h) (fixed h, or variable h with Omega as in SPM). For each
 // pair (a, b) a 1D MHD Riemann problem is solved along the pair axis (riemann.hpp) with
@@ -11,7 +11,7 @@
 //   dv_a/dt      = sum_b m_b (T.e_ab)*_ab G_ab  -  xi_a B_a sum_b m_b (Bbar_ab.e_ab) G_ab
 //   d(B_a/rho_a)/dt = -1/(Omega_a rho_a^2) sum_b m_b w_ab (B_a.e_ab) dW(r, h_a)/dr
 //                 w_ab = (v_a - v_b) + [2 (vbar_ab - v*_ab)]_t   (the consistent variant of
-//                 METHOD.md §3's sum m_b B_n (v* - v_a) G_ab: density kernel, Riemann
+//                 docs/method.md §3's sum m_b B_n (v* - v_a) G_ab: density kernel, Riemann
 //                 upwinding of the transverse velocity only, so B_n/rho follows the
 //                 summation density and xi = 1/2 cancels the force along B exactly)
 //   du_a/dt      = sum_b m_b (T.n)*_ab . (v_a - v*_ab) G_ab - d(B_a^2/2rho_a)/dt   (adiabatic)

@@ -1,5 +1,5 @@
 #pragma once
-// Pairwise MHD Riemann solver for GSPM (METHOD.md §3; docs/riemann.md).
+// Pairwise MHD Riemann solver for GSPM (docs/method.md §3; docs/riemann.md).
 //
 // Code units mu0 = 1. Everything is taken along a unit normal e that the caller chooses
 // (in GSPM: e_ab pointing from particle a to particle b, a = left, b = right) and
@@ -17,7 +17,7 @@
 //                     gamma_K = (gamma P_K + B_t,K^2) / P_t,K (exact acoustic impedance
 //                     rho_K c_f,K; exact for B_t = 0).
 //       With B = 0 both are the exact gas-dynamical Riemann solvers.
-//  (ii) transverse part by the method of characteristics (Alfven invariants), METHOD.md §3:
+//  (ii) transverse part by the method of characteristics (Alfven invariants), docs/method.md §3:
 //         B_t* = [B_t,L/sqrt(rho_L) + B_t,R/sqrt(rho_R) + s (v_t,R - v_t,L)]
 //                / (1/sqrt(rho_L) + 1/sqrt(rho_R)),
 //         v_t* = [sqrt(rho_L) v_t,L + sqrt(rho_R) v_t,R + s (B_t,R - B_t,L)]
@@ -67,13 +67,13 @@ void solve_transverse_characteristics(const RiemannSide& L, const RiemannSide& R
                                       RiemannStar& star);
 
 // Normal stress vector (T.e)* = -(P_t* - B_n^2/2) e + B_n (B_t*,1 t1 + B_t*,2 t2)
-// (METHOD.md §3 (iii)); T = -(P + B^2/2) I + B B is the Maxwell + gas stress.
+// (docs/method.md §3 (iii)); T = -(P + B^2/2) I + B B is the Maxwell + gas stress.
 std::array<double, 3> riemann_stress(const RiemannStar& star, double bn,
                                      const std::array<double, 3>& e,
                                      const std::array<double, 3>& t1,
                                      const std::array<double, 3>& t2);
 
-// Monotonicity-limited difference over the pair separation (METHOD.md §3, second order):
+// Monotonicity-limited difference over the pair separation (docs/method.md §3, second order):
 //   limited_slope(dq_pair, dq_grad) = minmod(dq_pair, dq_grad, 2 dq_grad - dq_pair)
 // where, for particle a with partner b,
 //   dq_pair = q_b - q_a                         (the pair difference, Δq),

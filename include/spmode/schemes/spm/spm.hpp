@@ -1,5 +1,5 @@
 #pragma once
-// Standard SPM (METHOD.md §2, docs/spm.md): summation density with fixed or variable h
+// Standard SPM (docs/method.md §2, docs/spm.md): summation density with fixed or variable h
 // (grad-h terms), momentum with the full stress tensor and the Børve–Omang–Trulsen
 // correction -xi B (div B), induction in B/rho or B form, isothermal or adiabatic EOS,
 // optional Price & Monaghan (2005) artificial viscosity and resistivity.
@@ -22,7 +22,7 @@ namespace spmode {
 // reach its options, counters and list rebuilds through src/schemes/spm/spm_rhs.hpp.)
 std::unique_ptr<RightHandSide> make_spm(const SchemeSetup& setup);
 
-// The BOT strength of particle a under a policy (METHOD.md §2): constant -> xi;
+// The BOT strength of particle a under a policy (docs/method.md §2): constant -> xi;
 // beta_ramp with beta = 2P/B^2 -> 1 (beta < 2), (10 - beta)/8 (2 <= beta < 10), 0 above
 // (and 0 for B = 0).
 double xi_for(const PhysicsOptions& physics, double pressure, double b_squared);
