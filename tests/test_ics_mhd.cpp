@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "spmode/analysis/dispersion.hpp"
 #include "spmode/core/scheme.hpp"
 #include "spmode/integrators/integrators.hpp"
 #include "spmode/io/case.hpp"
@@ -323,5 +324,69 @@ TEST_CASE("cp_alfven: L1(B_perp) after one period falls at order >= 1.8 from 32 
     const WaveError coarse = cp_alfven_error(dim, 32), fine = cp_alfven_error(dim, 64);
     CHECK(std::log2(coarse.l1 / fine.l1) >= 1.8);
     CHECK(std::abs(fine.rms_amp - 1.0) < 5e-3);
+  }
+}
+
+namespace {
+
+// The L1 of cp_alfven_error predicted by the linear theory (★) (docs/method.md §4) of the
+// same operator on the case's lattice: each transverse polarisation travels at its own
+// lattice phase speed, so after one period B_perp lags by δ2 (along e2) and δ3 (along e3)
+// and the error is the mean over the phase φ of |(sin(φ − δ2) − sin φ, cos(φ − δ3) − cos φ)|.
+double cp_alfven_theory_error(const CaseConfig& config, int dim, int n) {
+  DispersionSetup setup;
+  setup.dim = dim;
+  setup.dx = config.scene.length(0) / n;
+  setup.physics = config.physics;
+  setup.beta = 0.2;  // any finite β: the transverse waves' speeds along B0 do not depend on it
+  Eigen::Vector3d k = Eigen::Vector3d::Zero();
+  for (int j = 0; j < dim; ++j) k[j] = 2 * kPi / config.scene.length(j);
+  setup.b_direction = k.normalized();
+  const Medium md = medium_for(setup);
+  const DispersionPoint point = lattice_dispersion(setup, k);
+  const double va = md.b0.norm() / std::sqrt(md.rho0);
+  // e3 = z is the branch labelled alfven; e2 (in the plane, across k) the more transverse
+  // of the other two (in 1D they are degenerate).
+  const auto transverse = [&](WaveBranch b) {
+    return 1 - std::norm(point[b].polarisation.dot(k.normalized().cast<std::complex<double>>()));
+  };
+  const WaveBranch in_plane =
+      transverse(WaveBranch::fast) >= transverse(WaveBranch::slow) ? WaveBranch::fast : WaveBranch::slow;
+  const double lag3 = 2 * kPi * (1 - point.phase_velocity(WaveBranch::alfven) / va);
+  const double lag2 = 2 * kPi * (1 - point.phase_velocity(in_plane) / va);
+  const int samples = 3600;
+  double sum = 0;
+  for (int i = 0; i < samples; ++i) {
+    const double phi = 2 * kPi * i / samples;
+    sum += std::hypot(std::sin(phi - lag2) - std::sin(phi), std::cos(phi - lag3) - std::cos(phi));
+  }
+  return sum / samples;
+}
+
+}  // namespace
+
+TEST_CASE("cp_alfven: the error after one period is the linear theory's phase lag") {
+  // In 1D the wave moves the particles across the chain only, so the density stays uniform
+  // and the wave is the lattice's linear Alfvén wave along B0 at finite amplitude (an exact
+  // nonlinear solution): (★) gives ω = |B0·g(k)|/√ρ0 for both polarisations, slower than
+  // v_A by |g|/k, whatever β and ξ. The tolerance, 1e-6 of the error, leaves room for the
+  // integrator's error (the case's rtol); a change of the operator by one part in 10⁶ of its
+  // dispersion error (a kernel's second moment, Ω, a lattice sum) fails it.
+  const CaseConfig line = load_case(
+      case_path("cp_alfven"), {"scene.dim=1", "scene.box_min=[0.0]", "scene.box_max=[1.0]"});
+  // In 2D the in-plane polarisation displaces the particles within the lattice (by
+  // A/(2π v_A) = 0.016 wavelengths: 0.46 spacings at n = 64), which the linear theory
+  // omits; it must still account for most of the error, and the run may not beat it.
+  const CaseConfig plane = load_case(case_path("cp_alfven"), {});
+  for (int n : {32, 64}) {
+    CAPTURE(n);
+    const double measured1 = cp_alfven_error(1, n).l1, theory1 = cp_alfven_theory_error(line, 1, n);
+    const double measured2 = cp_alfven_error(2, n).l1, theory2 = cp_alfven_theory_error(plane, 2, n);
+    MESSAGE("n = " << n << ": L1 1D " << measured1 << ", theory " << theory1 << " (relative difference "
+                   << std::abs(measured1 / theory1 - 1) << "); 2D " << measured2 << ", theory "
+                   << theory2 << " (measured / theory " << measured2 / theory2 << ")");
+    CHECK(measured1 == doctest::Approx(theory1).epsilon(1e-6));
+    CHECK(measured2 >= theory2);
+    CHECK(measured2 <= 1.1 * theory2);
   }
 }
