@@ -225,7 +225,8 @@ TEST_CASE("B from the vector potential: the SPH div B is small and falls with re
 
 TEST_CASE("every new case file parses and builds, and a wrong scene is refused by name") {
   for (const char* name :
-       {"orszag_tang", "rotor", "current_loop", "cp_alfven", "cp_alfven3d", "blast", "blast3d"}) {
+       {"orszag_tang", "orszag_tang_switches", "rotor", "current_loop", "cp_alfven", "cp_alfven3d",
+        "blast", "blast3d"}) {
     CAPTURE(name);
     const CaseConfig c = load_case(case_path(name), {"scene.n=16"});
     CHECK(build_scene(c).layout.n > 0);
