@@ -9,7 +9,7 @@
 # on stderr: tests/shell_command.hpp fails a test whose child's output holds one.)
 #
 #   tools/sanitize.sh            every room but test_memory_estimate (below)
-#   tools/sanitize.sh case run   the rooms named (test_ prefix optional)
+#   tools/sanitize.sh case run   the rooms named (test_ prefix optional; `mpi`: the MPI rooms)
 #
 # Its build and run times are in docs/reliability.md.
 set -euo pipefail
@@ -46,16 +46,30 @@ export LSAN_OPTIONS="suppressions=$PWD/tools/lsan.supp:print_suppressions=0"
 # Every room but test_memory_estimate, which measures the release program's peak RSS:
 # ASan's shadow memory and quarantine multiply it, so its bounds do not apply here (the
 # Release suite runs it).
-# mpi_same_answers and mpi_repartition too: the MPI runs have not been tried under the sanitizers yet
-# (docs/parallel.md, "Not done").
+# The MPI rooms (mpi_same_answers, mpi_repartition; room name `mpi`) run after the others,
+# without LeakSanitizer: Open MPI leaves its own allocations at MPI_Finalize and unloads the
+# components that made them, so their stacks cannot be told from spmode's (no
+# suppression by library can match them); ASan's memory errors and UBSan stay on.
 filter=(-E '^(test_memory_estimate|mpi_same_answers|mpi_repartition)$')
+mpi_rooms=1
 if [[ ${#rooms[@]} -gt 0 ]]; then
-  pattern=$(printf 'test_%s|' "${rooms[@]}")
+  mpi_rooms=0
+  named=()
+  for r in "${rooms[@]}"; do
+    if [[ $r == mpi ]]; then mpi_rooms=1; else named+=("$r"); fi
+  done
+  pattern=$(printf 'test_%s|' "${named[@]}")
   filter=(-R "^(${pattern%|})\$")
+  [[ ${#named[@]} -gt 0 ]] || filter=(-R '^$')
 fi
 start=$SECONDS
 status=0
 ctest --test-dir "$build" --output-on-failure --timeout 1200 -j"$(nproc)" "${filter[@]}" || status=$?
+if [[ $mpi_rooms == 1 ]]; then
+  ASAN_OPTIONS=${ASAN_OPTIONS/detect_leaks=1/detect_leaks=0} \
+    ctest --test-dir "$build" --output-on-failure --timeout 1200 -R '^(mpi_same_answers|mpi_repartition)$' ||
+    status=$?
+fi
 echo "== sanitize: rooms took $((SECONDS - start)) s"
 
 # A process forked from a threaded one (the full-disk tests' children) inherits the
