@@ -38,6 +38,13 @@ SAME_STEPS = 0.0 if os.environ.get("SPMODE_PORTABLE_SIMD") == "1" else ROUND_OFF
 # amplified over the steps, far inside the integration tolerance rtol = 1e-4 (measured
 # up to ~1.3e-12). A bound of rtol / 100 still catches a missing ghost or a local-only norm.
 ADAPTIVE = 1e-6
+# The time series' sums (energies, momentum, the mean of h|div B|/|B|, the rms of v) are
+# reduced over the ranks: each rank sums its own particles, then the ranks' partial sums
+# are added, so a column differs from one rank's by the reordering of its sum even where
+# the states are bitwise the same: at most about N eps of the sum of |terms| (2304
+# particles: 2.6e-13; measured up to 3.4e-14, the thermal energy of Orszag-Tang at 48^2
+# on 2 ranks), to which the states' own difference (the snapshots' bound) adds.
+SUM_ORDER = 1e-12
 
 failures = []
 
@@ -55,8 +62,13 @@ def run(spmode, mpiexec, ranks, case, out, *extra, status=0):
     stats = [line for line in r.stdout.splitlines() if line.startswith("stats:")]
     if len(stats) != 1 or f"ranks={ranks}" not in stats[0]:
         failures.append(f"{out}: expected one stats line with ranks={ranks}, got {stats}")
-    if ranks > 1 and not any(line.startswith(f"halo: ranks={ranks} ") for line in r.stdout.splitlines()):
+    halo = [line for line in r.stdout.splitlines() if line.startswith(f"halo: ranks={ranks} ")]
+    if ranks > 1 and not halo:
         failures.append(f"{out}: no halo line")
+    # Written collectively, an output gathers nothing on rank 0: the diagnostics are reduced
+    # over the ranks (docs/parallel.md, "Output").
+    if halo and "snapshot_write=collective" in halo[0] and not halo[0].endswith(" output_gather_bytes=0"):
+        failures.append(f"{out}: rank 0 gathered for the outputs: {halo[0]}")
     return r.stdout
 
 
@@ -90,6 +102,38 @@ def compare(label, a_path, b_path, tol):
           f"{', bitwise' if bitwise else ''}; bound {tol:g}")
     if not worst <= tol:
         failures.append(f"{label}: {worst:.3g} > {tol:g} in {where}")
+
+
+COUNTERS = ("steps", "rhs_evals", "error_estimate")
+
+
+def compare_timeseries(label, a_dir, b_dir, tol, counters=True):
+    """Every row and column of two time series, each column relative to its largest |value|
+    in a's rows (momentum: to sqrt(2 M E_kin), which bounds sum m |v|, M the total mass);
+    steps and rhs_evals exactly. Without `counters` the integrator's counts (COUNTERS) are
+    left out: a restarted run's count from its restart."""
+    a, b = (np.genfromtxt(os.path.join(d, "timeseries.csv"), delimiter=",", names=True) for d in (a_dir, b_dir))
+    if a.dtype.names != b.dtype.names or a.shape != b.shape:
+        failures.append(f"{label}: time series columns or rows differ: {a.dtype.names} {a.shape} vs {b.shape}")
+        return
+    with h5py.File(os.path.join(a_dir, "snap_0000.h5"), "r") as f:
+        mass = float(np.sum(f["PartType0/Masses"]))
+    bound = max(tol, SUM_ORDER)
+    worst, where = 0.0, ""
+    for k in a.dtype.names:
+        if k in COUNTERS and not counters:
+            continue
+        if k in ("steps", "rhs_evals"):
+            if not np.array_equal(a[k], b[k]):
+                failures.append(f"{label}: time series {k} differ: {a[k]} vs {b[k]}")
+            continue
+        scale = np.sqrt(2 * mass * np.max(a["ekin"])) if k in ("px", "py", "pz") else np.max(np.abs(a[k]))
+        d = float(np.max(np.abs(a[k] - b[k]))) / (scale or 1.0)
+        if not np.isfinite(d) or d > worst:
+            worst, where = d, k
+    print(f"{label}, time series: largest difference / scale = {worst:.3g} ({where or 'none'}); bound {bound:g}")
+    if not worst <= bound:
+        failures.append(f"{label}: time series {worst:.3g} > {bound:g} in {where}")
 
 
 def datasets(path):
@@ -138,6 +182,8 @@ def same_on_ranks(spmode, mpiexec, tmp, name, case, tol, *extra, ranks=(1, 2, 3)
     for k in ranks[1:]:
         compare(f"{name} 1 vs {k} ranks", os.path.join(tmp, f"{name}1/snap_0001.h5"),
                 os.path.join(tmp, f"{name}{k}/snap_0001.h5"), tol)
+        compare_timeseries(f"{name} 1 vs {k} ranks", os.path.join(tmp, f"{name}1"), os.path.join(tmp, f"{name}{k}"),
+                           tol)
         if tol == SAME_STEPS:
             same_file(f"{name} 1 vs {k} ranks, file", os.path.join(tmp, f"{name}1/snap_0001.h5"),
                       os.path.join(tmp, f"{name}{k}/snap_0001.h5"), SAME_STEPS == 0.0)
@@ -154,9 +200,7 @@ def restart_on_other_ranks(spmode, mpiexec, tmp):
     run(spmode, mpiexec, 3, OT, split, *lf, "--restart", os.path.join(split, "snap_0001.h5"))
     compare("restart 2 -> 3 ranks vs 1 rank", os.path.join(straight, "snap_0002.h5"),
             os.path.join(split, "snap_0002.h5"), ROUND_OFF)
-    rows = [sum(1 for _ in open(os.path.join(d, "timeseries.csv"))) for d in (straight, split)]
-    if rows[0] != rows[1]:
-        failures.append(f"restart: time series rows {rows[0]} (1 rank) vs {rows[1]} (restarted)")
+    compare_timeseries("restart 2 -> 3 ranks vs 1 rank", straight, split, ROUND_OFF, counters=False)
 
 
 def failure_on_ranks(spmode, mpiexec, tmp):

@@ -1,8 +1,13 @@
-// Global diagnostics of a state (diagnostics.hpp): the sums the time series writes, on a
-// two-particle state whose values are known by hand.
+// Global diagnostics of a state (diagnostics.hpp): the sums the time series writes, on
+// states of a few particles whose values are known by hand, on one process and reduced
+// over two.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+#include <barrier>
 #include <cmath>
+#include <span>
+#include <thread>
 #include <vector>
 
 #include "spmode/run/diagnostics.hpp"
@@ -59,4 +64,83 @@ TEST_CASE("diagnostics: h|div B|/|B| counts an unmagnetised particle as 0") {
   const auto d = compute_diagnostics(layout, physics, y, masses, fields);
   CHECK(d.divb_err_mean == doctest::Approx(0.1).epsilon(1e-15));
   CHECK(d.divb_err_max == 0.2);
+}
+
+namespace {
+
+// Two processes of a distributed run played by two threads: each call hands this
+// thread's values to the other and combines both (in place), as MpiDistribution does.
+struct TwoParts {
+  std::barrier<> sync{2};
+  std::vector<double> slot[2];
+};
+class TwoThreadReduction final : public DiagnosticsReduction {
+ public:
+  TwoThreadReduction(TwoParts& parts, int me) : parts_(parts), me_(me) {}
+  void max_over_ranks(std::span<double> values) const override { combine(values, true); }
+  void sum_over_ranks(std::span<double> values) const override { combine(values, false); }
+
+ private:
+  void combine(std::span<double> values, bool max) const {
+    parts_.slot[me_].assign(values.begin(), values.end());
+    parts_.sync.arrive_and_wait();
+    for (std::size_t i = 0; i < values.size(); ++i)
+      values[i] = max ? std::max(parts_.slot[0][i], parts_.slot[1][i]) : parts_.slot[0][i] + parts_.slot[1][i];
+    parts_.sync.arrive_and_wait();  // both have read the slots before either writes again
+  }
+  TwoParts& parts_;
+  int me_;
+};
+
+// Particles with |B| along x, |v| along y, h|div B|/|B| and masses as given (B form, rho = 1).
+struct Particles {
+  StateLayout layout;
+  std::vector<double> y, masses;
+  ParticleFields fields;
+};
+Particles particles(const std::vector<double>& bx, const std::vector<double>& vy, const std::vector<double>& ratio,
+                    const std::vector<double>& masses) {
+  Particles p{StateLayout{1, bx.size(), false}, {}, masses, {}};
+  p.y.assign(p.layout.size(), 0.0);
+  for (std::size_t a = 0; a < bx.size(); ++a) {
+    p.y[p.layout.offset(Block::magnetic) + 3 * a] = bx[a];
+    p.y[p.layout.offset(Block::velocity) + 3 * a + 1] = vy[a];
+  }
+  p.fields.rho.assign(bx.size(), 1.0);
+  p.fields.divb_err = ratio;
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("diagnostics: reduced over two processes, those of all their particles") {
+  // The three particles of the test above split 1 + 2 among two processes: the floor must
+  // come from the largest |B| of all (the second process alone holds only 1e-9 and 1e-11
+  // and would count the 1e-11 particle's 1e9), the mean divide by all three particles,
+  // and the rms of v_y (v_y = 1, 2, 3) run over all of them. Sums of a few exact terms:
+  // equal to round-off (1e-15 relative) to the serial answer.
+  PhysicsOptions physics;
+  physics.induction = Induction::b;
+  const Particles whole = particles({1.0, 1e-9, 1e-11}, {1.0, 2.0, 3.0}, {0.1, 0.2, 1e9}, {1.0, 2.0, 3.0});
+  const Particles part[2] = {particles({1.0}, {1.0}, {0.1}, {1.0}),
+                             particles({1e-9, 1e-11}, {2.0, 3.0}, {0.2, 1e9}, {2.0, 3.0})};
+  const GlobalDiagnostics serial = compute_diagnostics(whole.layout, physics, whole.y, whole.masses, whole.fields);
+  TwoParts parts;
+  GlobalDiagnostics reduced[2];
+  auto run = [&](int r) {
+    const TwoThreadReduction over(parts, r);
+    reduced[r] = compute_diagnostics(part[r].layout, physics, part[r].y, part[r].masses, part[r].fields, &over);
+  };
+  std::thread other(run, 1);
+  run(0);
+  other.join();
+  for (const GlobalDiagnostics& d : reduced) {
+    CHECK(d.divb_err_mean == doctest::Approx(0.1).epsilon(1e-15));
+    CHECK(d.divb_err_max == 0.2);
+    CHECK(d.kinetic == doctest::Approx(serial.kinetic).epsilon(1e-15));  // (1 + 8 + 27) / 2
+    CHECK(d.magnetic == doctest::Approx(serial.magnetic).epsilon(1e-15));
+    CHECK(d.momentum[1] == doctest::Approx(serial.momentum[1]).epsilon(1e-15));  // 1 + 4 + 9
+    CHECK(d.vrms[1] == doctest::Approx(std::sqrt(14.0 / 3.0)).epsilon(1e-15));
+    CHECK(d.vmax == 3.0);
+  }
 }

@@ -1,5 +1,6 @@
 // The MPI distribution of a run (include/spmode/parallel/mpi_run.hpp, docs/parallel.md):
-// the Morton split, this rank's DistributedRhs, and the gathers of the outputs to rank 0.
+// the Morton split, this rank's DistributedRhs, the diagnostics' reductions, and the gathers
+// of a snapshot written on rank 0.
 #include <mpi.h>
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -12,7 +13,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -133,11 +133,16 @@ class MpiDistribution final : public RunDistribution {
 
   std::span<const std::size_t> own_particles() const override { return ids_[static_cast<std::size_t>(rank_)]; }
 
-  GlobalDiagnostics broadcast(const GlobalDiagnostics& d) const override {
-    static_assert(std::is_trivially_copyable_v<GlobalDiagnostics>);
-    GlobalDiagnostics out = d;
-    MPI_Bcast(&out, sizeof out, MPI_BYTE, 0, comm_);
-    return out;
+  void max_over_ranks(std::span<double> values) const override {
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_MAX, comm_);
+  }
+  // Reduced on rank 0 and broadcast from it, so that every rank holds the same bits (the
+  // blow-up check decides from them on every rank alike).
+  void sum_over_ranks(std::span<double> values) const override {
+    const int n = static_cast<int>(values.size());
+    if (root()) MPI_Reduce(MPI_IN_PLACE, values.data(), n, MPI_DOUBLE, MPI_SUM, 0, comm_);
+    else MPI_Reduce(values.data(), nullptr, n, MPI_DOUBLE, MPI_SUM, 0, comm_);
+    MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, comm_);
   }
 
   bool any(bool mine) const override {
@@ -148,6 +153,9 @@ class MpiDistribution final : public RunDistribution {
 
   // The halo's counts of the last run (empty before one): kept after its right-hand side is gone.
   const HaloStats& halo_stats() const { return stats_ ? *stats_ : none_; }
+  // The bytes rank 0 received from the other ranks in the outputs' gathers so far (0 where
+  // every snapshot is written collectively: the diagnostics are reduced).
+  double gathered_bytes() const { return gathered_bytes_; }
   MPI_Comm comm() const { return comm_; }
 
  private:
@@ -167,6 +175,7 @@ class MpiDistribution final : public RunDistribution {
                              " values, not " + std::to_string(counts[static_cast<std::size_t>(rank_)]));
     MPI_Gatherv(local.data(), mine, MPI_DOUBLE, by_rank.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm_);
     if (!root()) return {};
+    gathered_bytes_ += static_cast<double>(total - mine) * sizeof(double);
     std::vector<double> out(global_.n * w);
     for (int r = 0; r < size_; ++r) {
       const auto& ids = ids_[static_cast<std::size_t>(r)];
@@ -186,6 +195,7 @@ class MpiDistribution final : public RunDistribution {
   double rebalance_threshold_ = 0.0;  // 0: no re-partitions
   std::shared_ptr<HaloStats> stats_;
   HaloStats none_;
+  mutable double gathered_bytes_ = 0.0;  // rank 0's: gather_rows
 };
 
 }  // namespace
@@ -193,6 +203,13 @@ class MpiDistribution final : public RunDistribution {
 std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold) {
   return std::make_unique<MpiDistribution>(rebalance_threshold);
 }
+
+// How a distributed run writes its snapshots (docs/parallel.md, "Output").
+#if defined(SPMODE_PARALLEL_HDF5)
+constexpr const char* kSnapshotWrite = "collective";
+#else
+constexpr const char* kSnapshotWrite = "gathered";
+#endif
 
 std::string halo_summary(const RunDistribution& distribution) {
   const auto& d = dynamic_cast<const MpiDistribution&>(distribution);
@@ -211,7 +228,8 @@ std::string halo_summary(const RunDistribution& distribution) {
        << " halo_bytes_per_rhs=" << (maxes[0] > 0 ? sums[3] / maxes[0] : 0.0) << " halo_rebuilds="
        << sums[2] / d.ranks() << " exchange_s=" << maxes[1] << " rebuild_s=" << maxes[2]
        << " scheme_s=" << maxes[3] << " sync_s=" << maxes[4] << " repartitions=" << s.repartitions
-       << " moved=" << moved[0] << " repartition_bytes=" << moved[1] << " repartition_s=" << maxes[5];
+       << " moved=" << moved[0] << " repartition_bytes=" << moved[1] << " repartition_s=" << maxes[5]
+       << " snapshot_write=" << kSnapshotWrite << " output_gather_bytes=" << d.gathered_bytes();
   return line.str();
 }
 

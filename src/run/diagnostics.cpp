@@ -15,8 +15,7 @@ std::array<double, 3> magnetic_field(const StateLayout& layout, const PhysicsOpt
 
 GlobalDiagnostics compute_diagnostics(const StateLayout& layout, const PhysicsOptions& physics,
                                       std::span<const double> y, std::span<const double> masses,
-                                      const ParticleFields& fields) {
-  GlobalDiagnostics d;
+                                      const ParticleFields& fields, const DiagnosticsReduction* over) {
   const double* v = y.data() + layout.offset(Block::velocity);
   const double* u = layout.has_energy ? y.data() + layout.offset(Block::energy) : nullptr;
   const double* psi = layout.has_cleaning ? y.data() + layout.offset(Block::cleaning) : nullptr;
@@ -30,31 +29,49 @@ GlobalDiagnostics compute_diagnostics(const StateLayout& layout, const PhysicsOp
     const auto b = magnetic_field(layout, physics, y, fields.rho, a);
     b2_max = std::max(b2_max, b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
   }
+  if (over) over->max_over_ranks({&b2_max, 1});  // the largest |B| of all particles
   const double b2_floor = kUnmagnetised * kUnmagnetised * b2_max;
-  double divb_sum = 0;
+  // The sums: kinetic, thermal, magnetic, cleaning, momentum (3), v^2 per component (3),
+  // h|div B|/|B|, the particle count; the maxima: |v|, h|div B|/|B|.
+  enum { kin, therm, mag, clean, mom, v2 = mom + 3, divb = v2 + 3, count, num_sums };
+  double sums[num_sums] = {};
+  double maxima[2] = {};
   for (std::size_t a = 0; a < layout.n; ++a) {
     const double m = masses[a], rho = fields.rho[a];
-    const double v2 = v[3 * a] * v[3 * a] + v[3 * a + 1] * v[3 * a + 1] + v[3 * a + 2] * v[3 * a + 2];
-    d.kinetic += 0.5 * m * v2;
-    d.vmax = std::max(d.vmax, std::sqrt(v2));
+    const double v2a = v[3 * a] * v[3 * a] + v[3 * a + 1] * v[3 * a + 1] + v[3 * a + 2] * v[3 * a + 2];
+    sums[kin] += 0.5 * m * v2a;
+    maxima[0] = std::max(maxima[0], std::sqrt(v2a));
     for (int k = 0; k < 3; ++k) {
-      d.momentum[k] += m * v[3 * a + k];
-      d.vrms[k] += v[3 * a + k] * v[3 * a + k];
+      sums[mom + k] += m * v[3 * a + k];
+      sums[v2 + k] += v[3 * a + k] * v[3 * a + k];
     }
     // Isothermal: the thermal part of E = sum m (v^2/2 + c^2 ln rho + B^2/(2 rho)), docs/method.md §2.
-    d.thermal += u ? m * u[a] : m * physics.cs * physics.cs * std::log(rho);
+    sums[therm] += u ? m * u[a] : m * physics.cs * physics.cs * std::log(rho);
     const auto b = magnetic_field(layout, physics, y, fields.rho, a);
     const double b2 = b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
-    d.magnetic += 0.5 * m * b2 / rho;
-    if (psi) d.cleaning += 0.5 * m * psi[a] * psi[a] / rho;  // psi holds psi/c_h
+    sums[mag] += 0.5 * m * b2 / rho;
+    if (psi) sums[clean] += 0.5 * m * psi[a] * psi[a] / rho;  // psi holds psi/c_h
     if (!fields.divb_err.empty() && b2 > b2_floor) {
-      divb_sum += fields.divb_err[a];
-      d.divb_err_max = std::max(d.divb_err_max, fields.divb_err[a]);
+      sums[divb] += fields.divb_err[a];
+      maxima[1] = std::max(maxima[1], fields.divb_err[a]);
     }
   }
-  if (layout.n > 0) {
-    d.divb_err_mean = divb_sum / static_cast<double>(layout.n);
-    for (double& r : d.vrms) r = std::sqrt(r / static_cast<double>(layout.n));
+  sums[count] = static_cast<double>(layout.n);  // exact below 2^53 particles
+  if (over) {
+    over->sum_over_ranks(sums);
+    over->max_over_ranks(maxima);
+  }
+  GlobalDiagnostics d;
+  d.kinetic = sums[kin];
+  d.thermal = sums[therm];
+  d.magnetic = sums[mag];
+  d.cleaning = sums[clean];
+  for (int k = 0; k < 3; ++k) d.momentum[k] = sums[mom + k];
+  d.vmax = maxima[0];
+  d.divb_err_max = maxima[1];
+  if (sums[count] > 0) {
+    d.divb_err_mean = sums[divb] / sums[count];
+    for (int k = 0; k < 3; ++k) d.vrms[k] = std::sqrt(sums[v2 + k] / sums[count]);
   }
   return d;
 }

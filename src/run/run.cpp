@@ -308,12 +308,12 @@ std::unique_ptr<TimeSeriesWriter> open_timeseries(const CaseConfig& config, cons
       options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate : TimeSeriesWriter::Mode::append);
 }
 
-// Where the outputs read the particles: this process's right-hand side and state, or in a
-// distributed run their copies gathered on rank 0 (docs/parallel.md, "Output").
+// Where the outputs read the particles: this process's right-hand side and state; in a
+// distributed run each rank's own, the diagnostics reduced over the ranks and the
+// snapshot written collectively, or (without parallel HDF5) gathered on rank 0 for it
+// (docs/parallel.md, "Output").
 struct OutputSource {
   RunDistribution* dist = nullptr;
-  std::unique_ptr<RightHandSide> gathered;  // rank 0 of a distributed run
-  std::vector<double> y_global;
 
   bool root() const { return !dist || dist->root(); }
   // Evaluates y (every rank) and returns the diagnostics of the whole state (every rank).
@@ -323,14 +323,9 @@ struct OutputSource {
       if (rhs.evaluate(t, y.data(), ydot.data()) != 0)
         throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) + ": " + rhs.last_error());
     }
-    if (!dist) return compute_diagnostics(rhs.layout(), config.physics, y, rhs.masses(), rhs.fields());
-    gathered = dist->gather_fields(rhs);
-    y_global = dist->gather(y);
-    GlobalDiagnostics d;
-    if (root()) d = compute_diagnostics(gathered->layout(), config.physics, y_global, gathered->masses(), gathered->fields());
-    return dist->broadcast(d);
+    return compute_diagnostics(rhs.layout(), config.physics, y, rhs.masses(), rhs.fields(), dist);
   }
-  // The snapshot of the state last evaluated (rank 0 writes it), with the integrator's cache.
+  // The snapshot of the state last evaluated, with the integrator's cache.
   void write(const std::string& path, const CaseConfig& config, const Scene& scene, RightHandSide& rhs,
              const std::vector<double>& y, double t, const Integrator& integrator, int index,
              const IntegratorRestartView& cache) {
@@ -347,6 +342,8 @@ struct OutputSource {
     write_snapshot_collective(path, std::move(part), {y, cache.derivative, cache.previous_derivative},
                               {rows});
 #else
+    const std::unique_ptr<RightHandSide> gathered = dist->gather_fields(rhs);
+    const std::vector<double> y_global = dist->gather(y);
     const std::vector<double> d = dist->gather(cache.derivative), p = dist->gather(cache.previous_derivative);
     if (root()) write_snapshot(path, make_snapshot(config, scene, *gathered, y_global, t, integrator, index), {y_global, d, p});
 #endif
@@ -443,7 +440,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   // The folder's lock next, so that a second run into a busy folder fails at once. It
   // removes nothing: the earlier files are judged once the case has been checked.
   // In a distributed run only rank 0 touches the folder (docs/parallel.md).
-  OutputSource out{options.distribution, nullptr, {}};
+  OutputSource out{options.distribution};
   std::optional<OutputFolder> folder;
   if (out.root()) folder.emplace(dir, "spmode run " + config.source_path);
   // A fresh run into a folder of another run's files is refused here, before the build.

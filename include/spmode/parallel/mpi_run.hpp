@@ -38,7 +38,8 @@ class MpiSession {
 std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold);
 
 // One line on the halo exchange of the distribution's right-hand side (collective; rank 0's
-// string holds the totals): ranks, ghosts per owned particle, bytes per evaluation, rebuilds.
+// string holds the totals): ranks, ghosts per owned particle, bytes per evaluation, rebuilds,
+// re-partitions, and how the snapshots were written with the bytes rank 0 gathered for them.
 std::string halo_summary(const RunDistribution& distribution);
 
 }  // namespace spmode::parallel

@@ -30,9 +30,24 @@ std::array<double, 3> magnetic_field(const StateLayout& layout, const PhysicsOpt
                                      std::span<const double> y, std::span<const double> rho,
                                      std::size_t a);
 
-// fields must come from an evaluate() of this very state (density, divb_err).
+// How the diagnostics' per-particle sums and maxima combine over the processes of a
+// distributed run, each holding part of the particles (docs/parallel.md, "Output").
+class DiagnosticsReduction {
+ public:
+  virtual ~DiagnosticsReduction() = default;
+  // In place: each value becomes its maximum over the processes (collective).
+  virtual void max_over_ranks(std::span<double> values) const = 0;
+  // In place: each value becomes its sum over the processes, the same bits on every
+  // process (collective).
+  virtual void sum_over_ranks(std::span<double> values) const = 0;
+};
+
+// fields must come from an evaluate() of this very state (density, divb_err). With
+// `over`, y, masses and fields are this process's particles and the result is that of
+// all processes' particles (every process calls it; the same result on each): the sums
+// then add the processes' partial sums, so they differ from one process's in the last bits.
 GlobalDiagnostics compute_diagnostics(const StateLayout& layout, const PhysicsOptions& physics,
                                       std::span<const double> y, std::span<const double> masses,
-                                      const ParticleFields& fields);
+                                      const ParticleFields& fields, const DiagnosticsReduction* over = nullptr);
 
 }  // namespace spmode

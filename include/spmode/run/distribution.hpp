@@ -1,7 +1,7 @@
 #pragma once
 // What run_case asks of a run spread over several processes (MPI ranks): the split of
-// the particles, the right-hand side of this rank's share, the gathers for the outputs
-// and the few collective decisions. The MPI implementation is in src/parallel/
+// the particles, the right-hand side of this rank's share, the reductions of the outputs'
+// diagnostics, the gathers of a snapshot written on rank 0, and the few collective decisions. The MPI implementation is in src/parallel/
 // (include/spmode/parallel/mpi_run.hpp, docs/parallel.md); a serial run has none.
 #include <cstddef>
 #include <memory>
@@ -15,7 +15,7 @@
 
 namespace spmode {
 
-class RunDistribution {
+class RunDistribution : public DiagnosticsReduction {
  public:
   virtual ~RunDistribution() = default;
   virtual int ranks() const = 0;
@@ -31,13 +31,11 @@ class RunDistribution {
   // where every part is empty).
   virtual std::vector<double> gather(std::span<const double> local) const = 0;
   // A right-hand side on rank 0 holding the global layout, masses and fields of the last
-  // evaluate() of the local one (for the diagnostics and snapshots; it cannot evaluate).
+  // evaluate() of the local one (for a snapshot written on rank 0; it cannot evaluate).
   virtual std::unique_ptr<RightHandSide> gather_fields(const RightHandSide& local) const = 0;
   // This rank's particles' global indices, ascending: the order of its state's rows and
   // fields, and their rows in a collectively written snapshot (snapshot_parallel.hpp).
   virtual std::span<const std::size_t> own_particles() const = 0;
-  // Rank 0's diagnostics on every rank (the blow-up check decides on every rank alike).
-  virtual GlobalDiagnostics broadcast(const GlobalDiagnostics& d) const = 0;
   // Whether any rank passes true.
   virtual bool any(bool mine) const = 0;
   // Whether the split has degraded so far that the particles should be split again (the
