@@ -8,6 +8,7 @@ ParticleIDs), every per-particle dataset, relative to the dataset's largest |val
 One rank is the serial run (spmode takes the serial path for -np 1). Prints one line per
 comparison and "mpi same answers ok" when every check passes; exits 1 otherwise."""
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -190,17 +191,43 @@ def same_on_ranks(spmode, mpiexec, tmp, name, case, tol, *extra, ranks=(1, 2, 3)
 
 
 def restart_on_other_ranks(spmode, mpiexec, tmp):
-    # 2 ranks to the first of two outputs, then 3 ranks from that snapshot on: the same
-    # final state as one rank straight through (the leapfrog resumes from its cache).
+    # 2 ranks to the first of two outputs, then 3 ranks and 1 rank from that snapshot on:
+    # the same final state and time series as one rank straight through (the leapfrog
+    # resumes from its cache). On 3 ranks each reads the positions and then only its own
+    # rows of the state and the cache (docs/parallel.md, "Restart").
     straight, split = os.path.join(tmp, "rs1"), os.path.join(tmp, "rs2")
     lf = ("--set", "integrator.method=leapfrog", "--set", "output.count=2")
     run(spmode, mpiexec, 1, OT, straight, *lf)
     run(spmode, mpiexec, 2, OT, split, *lf)
     os.remove(os.path.join(split, "snap_0002.h5"))
-    run(spmode, mpiexec, 3, OT, split, *lf, "--restart", os.path.join(split, "snap_0001.h5"))
-    compare("restart 2 -> 3 ranks vs 1 rank", os.path.join(straight, "snap_0002.h5"),
-            os.path.join(split, "snap_0002.h5"), ROUND_OFF)
-    compare_timeseries("restart 2 -> 3 ranks vs 1 rank", straight, split, ROUND_OFF, counters=False)
+    for k in (3, 1):
+        out = os.path.join(tmp, f"rs2to{k}")
+        shutil.copytree(split, out)
+        run(spmode, mpiexec, k, OT, out, *lf, "--restart", os.path.join(out, "snap_0001.h5"))
+        compare(f"restart 2 -> {k} ranks vs 1 rank", os.path.join(straight, "snap_0002.h5"),
+                os.path.join(out, "snap_0002.h5"), ROUND_OFF)
+        compare_timeseries(f"restart 2 -> {k} ranks vs 1 rank", straight, out, ROUND_OFF, counters=False)
+    damaged_restart(spmode, mpiexec, tmp, os.path.join(split, "snap_0001.h5"))
+
+
+def damaged_restart(spmode, mpiexec, tmp, snapshot):
+    # One velocity of the last particle (the last rank's) changed in a copy, its chunk's
+    # Fletcher-32 rewritten by HDF5 but not the dataset's CRC32 attribute: the ranks'
+    # checksum shares of /Restart/State no longer add up, so a restart on 2 ranks is
+    # refused, naming the dataset; the rank that read the row alone could not tell.
+    out = os.path.join(tmp, "rs_damaged")
+    os.makedirs(out)
+    copy = os.path.join(out, "snap_0001.h5")
+    shutil.copy(snapshot, copy)
+    with h5py.File(copy, "r+") as f:
+        n = 48 * 48
+        f["Restart/State"][2 * n + 3 * n - 1] += 1e-3  # 2D: positions (2n), then velocities (3n)
+    err = run(spmode, mpiexec, 2, OT, out, "--set", "integrator.method=leapfrog", "--set", "output.count=2",
+              "--restart", copy, status=1)
+    if "dataset /Restart/State: checksum mismatch" not in err:
+        failures.append(f"damaged restart on 2 ranks: no checksum mismatch named: {err[-2000:]}")
+    else:
+        print("damaged restart on 2 ranks: refused, /Restart/State's checksum mismatch named")
 
 
 def failure_on_ranks(spmode, mpiexec, tmp):

@@ -47,6 +47,33 @@ void check_hdf5_file(const std::string& path) {
   if (is_hdf5 == 0) throw Failure(not_hdf5_reason(path, static_cast<std::uintmax_t>(st.st_size)));
 }
 
+bool has_attribute(hid_t loc, const std::string& where, const char* name) {
+  const htri_t e = H5Aexists(loc, name);
+  if (e < 0) raise("cannot look up attribute " + where + "/" + name);
+  return e > 0;
+}
+
+hssize_t attribute_points(hid_t attr, const std::string& name) {
+  Handle sp(H5Aget_space(attr), H5Sclose, "cannot get the space of attribute " + name);
+  const hssize_t points = H5Sget_simple_extent_npoints(sp.get());
+  if (points < 0) raise("cannot count the values of attribute " + name);
+  return points;
+}
+
+
+std::optional<std::uint32_t> read_crc(hid_t loc, const std::string& where, const char* name) {
+  if (!has_attribute(loc, where, name)) return std::nullopt;
+  const std::string full = where + "/" + name;
+  Handle attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, "cannot open attribute " + full);
+  Handle type(H5Aget_type(attr.get()), H5Tclose, "cannot get the type of attribute " + full);
+  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != 4 ||
+      H5Tget_sign(type.get()) != H5T_SGN_NONE || attribute_points(attr.get(), full) != 1)
+    return std::nullopt;
+  std::uint32_t crc = 0;
+  check(H5Aread(attr.get(), H5T_NATIVE_UINT32, &crc), "cannot read attribute " + full);
+  return crc;
+}
+
 bool exists(hid_t loc, const std::string& where, const char* name) {
   const std::string full = where + "/" + name;
   const htri_t e = H5Lexists(loc, name, H5P_DEFAULT);

@@ -1,11 +1,15 @@
 #pragma once
 // What reading a snapshot (snapshot_read.cpp) and reading an initial-condition file
 // (particle_file.cpp) share: the checks on the file before HDF5 opens it, links, shapes
-// and the stored size of a dataset (snapshot_read.cpp, hdf5_read.cpp). Private to src/io/.
+// and the stored size of a dataset, the CRC32 attributes (snapshot_read.cpp,
+// snapshot_read_rows.cpp, hdf5_read.cpp). Private to src/io/.
 #include <hdf5.h>
 
 #include <cstddef>
 #include <cstdint>
+#include <new>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -45,5 +49,38 @@ void check_shape(const std::vector<hsize_t>& dims, std::size_t rows, std::size_t
 // hostile file could otherwise claim 2^31 rows in a few bytes). Compressed chunks may
 // hold up to 1100 times their size (deflate's limit is about 1032).
 void check_storage(hid_t set, const std::string& full, std::uint64_t bytes, std::size_t element);
+
+// Whether attribute where/name exists; the number of values of an open attribute.
+bool has_attribute(hid_t loc, const std::string& where, const char* name);
+hssize_t attribute_points(hid_t attr, const std::string& name);
+
+// A CRC32-style attribute: a scalar unsigned 32-bit integer, as write_snapshot writes it.
+// Absent, or of another type (another code's attribute of the same name): nothing.
+std::optional<std::uint32_t> read_crc(hid_t loc, const std::string& where, const char* name);
+
+// Runs read() on the snapshot at path with HDF5 quiet, after check_hdf5_file: its errors
+// and ours become one runtime_error naming the path.
+template <class F>
+auto read_guarded(const std::string& path, F&& read) {
+  const auto error = [&](const std::string& why) {
+    return std::runtime_error("snapshot " + path + ": " + why);
+  };
+  QuietHdf5 quiet;
+  try {
+    check_hdf5_file(path);
+  } catch (const Failure& e) {
+    throw error(e.what());
+  }
+  ReadingScope flag;
+  try {
+    return read();
+  } catch (const Failure& e) {
+    throw error(e.what());
+  } catch (const std::bad_alloc&) {
+    throw error("out of memory while reading");
+  } catch (const std::length_error& e) {
+    throw error(std::string("a size out of range: ") + e.what());
+  }
+}
 
 }  // namespace spmode::snapshot_io

@@ -30,20 +30,6 @@ namespace {
 
 using namespace snapshot_io;
 
-bool has_attribute(hid_t loc, const std::string& where, const char* name) {
-  const htri_t e = H5Aexists(loc, name);
-  if (e < 0) raise("cannot look up attribute " + where + "/" + name);
-  return e > 0;
-}
-
-// The number of values of an open attribute.
-hssize_t attribute_points(hid_t attr, const std::string& name) {
-  Handle sp(H5Aget_space(attr), H5Sclose, "cannot get the space of attribute " + name);
-  const hssize_t points = H5Sget_simple_extent_npoints(sp.get());
-  if (points < 0) raise("cannot count the values of attribute " + name);
-  return points;
-}
-
 // The number of values of attribute where/name (which exists).
 hssize_t attribute_count(hid_t loc, const std::string& where, const char* name) {
   const std::string full = where + "/" + name;
@@ -82,21 +68,6 @@ long long read_integer(hid_t loc, const std::string& where, const char* name) {
   long long x = 0;
   read_attribute(loc, where, name, H5T_NATIVE_LLONG, &x, 1);
   return x;
-}
-
-// A CRC32-style attribute: a scalar unsigned 32-bit integer, as write_snapshot writes it.
-// Absent, or of another type (another code's attribute of the same name): nothing.
-std::optional<std::uint32_t> read_crc(hid_t loc, const std::string& where, const char* name) {
-  if (!has_attribute(loc, where, name)) return std::nullopt;
-  const std::string full = where + "/" + name;
-  Handle attr(H5Aopen(loc, name, H5P_DEFAULT), H5Aclose, "cannot open attribute " + full);
-  Handle type(H5Aget_type(attr.get()), H5Tclose, "cannot get the type of attribute " + full);
-  if (H5Tget_class(type.get()) != H5T_INTEGER || H5Tget_size(type.get()) != 4 ||
-      H5Tget_sign(type.get()) != H5T_SGN_NONE || attribute_points(attr.get(), full) != 1)
-    return std::nullopt;
-  std::uint32_t crc = 0;
-  check(H5Aread(attr.get(), H5T_NATIVE_UINT32, &crc), "cannot read attribute " + full);
-  return crc;
 }
 
 std::string read_string(hid_t attr_id, const std::string& name) {
@@ -189,7 +160,7 @@ void read_dataset(hid_t loc, const std::string& where, const char* name, hid_t m
 // enough that its size in doubles cannot overflow.
 constexpr long long kMaxRestartParticles = 1LL << 40;
 
-void read_restart(hid_t file, Snapshot& s) {
+void read_restart(hid_t file, Snapshot& s, bool with_data) {
   Handle restart(H5Gopen2(file, "Restart", H5P_DEFAULT), H5Gclose, "cannot open group /Restart");
   const hid_t g = restart.get();
   const std::string w = "/Restart", ws = "/Restart/State";
@@ -239,6 +210,7 @@ void read_restart(hid_t file, Snapshot& s) {
   s.restart_step = static_cast<long>(scalars.step_count);
   s.restart_courant_dt = scalars.courant_dt.value_or(0.0);
   s.restart_previous_dt = scalars.previous_dt.value_or(0.0);
+  if (!with_data) return;
   const std::size_t size = s.state_layout.size();
   const hid_t dbl = H5T_NATIVE_DOUBLE, f64 = H5T_IEEE_F64LE;
   read_dataset(g, w, "State", dbl, f64, size, 1, false, s.solver_state);
@@ -246,7 +218,8 @@ void read_restart(hid_t file, Snapshot& s) {
   read_dataset(g, w, "PreviousDerivative", dbl, f64, size, 1, true, s.restart_previous_derivative);
 }
 
-Snapshot read_file(const std::string& path) {
+// The whole snapshot, or with_data = false its header and restart scalars only.
+Snapshot read_file(const std::string& path, bool with_data) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "cannot create file access properties");
   check(H5Pset_fapl_sec2(fapl.get()), "cannot select the POSIX file driver");
   Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose, "cannot open the file");
@@ -306,7 +279,7 @@ Snapshot read_file(const std::string& path) {
       });
     }
   }
-  {
+  if (with_data) {
     if (!exists(file.get(), "", "PartType0"))
       throw Failure("group /PartType0 is missing: the file has no gas particles");
     Handle gas(H5Gopen2(file.get(), "PartType0", H5P_DEFAULT), H5Gclose,
@@ -328,7 +301,7 @@ Snapshot read_file(const std::string& path) {
     read_dataset(g, w, "Psi", dbl, f64, n, 1, true, s.psi);
     read_dataset(g, w, "AlphaVisc", dbl, f64, n, 1, true, s.alpha_visc);
   }
-  if (exists(file.get(), "", "Restart")) read_restart(file.get(), s);
+  if (exists(file.get(), "", "Restart")) read_restart(file.get(), s, with_data);
   file.close("cannot close the file");
   return s;
 }
@@ -336,25 +309,11 @@ Snapshot read_file(const std::string& path) {
 }  // namespace
 
 Snapshot read_snapshot(const std::string& path) {
-  const auto error = [&](const std::string& why) {
-    return std::runtime_error("snapshot " + path + ": " + why);
-  };
-  QuietHdf5 quiet;
-  try {
-    check_hdf5_file(path);
-  } catch (const Failure& e) {
-    throw error(e.what());
-  }
-  ReadingScope flag;
-  try {
-    return read_file(path);
-  } catch (const Failure& e) {
-    throw error(e.what());
-  } catch (const std::bad_alloc&) {
-    throw error("out of memory while reading");
-  } catch (const std::length_error& e) {
-    throw error(std::string("a size out of range: ") + e.what());
-  }
+  return read_guarded(path, [&] { return read_file(path, true); });
+}
+
+Snapshot read_snapshot_header(const std::string& path) {
+  return read_guarded(path, [&] { return read_file(path, false); });
 }
 
 }  // namespace spmode

@@ -7,6 +7,7 @@
 #endif
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -66,12 +67,15 @@ class MpiDistribution final : public RunDistribution {
   int ranks() const override { return size_; }
   bool root() const override { return rank_ == 0; }
 
-  std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup, const std::vector<double>& y) override {
+  void split(const SchemeSetup& setup, std::span<const double> positions) override {
     global_ = layout_for(setup);
-    const std::vector<int> owner =
-        morton_owners(setup, {y.data(), global_.n * static_cast<std::size_t>(global_.dim)}, size_);
+    const std::vector<int> owner = morton_owners(setup, positions, size_);
     ids_.assign(static_cast<std::size_t>(size_), {});
     for (std::size_t a = 0; a < owner.size(); ++a) ids_[static_cast<std::size_t>(owner[a])].push_back(a);
+  }
+
+  std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup, const std::vector<double>& y) override {
+    if (ids_.empty()) throw std::logic_error("MpiDistribution::make_rhs before split");
     stats_ = std::make_shared<HaloStats>();
     geometry_ = setup;
     geometry_.masses.clear();
@@ -143,6 +147,10 @@ class MpiDistribution final : public RunDistribution {
     if (root()) MPI_Reduce(MPI_IN_PLACE, values.data(), n, MPI_DOUBLE, MPI_SUM, 0, comm_);
     else MPI_Reduce(values.data(), nullptr, n, MPI_DOUBLE, MPI_SUM, 0, comm_);
     MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, comm_);
+  }
+
+  void xor_over_ranks(std::span<std::uint32_t> values) const override {
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_UINT32_T, MPI_BXOR, comm_);
   }
 
   bool any(bool mine) const override {

@@ -26,6 +26,7 @@
 #include "spmode/run/stability_check.hpp"
 #include "spmode/io/timeseries.hpp"
 #include "run/rebalancing_integrator.hpp"
+#include "run/restart_load.hpp"
 
 namespace spmode {
 
@@ -164,41 +165,6 @@ std::string describe_limiting_particle(RightHandSide& rhs, const std::vector<dou
   return s.str();
 }
 
-// A restart must continue the same scene and physics (the integrator, t_end and outputs
-// may change): the snapshot's resolved case and this one must agree line by line in
-// [scene] (but t_end) and [physics] and their sub-tables.
-void check_restart_case(const CaseConfig& config, const std::string& snapshot_case,
-                        const std::string& path) {
-  CaseConfig stored;
-  try {
-    stored = parse_case(snapshot_case, path + " (its Case attribute)");
-  } catch (const CaseError& e) {
-    throw std::runtime_error(path + ": its stored case does not parse: " + e.what());
-  }
-  auto physical_lines = [](const CaseConfig& c) {
-    CaseConfig copy = c;
-    copy.scene.t_end = 1.0;
-    std::istringstream in(copy.resolved_toml());
-    std::vector<std::string> lines;
-    bool keep = false;
-    for (std::string line; std::getline(in, line);) {
-      if (!line.empty() && line[0] == '[')
-        keep = line.rfind("[scene", 0) == 0 || line.rfind("[physics", 0) == 0;
-      if (keep) lines.push_back(line);
-    }
-    return lines;
-  };
-  const auto mine = physical_lines(config), theirs = physical_lines(stored);
-  for (std::size_t i = 0; i < std::max(mine.size(), theirs.size()); ++i) {
-    const std::string a = i < mine.size() ? mine[i] : "(nothing)";
-    const std::string b = i < theirs.size() ? theirs[i] : "(nothing)";
-    if (a != b)
-      throw std::runtime_error("cannot restart from " + path + ": its case has '" + b +
-                               "' where this case has '" + a +
-                               "' (a restart continues the same scene and physics)");
-  }
-}
-
 // What a run removes from its folder once every check has passed.
 struct FolderPlan {
   std::vector<std::string> remove;  // names in the folder
@@ -261,36 +227,6 @@ double energy_scale(const GlobalDiagnostics& d, const CaseConfig& config, double
   double scale = d.kinetic + d.magnetic + d.cleaning + std::abs(d.thermal);
   if (config.physics.eos == EosKind::isothermal) scale += total_mass * config.physics.cs * config.physics.cs;
   return scale;
-}
-
-// A restart's start: the state, time and next output index of the snapshot at `path`,
-// checked against this case (the same scene and physics, the state's size, a time not
-// past t_end, finite values); returns the integrator's cache to resume from.
-IntegratorRestart load_restart(const CaseConfig& config, const std::string& path, const StateLayout& L,
-                               std::vector<double>& y, double& t, int& index) {
-  Snapshot snap = read_snapshot(path);
-  if (!snap.stats.count("output_index") || snap.solver_state.empty())
-    throw std::runtime_error(path + ": not a spmode snapshot with restart data");
-  check_restart_case(config, snap.case_toml, path);
-  IntegratorRestart resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
-                              std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
-  if (snap.solver_state.size() != L.size())
-    throw std::runtime_error(path + ": its state has " + std::to_string(snap.solver_state.size()) +
-                             " values, this case needs " + std::to_string(L.size()));
-  y = snap.solver_state;
-  t = snap.time;
-  const double index_value = snap.stats.at("output_index");
-  if (!(index_value >= 0 && index_value < 9999) || index_value != std::floor(index_value))
-    throw std::runtime_error(path + ": its output index " + std::to_string(index_value) +
-                             " is not a snapshot number");
-  index = static_cast<int>(index_value) + 1;
-  if (!std::isfinite(t) || t > config.scene.t_end * (1 + 1e-12))
-    throw std::runtime_error(path + ": its time t = " + std::to_string(t) + " is past scene.t_end = " +
-                             std::to_string(config.scene.t_end) +
-                             ": nothing to continue (raise it, e.g. --set scene.t_end=" +
-                             std::to_string(2 * config.scene.t_end) + ")");
-  if (auto bad = find_non_finite(L, y)) throw std::runtime_error(path + ": its state is damaged: " + *bad);
-  return resume;
 }
 
 // The time series of the run's folder, where the case asks for one: a fresh run's
@@ -468,13 +404,18 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
   IntegratorRestart resume;
-  if (!options.restart_from.empty()) resume = load_restart(config, options.restart_from, global_layout, y, t, index);
-  if (out.dist) {  // every rank read the whole start state (or snapshot) and keeps its own particles
+  const bool restart = !options.restart_from.empty();
+  if (restart && !out.dist) resume = load_restart(config, options.restart_from, global_layout, y, t, index);
+  if (out.dist) {
+    // Split by the start's positions (every rank built the whole scene); a restart's are
+    // the snapshot's, and each rank reads only its own rows of the rest (docs/parallel.md).
+    if (restart)
+      resume = load_restart_part(config, options.restart_from, global_layout, scene.setup, *out.dist, y, t, index);
+    else
+      out.dist->split(scene.setup, {y.data(), global_layout.n * static_cast<std::size_t>(global_layout.dim)});
     rhs = out.dist->make_rhs(scene.setup, y);
     release_setup();
     y = out.dist->local_part(y);
-    resume.derivative = out.dist->local_part(resume.derivative);
-    resume.previous_derivative = out.dist->local_part(resume.previous_derivative);
   }
   const StateLayout& L = rhs->layout();
 

@@ -119,6 +119,11 @@ void write_snapshot(const std::string& path, const Snapshot& snapshot, const Res
 // are checked before anything is allocated, and HDF5 prints nothing.
 Snapshot read_snapshot(const std::string& path);
 
+// The same checks and errors, reading only the header and the restart scalars (time,
+// stats, case, state_layout, step sizes): no particle data, solver_state and the
+// derivatives stay empty (a distributed restart reads its rows: restart_rows.hpp).
+Snapshot read_snapshot_header(const std::string& path);
+
 // dir/snap_NNNN.h5 (index zero-padded to 4 digits; wider indices are written in full).
 std::string snapshot_name(const std::string& dir, int index);
 

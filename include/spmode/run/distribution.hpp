@@ -4,6 +4,7 @@
 // diagnostics, the gathers of a snapshot written on rank 0, and the few collective decisions. The MPI implementation is in src/parallel/
 // (include/spmode/parallel/mpi_run.hpp, docs/parallel.md); a serial run has none.
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -21,9 +22,12 @@ class RunDistribution : public DiagnosticsReduction {
   virtual int ranks() const = 0;
   // Rank 0: it alone touches the output folder, the time series and the progress line.
   virtual bool root() const = 0;
-  // Splits the particles of the global setup and state y (every rank passes the same)
-  // among the ranks, and returns this rank's right-hand side: its own particles' state
-  // (the integrator's), with the halo it needs from the other ranks inside.
+  // Splits the particles of the global setup among the ranks by their positions (the
+  // position block of the global state: n x dim values; every rank passes the same).
+  virtual void split(const SchemeSetup& setup, std::span<const double> positions) = 0;
+  // This rank's right-hand side after split: its own particles' state (the integrator's),
+  // with the halo it needs from the other ranks inside. y: a global state whose positions
+  // and this rank's rows are set (the other rows are not read).
   virtual std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup, const std::vector<double>& y) = 0;
   // This rank's entries of a global state-layout vector (a state, a derivative); empty stays empty.
   virtual std::vector<double> local_part(std::span<const double> global) const = 0;
@@ -36,6 +40,8 @@ class RunDistribution : public DiagnosticsReduction {
   // This rank's particles' global indices, ascending: the order of its state's rows and
   // fields, and their rows in a collectively written snapshot (snapshot_parallel.hpp).
   virtual std::span<const std::size_t> own_particles() const = 0;
+  // In place: each value becomes the XOR of every rank's (collective; checksums combined).
+  virtual void xor_over_ranks(std::span<std::uint32_t> values) const = 0;
   // Whether any rank passes true.
   virtual bool any(bool mine) const = 0;
   // Whether the split has degraded so far that the particles should be split again (the
