@@ -47,6 +47,10 @@ def case_on_ranks(spmode, mpiexec, tmp, name, case, tol, *extra, ranks=(1, 2, 3)
     for k in ranks[1:]:
         same.compare(f"{name} 1 vs {k} ranks", os.path.join(tmp, f"{name}1/snap_0001.h5"),
                      os.path.join(tmp, f"{name}{k}/snap_0001.h5"), tol)
+        # The time series' physics too; not the integrator's counts: a re-partition changes
+        # the leapfrog's error estimate and adaptive ERK's evaluations (docs/parallel.md).
+        same.compare_timeseries(f"{name} 1 vs {k} ranks", os.path.join(tmp, f"{name}1"),
+                                os.path.join(tmp, f"{name}{k}"), tol, counters=False)
 
 
 def error_against(path, reference):

@@ -149,6 +149,39 @@ class MpiDistribution final : public RunDistribution {
     MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, comm_);
   }
 
+  std::pair<std::size_t, std::size_t> index_order_rows() const override { return index_range(rank_); }
+
+  // Both sides' rows are ascending in global index and the index ranges ascend with the
+  // rank, so rows grouped by destination (sent) and by source (received) are already in
+  // the receiver's own order.
+  std::vector<double> from_index_order(std::span<const double> rows, std::size_t w) const override {
+    const auto [first, end] = index_order_rows();
+    if (rows.size() != (end - first) * w) throw std::logic_error("from_index_order: rows of another size");
+    std::vector<int> owner(end - first);
+    for (int r = 0; r < size_; ++r)
+      for (std::size_t a : ids_[static_cast<std::size_t>(r)])
+        if (a >= first && a < end) owner[a - first] = r;
+    const auto K = static_cast<std::size_t>(size_);
+    std::vector<int> send(K), recv(K), sdispl(K), rdispl(K);
+    for (int o : owner) send[static_cast<std::size_t>(o)] += static_cast<int>(w);
+    for (std::size_t a : ids_[static_cast<std::size_t>(rank_)]) recv[source_of(a)] += static_cast<int>(w);
+    for (std::size_t r = 1; r < K; ++r) {
+      sdispl[r] = sdispl[r - 1] + send[r - 1];
+      rdispl[r] = rdispl[r - 1] + recv[r - 1];
+    }
+    std::vector<double> out_buf(rows.size());
+    std::vector<int> at = sdispl;
+    for (std::size_t k = 0; k < owner.size(); ++k) {
+      auto& place = at[static_cast<std::size_t>(owner[k])];
+      std::copy_n(rows.data() + k * w, w, out_buf.data() + place);
+      place += static_cast<int>(w);
+    }
+    std::vector<double> mine(ids_[static_cast<std::size_t>(rank_)].size() * w);
+    MPI_Alltoallv(out_buf.data(), send.data(), sdispl.data(), MPI_DOUBLE, mine.data(), recv.data(), rdispl.data(),
+                  MPI_DOUBLE, comm_);
+    return mine;
+  }
+
   void xor_over_ranks(std::span<std::uint32_t> values) const override {
     MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_UINT32_T, MPI_BXOR, comm_);
   }
@@ -167,6 +200,19 @@ class MpiDistribution final : public RunDistribution {
   MPI_Comm comm() const { return comm_; }
 
  private:
+  // Rank r's rows in index order: [N r / K, N (r + 1) / K).
+  std::pair<std::size_t, std::size_t> index_range(int r) const {
+    const std::size_t n = global_.n, K = static_cast<std::size_t>(size_), rr = static_cast<std::size_t>(r);
+    return {n * rr / K, n * (rr + 1) / K};
+  }
+  // The rank whose index range holds row a.
+  std::size_t source_of(std::size_t a) const {
+    std::size_t r = a * static_cast<std::size_t>(size_) / global_.n;  // a first guess, then the exact range
+    while (r > 0 && a < index_range(static_cast<int>(r)).first) --r;
+    while (a >= index_range(static_cast<int>(r)).second) ++r;
+    return r;
+  }
+
   // Per-particle rows of `w` values from every rank, in global particle order on rank 0.
   std::vector<double> gather_rows(std::span<const double> local, std::size_t w) const {
     std::vector<int> counts(static_cast<std::size_t>(size_)), displs(static_cast<std::size_t>(size_));

@@ -2,9 +2,11 @@
 // or a rank's own rows in a distributed run (docs/parallel.md, "Restart").
 #include "run/restart_load.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -108,8 +110,12 @@ IntegratorRestart load_restart_part(const CaseConfig& config, const std::string&
   const std::vector<double> x = read_restart_positions(path, L);
   check_positions(x, L.dim, path);
   dist.split(setup, x);
-  const std::span<const std::size_t> rows = dist.own_particles();
-  RestartRows part = read_restart_rows(path, L, rows);
+  // Each rank reads one run of rows of every block, its share in index order (few chunks
+  // of the file each), and the rows then move to the ranks that own them.
+  const auto [first, end] = dist.index_order_rows();
+  std::vector<std::size_t> share(end - first);
+  std::iota(share.begin(), share.end(), first);
+  RestartRows part = read_restart_rows(path, L, share);
   // Every rank holds the same file, so the same datasets; the checksums need all ranks' shares.
   std::array<std::uint32_t, 3> crc = part.crc_share;
   dist.xor_over_ranks(crc);
@@ -117,8 +123,22 @@ IntegratorRestart load_restart_part(const CaseConfig& config, const std::string&
     if (part.crc[i] && !restart_crc_matches(crc[i], L.size(), *part.crc[i]))
       throw std::runtime_error("snapshot " + path + ": dataset " + kRestartDatasets[i] +
                                ": checksum mismatch: the file is damaged (CRC-32)");
-  StateLayout mine = L;
+  const std::span<const std::size_t> rows = dist.own_particles();
+  StateLayout read = L, mine = L;
+  read.n = share.size();
   mine.n = rows.size();
+  for (std::vector<double>& v : part.values) {
+    if (v.empty()) continue;
+    std::vector<double> own(mine.size());
+    for (int bi = 0; bi < kNumBlocks; ++bi) {
+      const auto b = static_cast<Block>(bi);
+      if (L.width(b) == 0) continue;
+      const std::vector<double> block =
+          dist.from_index_order(std::span<const double>(v).subspan(read.offset(b), read.block_size(b)), L.width(b));
+      std::copy(block.begin(), block.end(), own.begin() + static_cast<std::ptrdiff_t>(mine.offset(b)));
+    }
+    v = std::move(own);
+  }
   if (auto bad = find_non_finite(mine, part.values[0]))
     throw std::runtime_error(path + ": its state is damaged: " + *bad + " (of this rank's particles)");
   // The global vector make_rhs takes: every position, this rank's rows, NaN elsewhere.

@@ -21,8 +21,9 @@ IntegratorRestart load_restart(const CaseConfig& config, const std::string& path
 
 // The same for one rank of a distributed run, which reads only what it needs: every rank
 // reads the positions, the particles are split by them (dist.split), and each rank reads
-// its own particles' rows of the state and of the integrator's cache, whose checksums are
-// combined over the ranks (collective). y becomes a vector of the global layout L holding
+// its share of the rows of the state and of the integrator's cache in index order, whose
+// checksums are combined over the ranks, and the rows move to the ranks that own them
+// (collective). y becomes a vector of the global layout L holding
 // every position and this rank's particles' rows (NaN in the other rows: make_rhs reads
 // only its own); the cache returned is in this rank's layout.
 IntegratorRestart load_restart_part(const CaseConfig& config, const std::string& path, const StateLayout& L,

@@ -1,9 +1,10 @@
 #pragma once
 // One process's part of a snapshot's restart data in a distributed restart
 // (docs/parallel.md, "Restart"): the position block of /Restart/State, which every process
-// needs for the split, then only its own particles' rows of every block of /Restart/State,
+// needs for the split, then only a given set of rows of every block of /Restart/State,
 // /Restart/Derivative and /Restart/PreviousDerivative (hyperslab reads, the serial HDF5
-// reader on each process). A dataset's CRC32 attribute covers all its rows: each process
+// reader on each process; src/run/restart_load.cpp reads each rank's share of the rows in
+// index order, then moves them to their owners). A dataset's CRC32 attribute covers all its rows: each process
 // returns its rows' share (the raw CRC-32 of each run of its rows, shifted by the bytes
 // that follow the run: src/io/crc32.hpp), and the shares XORed over the processes, whose
 // rows cover the dataset once, give its CRC-32 (restart_crc_matches).

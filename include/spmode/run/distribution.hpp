@@ -8,6 +8,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "spmode/core/rhs.hpp"
@@ -40,6 +41,13 @@ class RunDistribution : public DiagnosticsReduction {
   // This rank's particles' global indices, ascending: the order of its state's rows and
   // fields, and their rows in a collectively written snapshot (snapshot_parallel.hpp).
   virtual std::span<const std::size_t> own_particles() const = 0;
+  // After split: this rank's share of the rows in index order, [N r / K, N (r + 1) / K)
+  // for rank r of K (a restart reads these: restart_load.hpp).
+  virtual std::pair<std::size_t, std::size_t> index_order_rows() const = 0;
+  // Rows of `w` values, this rank's index_order_rows() in index order, moved to the ranks
+  // that own them: returns this rank's own particles' rows, in own_particles() order
+  // (collective).
+  virtual std::vector<double> from_index_order(std::span<const double> rows, std::size_t w) const = 0;
   // In place: each value becomes the XOR of every rank's (collective; checksums combined).
   virtual void xor_over_ranks(std::span<std::uint32_t> values) const = 0;
   // Whether any rank passes true.
