@@ -5,8 +5,10 @@ halo a shell `margin` spacings thick around it (the margin of src/parallel/
 mpi_distributed_rhs.cpp: hops x support x hfact x (1 + skin), hops = 2 for SPM). Prints, per scheme of the
 exchange, the ghosts per rank and their fraction, the bytes a rank receives per RHS
 evaluation (a state row of 10 doubles: x, v, B, u), the peers each rank talks to, and the
-replicated memory of the current start-up and output (every rank holds the whole state
-once; rank 0 gathers it).
+replicated memory of the current start-up (every rank builds the whole scene: the state
+row, mass and h0 of every particle) and of a restart (every rank reads every position).
+An output replicates nothing: its diagnostics are reduced over the ranks and its snapshot
+written collectively.
 
     python3 tools/parallel_model.py [N] [P]        defaults 1e9 1000"""
 import sys
@@ -21,5 +23,7 @@ for name, hops in (("now: whole rows, 2 supports (SPM)", 2), ("two-stage (x, h; 
     m = hops * support * hfact * (1 + skin)
     ghosts = (side + 2 * m) ** 3 - side ** 3
     print(f"{name:32s} {m:6.2f}  {ghosts:11.3g}  {ghosts / side ** 3:14.3f}  {ghosts * row_bytes / 1e6:11.1f}  {26:5d}")
-state_bytes = 10 * 8 + 8 * 8  # the state row and the fields (rho, h, omega, P, divB, ...)
-print(f"replicated at start and gathered on rank 0 for each output: {N * state_bytes / 1e9:.0f} GB per rank")
+scene_bytes = row_bytes + 2 * 8  # the state row, mass and h0
+print(f"replicated at start (the whole scene on every rank): {N * scene_bytes / 1e9:.0f} GB per rank")
+print(f"restart: every position on every rank {N * 3 * 8 / 1e9:.0f} GB, then its share of the rows of the state and "
+      f"two derivatives {3 * N / P * row_bytes / 1e6:.0f} MB")

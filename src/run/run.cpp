@@ -331,6 +331,23 @@ struct LastGood {
   throw RunError(why + where + "; last good state (t = " + std::to_string(good.t) + ") in " + path, path);
 }
 
+// A distributed run's start: the split by the start's positions (every rank built the
+// whole scene; a restart's are the snapshot's, and each rank reads only its share of the
+// rest: docs/parallel.md, "Restart"), this rank's right-hand side, and y (and a restart's
+// cache, in resume) for this rank's particles.
+std::unique_ptr<RightHandSide> start_distributed(const CaseConfig& config, const std::string& restart_from,
+                                                 const StateLayout& global_layout, const SchemeSetup& setup,
+                                                 RunDistribution& dist, std::vector<double>& y, double& t,
+                                                 int& index, IntegratorRestart& resume) {
+  if (!restart_from.empty())
+    resume = load_restart_part(config, restart_from, global_layout, setup, dist, y, t, index);
+  else
+    dist.split(setup, {y.data(), global_layout.n * static_cast<std::size_t>(global_layout.dim)});
+  std::unique_ptr<RightHandSide> rhs = dist.make_rhs(setup, y);
+  y = dist.local_part(y);
+  return rhs;
+}
+
 // Why a step between outputs is a blow-up of the energy (kEnergyRiseLimit), or "" if its
 // total energy rose less than that.
 std::string energy_blowup(const GlobalDiagnostics& diag, double e_start, double e_scale, const CaseConfig& config,
@@ -404,18 +421,10 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
   IntegratorRestart resume;
-  const bool restart = !options.restart_from.empty();
-  if (restart && !out.dist) resume = load_restart(config, options.restart_from, global_layout, y, t, index);
+  if (!options.restart_from.empty() && !out.dist) resume = load_restart(config, options.restart_from, global_layout, y, t, index);
   if (out.dist) {
-    // Split by the start's positions (every rank built the whole scene); a restart's are
-    // the snapshot's, and each rank reads only its own rows of the rest (docs/parallel.md).
-    if (restart)
-      resume = load_restart_part(config, options.restart_from, global_layout, scene.setup, *out.dist, y, t, index);
-    else
-      out.dist->split(scene.setup, {y.data(), global_layout.n * static_cast<std::size_t>(global_layout.dim)});
-    rhs = out.dist->make_rhs(scene.setup, y);
+    rhs = start_distributed(config, options.restart_from, global_layout, scene.setup, *out.dist, y, t, index, resume);
     release_setup();
-    y = out.dist->local_part(y);
   }
   const StateLayout& L = rhs->layout();
 
