@@ -122,6 +122,7 @@ RestartRows read_restart_rows(const std::string& path, const StateLayout& layout
       if (i > 0 && !exists(g, "/Restart", name)) continue;
       RangesRead part = read_ranges(g, "/Restart", name, layout.size(), ranges);
       out.values[i] = std::move(part.values);
+      out.present[i] = true;
       out.crc_share[i] = part.crc_share;
       out.crc[i] = part.crc;
     }

@@ -127,8 +127,9 @@ IntegratorRestart load_restart_part(const CaseConfig& config, const std::string&
   StateLayout read = L, mine = L;
   read.n = share.size();
   mine.n = rows.size();
-  for (std::vector<double>& v : part.values) {
-    if (v.empty()) continue;
+  for (std::size_t i = 0; i < part.values.size(); ++i) {
+    if (!part.present[i]) continue;  // the same on every rank (the same file)
+    std::vector<double>& v = part.values[i];
     std::vector<double> own(mine.size());
     for (int bi = 0; bi < kNumBlocks; ++bi) {
       const auto b = static_cast<Block>(bi);

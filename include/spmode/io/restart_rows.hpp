@@ -26,8 +26,9 @@ std::vector<double> read_restart_positions(const std::string& path, const StateL
 
 struct RestartRows {
   // In the layout of the rows (`layout` with n = rows.size()): state, derivative, previous
-  // derivative; a derivative the file does not hold stays empty.
+  // derivative; a derivative the file does not hold stays empty (present: false).
   std::array<std::vector<double>, 3> values;
+  std::array<bool, 3> present{};
   // Per dataset: this process's share of its CRC-32, and its CRC32 attribute where the
   // file has one over the values as written (little-endian doubles).
   std::array<std::uint32_t, 3> crc_share{};
