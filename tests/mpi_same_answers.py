@@ -8,6 +8,7 @@ ParticleIDs), every per-particle dataset, relative to the dataset's largest |val
 One rank is the serial run (spmode takes the serial path for -np 1). Prints one line per
 comparison and "mpi same answers ok" when every check passes; exits 1 otherwise."""
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -38,6 +39,13 @@ SAME_STEPS = 0.0 if os.environ.get("SPMODE_PORTABLE_SIMD") == "1" else ROUND_OFF
 # amplified over the steps, far inside the integration tolerance rtol = 1e-4 (measured
 # up to ~1.3e-12). A bound of rtol / 100 still catches a missing ghost or a local-only norm.
 ADAPTIVE = 1e-6
+# The time series' sums (energies, momentum, the mean of h|div B|/|B|, the rms of v) are
+# reduced over the ranks: each rank sums its own particles, then the ranks' partial sums
+# are added, so a column differs from one rank's by the reordering of its sum even where
+# the states are bitwise the same: at most about N eps of the sum of |terms| (2304
+# particles: 2.6e-13; measured up to 3.4e-14, the thermal energy of Orszag-Tang at 48^2
+# on 2 ranks), to which the states' own difference (the snapshots' bound) adds.
+SUM_ORDER = 1e-12
 
 failures = []
 
@@ -55,8 +63,13 @@ def run(spmode, mpiexec, ranks, case, out, *extra, status=0):
     stats = [line for line in r.stdout.splitlines() if line.startswith("stats:")]
     if len(stats) != 1 or f"ranks={ranks}" not in stats[0]:
         failures.append(f"{out}: expected one stats line with ranks={ranks}, got {stats}")
-    if ranks > 1 and not any(line.startswith(f"halo: ranks={ranks} ") for line in r.stdout.splitlines()):
+    halo = [line for line in r.stdout.splitlines() if line.startswith(f"halo: ranks={ranks} ")]
+    if ranks > 1 and not halo:
         failures.append(f"{out}: no halo line")
+    # Written collectively, an output gathers nothing on rank 0: the diagnostics are reduced
+    # over the ranks (docs/parallel.md, "Output").
+    if halo and "snapshot_write=collective" in halo[0] and not halo[0].endswith(" output_gather_bytes=0"):
+        failures.append(f"{out}: rank 0 gathered for the outputs: {halo[0]}")
     return r.stdout
 
 
@@ -90,6 +103,43 @@ def compare(label, a_path, b_path, tol):
           f"{', bitwise' if bitwise else ''}; bound {tol:g}")
     if not worst <= tol:
         failures.append(f"{label}: {worst:.3g} > {tol:g} in {where}")
+
+
+COUNTERS = ("steps", "rhs_evals", "error_estimate")
+
+
+def compare_timeseries(label, a_dir, b_dir, tol, counters=True):
+    """Every row and column of two time series, each column relative to its largest |value|
+    in a's rows (momentum: to sqrt(2 M E_kin), which bounds sum m |v|, M the total mass);
+    steps exactly. Left out: rhs_evals (the same steps on 3 ranks took one or two
+    evaluations more in Orszag-Tang, with ERK, before the diagnostics were reduced too)
+    and, without `counters`, every integrator count (COUNTERS: a restarted run's count
+    from its restart)."""
+    a, b = (np.genfromtxt(os.path.join(d, "timeseries.csv"), delimiter=",", names=True) for d in (a_dir, b_dir))
+    if a.dtype.names != b.dtype.names or a.shape != b.shape:
+        failures.append(f"{label}: time series columns or rows differ: {a.dtype.names} {a.shape} vs {b.shape}")
+        return
+    with h5py.File(os.path.join(a_dir, "snap_0000.h5"), "r") as f:
+        mass = float(np.sum(f["PartType0/Masses"]))
+    bound = max(tol, SUM_ORDER)
+    worst, where = 0.0, ""
+    for k in a.dtype.names:
+        if (k in COUNTERS and not counters) or k == "rhs_evals":
+            continue
+        if k == "steps":
+            if not np.array_equal(a[k], b[k]):
+                failures.append(f"{label}: time series {k} differ: {a[k]} vs {b[k]}")
+            continue
+        # NaN in both is the same entry (fixed-step ERK writes no error estimate).
+        diff = np.where(np.isnan(a[k]) & np.isnan(b[k]), 0.0, np.abs(a[k] - b[k]))
+        values = np.abs(a[k][~np.isnan(a[k])])
+        scale = np.sqrt(2 * mass * np.max(a["ekin"])) if k in ("px", "py", "pz") else np.max(values, initial=0.0)
+        d = float(np.max(diff)) / (scale if scale > 0 else 1.0)
+        if not np.isfinite(d) or d > worst:
+            worst, where = d, k
+    print(f"{label}, time series: largest difference / scale = {worst:.3g} ({where or 'none'}); bound {bound:g}")
+    if not worst <= bound:
+        failures.append(f"{label}: time series {worst:.3g} > {bound:g} in {where}")
 
 
 def datasets(path):
@@ -138,25 +188,51 @@ def same_on_ranks(spmode, mpiexec, tmp, name, case, tol, *extra, ranks=(1, 2, 3)
     for k in ranks[1:]:
         compare(f"{name} 1 vs {k} ranks", os.path.join(tmp, f"{name}1/snap_0001.h5"),
                 os.path.join(tmp, f"{name}{k}/snap_0001.h5"), tol)
+        compare_timeseries(f"{name} 1 vs {k} ranks", os.path.join(tmp, f"{name}1"), os.path.join(tmp, f"{name}{k}"),
+                           tol)
         if tol == SAME_STEPS:
             same_file(f"{name} 1 vs {k} ranks, file", os.path.join(tmp, f"{name}1/snap_0001.h5"),
                       os.path.join(tmp, f"{name}{k}/snap_0001.h5"), SAME_STEPS == 0.0)
 
 
 def restart_on_other_ranks(spmode, mpiexec, tmp):
-    # 2 ranks to the first of two outputs, then 3 ranks from that snapshot on: the same
-    # final state as one rank straight through (the leapfrog resumes from its cache).
+    # 2 ranks to the first of two outputs, then 3 ranks and 1 rank from that snapshot on:
+    # the same final state and time series as one rank straight through (the leapfrog
+    # resumes from its cache). On 3 ranks each reads the positions and then a third of the
+    # rows of the state and the cache (docs/parallel.md, "Restart").
     straight, split = os.path.join(tmp, "rs1"), os.path.join(tmp, "rs2")
     lf = ("--set", "integrator.method=leapfrog", "--set", "output.count=2")
     run(spmode, mpiexec, 1, OT, straight, *lf)
     run(spmode, mpiexec, 2, OT, split, *lf)
     os.remove(os.path.join(split, "snap_0002.h5"))
-    run(spmode, mpiexec, 3, OT, split, *lf, "--restart", os.path.join(split, "snap_0001.h5"))
-    compare("restart 2 -> 3 ranks vs 1 rank", os.path.join(straight, "snap_0002.h5"),
-            os.path.join(split, "snap_0002.h5"), ROUND_OFF)
-    rows = [sum(1 for _ in open(os.path.join(d, "timeseries.csv"))) for d in (straight, split)]
-    if rows[0] != rows[1]:
-        failures.append(f"restart: time series rows {rows[0]} (1 rank) vs {rows[1]} (restarted)")
+    for k in (3, 1):
+        out = os.path.join(tmp, f"rs2to{k}")
+        shutil.copytree(split, out)
+        run(spmode, mpiexec, k, OT, out, *lf, "--restart", os.path.join(out, "snap_0001.h5"))
+        compare(f"restart 2 -> {k} ranks vs 1 rank", os.path.join(straight, "snap_0002.h5"),
+                os.path.join(out, "snap_0002.h5"), ROUND_OFF)
+        compare_timeseries(f"restart 2 -> {k} ranks vs 1 rank", straight, out, ROUND_OFF, counters=False)
+    damaged_restart(spmode, mpiexec, tmp, os.path.join(split, "snap_0001.h5"))
+
+
+def damaged_restart(spmode, mpiexec, tmp, snapshot):
+    # One velocity of the last particle changed in a copy, its chunk's Fletcher-32
+    # rewritten by HDF5 but not the dataset's CRC32 attribute: the ranks' checksum shares
+    # of /Restart/State no longer add up, so a restart on 2 ranks is refused, naming the
+    # dataset; the rank that read the row (the last, in index order) alone could not tell.
+    out = os.path.join(tmp, "rs_damaged")
+    os.makedirs(out)
+    copy = os.path.join(out, "snap_0001.h5")
+    shutil.copy(snapshot, copy)
+    with h5py.File(copy, "r+") as f:
+        n = 48 * 48
+        f["Restart/State"][2 * n + 3 * n - 1] += 1e-3  # 2D: positions (2n), then velocities (3n)
+    err = run(spmode, mpiexec, 2, OT, out, "--set", "integrator.method=leapfrog", "--set", "output.count=2",
+              "--restart", copy, status=1)
+    if "dataset /Restart/State: checksum mismatch" not in err:
+        failures.append(f"damaged restart on 2 ranks: no checksum mismatch named: {err[-2000:]}")
+    else:
+        print("damaged restart on 2 ranks: refused, /Restart/State's checksum mismatch named")
 
 
 def failure_on_ranks(spmode, mpiexec, tmp):

@@ -1,18 +1,19 @@
 // The MPI distribution of a run (include/spmode/parallel/mpi_run.hpp, docs/parallel.md):
-// the Morton split, this rank's DistributedRhs, and the gathers of the outputs to rank 0.
+// the Morton split, this rank's DistributedRhs, the diagnostics' reductions, and the gathers
+// of a snapshot written on rank 0.
 #include <mpi.h>
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -66,12 +67,15 @@ class MpiDistribution final : public RunDistribution {
   int ranks() const override { return size_; }
   bool root() const override { return rank_ == 0; }
 
-  std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup, const std::vector<double>& y) override {
+  void split(const SchemeSetup& setup, std::span<const double> positions) override {
     global_ = layout_for(setup);
-    const std::vector<int> owner =
-        morton_owners(setup, {y.data(), global_.n * static_cast<std::size_t>(global_.dim)}, size_);
+    const std::vector<int> owner = morton_owners(setup, positions, size_);
     ids_.assign(static_cast<std::size_t>(size_), {});
     for (std::size_t a = 0; a < owner.size(); ++a) ids_[static_cast<std::size_t>(owner[a])].push_back(a);
+  }
+
+  std::unique_ptr<RightHandSide> make_rhs(const SchemeSetup& setup, const std::vector<double>& y) override {
+    if (ids_.empty()) throw std::logic_error("MpiDistribution::make_rhs before split");
     stats_ = std::make_shared<HaloStats>();
     geometry_ = setup;
     geometry_.masses.clear();
@@ -133,11 +137,53 @@ class MpiDistribution final : public RunDistribution {
 
   std::span<const std::size_t> own_particles() const override { return ids_[static_cast<std::size_t>(rank_)]; }
 
-  GlobalDiagnostics broadcast(const GlobalDiagnostics& d) const override {
-    static_assert(std::is_trivially_copyable_v<GlobalDiagnostics>);
-    GlobalDiagnostics out = d;
-    MPI_Bcast(&out, sizeof out, MPI_BYTE, 0, comm_);
-    return out;
+  void max_over_ranks(std::span<double> values) const override {
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_DOUBLE, MPI_MAX, comm_);
+  }
+  // Reduced on rank 0 and broadcast from it, so that every rank holds the same bits (the
+  // blow-up check decides from them on every rank alike).
+  void sum_over_ranks(std::span<double> values) const override {
+    const int n = static_cast<int>(values.size());
+    if (root()) MPI_Reduce(MPI_IN_PLACE, values.data(), n, MPI_DOUBLE, MPI_SUM, 0, comm_);
+    else MPI_Reduce(values.data(), nullptr, n, MPI_DOUBLE, MPI_SUM, 0, comm_);
+    MPI_Bcast(values.data(), n, MPI_DOUBLE, 0, comm_);
+  }
+
+  std::pair<std::size_t, std::size_t> index_order_rows() const override { return index_range(rank_); }
+
+  // Both sides' rows are ascending in global index and the index ranges ascend with the
+  // rank, so rows grouped by destination (sent) and by source (received) are already in
+  // the receiver's own order.
+  std::vector<double> from_index_order(std::span<const double> rows, std::size_t w) const override {
+    const auto [first, end] = index_order_rows();
+    if (rows.size() != (end - first) * w) throw std::logic_error("from_index_order: rows of another size");
+    std::vector<int> owner(end - first);
+    for (int r = 0; r < size_; ++r)
+      for (std::size_t a : ids_[static_cast<std::size_t>(r)])
+        if (a >= first && a < end) owner[a - first] = r;
+    const auto K = static_cast<std::size_t>(size_);
+    std::vector<int> send(K), recv(K), sdispl(K), rdispl(K);
+    for (int o : owner) send[static_cast<std::size_t>(o)] += static_cast<int>(w);
+    for (std::size_t a : ids_[static_cast<std::size_t>(rank_)]) recv[source_of(a)] += static_cast<int>(w);
+    for (std::size_t r = 1; r < K; ++r) {
+      sdispl[r] = sdispl[r - 1] + send[r - 1];
+      rdispl[r] = rdispl[r - 1] + recv[r - 1];
+    }
+    std::vector<double> out_buf(rows.size());
+    std::vector<int> at = sdispl;
+    for (std::size_t k = 0; k < owner.size(); ++k) {
+      auto& place = at[static_cast<std::size_t>(owner[k])];
+      std::copy_n(rows.data() + k * w, w, out_buf.data() + place);
+      place += static_cast<int>(w);
+    }
+    std::vector<double> mine(ids_[static_cast<std::size_t>(rank_)].size() * w);
+    MPI_Alltoallv(out_buf.data(), send.data(), sdispl.data(), MPI_DOUBLE, mine.data(), recv.data(), rdispl.data(),
+                  MPI_DOUBLE, comm_);
+    return mine;
+  }
+
+  void xor_over_ranks(std::span<std::uint32_t> values) const override {
+    MPI_Allreduce(MPI_IN_PLACE, values.data(), static_cast<int>(values.size()), MPI_UINT32_T, MPI_BXOR, comm_);
   }
 
   bool any(bool mine) const override {
@@ -148,9 +194,25 @@ class MpiDistribution final : public RunDistribution {
 
   // The halo's counts of the last run (empty before one): kept after its right-hand side is gone.
   const HaloStats& halo_stats() const { return stats_ ? *stats_ : none_; }
+  // The bytes rank 0 received from the other ranks in the outputs' gathers so far (0 where
+  // every snapshot is written collectively: the diagnostics are reduced).
+  double gathered_bytes() const { return gathered_bytes_; }
   MPI_Comm comm() const { return comm_; }
 
  private:
+  // Rank r's rows in index order: [N r / K, N (r + 1) / K).
+  std::pair<std::size_t, std::size_t> index_range(int r) const {
+    const std::size_t n = global_.n, K = static_cast<std::size_t>(size_), rr = static_cast<std::size_t>(r);
+    return {n * rr / K, n * (rr + 1) / K};
+  }
+  // The rank whose index range holds row a.
+  std::size_t source_of(std::size_t a) const {
+    std::size_t r = a * static_cast<std::size_t>(size_) / global_.n;  // a first guess, then the exact range
+    while (r > 0 && a < index_range(static_cast<int>(r)).first) --r;
+    while (a >= index_range(static_cast<int>(r)).second) ++r;
+    return r;
+  }
+
   // Per-particle rows of `w` values from every rank, in global particle order on rank 0.
   std::vector<double> gather_rows(std::span<const double> local, std::size_t w) const {
     std::vector<int> counts(static_cast<std::size_t>(size_)), displs(static_cast<std::size_t>(size_));
@@ -167,6 +229,7 @@ class MpiDistribution final : public RunDistribution {
                              " values, not " + std::to_string(counts[static_cast<std::size_t>(rank_)]));
     MPI_Gatherv(local.data(), mine, MPI_DOUBLE, by_rank.data(), counts.data(), displs.data(), MPI_DOUBLE, 0, comm_);
     if (!root()) return {};
+    gathered_bytes_ += static_cast<double>(total - mine) * sizeof(double);
     std::vector<double> out(global_.n * w);
     for (int r = 0; r < size_; ++r) {
       const auto& ids = ids_[static_cast<std::size_t>(r)];
@@ -186,6 +249,7 @@ class MpiDistribution final : public RunDistribution {
   double rebalance_threshold_ = 0.0;  // 0: no re-partitions
   std::shared_ptr<HaloStats> stats_;
   HaloStats none_;
+  mutable double gathered_bytes_ = 0.0;  // rank 0's: gather_rows
 };
 
 }  // namespace
@@ -193,6 +257,13 @@ class MpiDistribution final : public RunDistribution {
 std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold) {
   return std::make_unique<MpiDistribution>(rebalance_threshold);
 }
+
+// How a distributed run writes its snapshots (docs/parallel.md, "Output").
+#if defined(SPMODE_PARALLEL_HDF5)
+constexpr const char* kSnapshotWrite = "collective";
+#else
+constexpr const char* kSnapshotWrite = "gathered";
+#endif
 
 std::string halo_summary(const RunDistribution& distribution) {
   const auto& d = dynamic_cast<const MpiDistribution&>(distribution);
@@ -211,7 +282,8 @@ std::string halo_summary(const RunDistribution& distribution) {
        << " halo_bytes_per_rhs=" << (maxes[0] > 0 ? sums[3] / maxes[0] : 0.0) << " halo_rebuilds="
        << sums[2] / d.ranks() << " exchange_s=" << maxes[1] << " rebuild_s=" << maxes[2]
        << " scheme_s=" << maxes[3] << " sync_s=" << maxes[4] << " repartitions=" << s.repartitions
-       << " moved=" << moved[0] << " repartition_bytes=" << moved[1] << " repartition_s=" << maxes[5];
+       << " moved=" << moved[0] << " repartition_bytes=" << moved[1] << " repartition_s=" << maxes[5]
+       << " snapshot_write=" << kSnapshotWrite << " output_gather_bytes=" << d.gathered_bytes();
   return line.str();
 }
 

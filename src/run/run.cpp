@@ -26,6 +26,7 @@
 #include "spmode/run/stability_check.hpp"
 #include "spmode/io/timeseries.hpp"
 #include "run/rebalancing_integrator.hpp"
+#include "run/restart_load.hpp"
 
 namespace spmode {
 
@@ -164,41 +165,6 @@ std::string describe_limiting_particle(RightHandSide& rhs, const std::vector<dou
   return s.str();
 }
 
-// A restart must continue the same scene and physics (the integrator, t_end and outputs
-// may change): the snapshot's resolved case and this one must agree line by line in
-// [scene] (but t_end) and [physics] and their sub-tables.
-void check_restart_case(const CaseConfig& config, const std::string& snapshot_case,
-                        const std::string& path) {
-  CaseConfig stored;
-  try {
-    stored = parse_case(snapshot_case, path + " (its Case attribute)");
-  } catch (const CaseError& e) {
-    throw std::runtime_error(path + ": its stored case does not parse: " + e.what());
-  }
-  auto physical_lines = [](const CaseConfig& c) {
-    CaseConfig copy = c;
-    copy.scene.t_end = 1.0;
-    std::istringstream in(copy.resolved_toml());
-    std::vector<std::string> lines;
-    bool keep = false;
-    for (std::string line; std::getline(in, line);) {
-      if (!line.empty() && line[0] == '[')
-        keep = line.rfind("[scene", 0) == 0 || line.rfind("[physics", 0) == 0;
-      if (keep) lines.push_back(line);
-    }
-    return lines;
-  };
-  const auto mine = physical_lines(config), theirs = physical_lines(stored);
-  for (std::size_t i = 0; i < std::max(mine.size(), theirs.size()); ++i) {
-    const std::string a = i < mine.size() ? mine[i] : "(nothing)";
-    const std::string b = i < theirs.size() ? theirs[i] : "(nothing)";
-    if (a != b)
-      throw std::runtime_error("cannot restart from " + path + ": its case has '" + b +
-                               "' where this case has '" + a +
-                               "' (a restart continues the same scene and physics)");
-  }
-}
-
 // What a run removes from its folder once every check has passed.
 struct FolderPlan {
   std::vector<std::string> remove;  // names in the folder
@@ -263,36 +229,6 @@ double energy_scale(const GlobalDiagnostics& d, const CaseConfig& config, double
   return scale;
 }
 
-// A restart's start: the state, time and next output index of the snapshot at `path`,
-// checked against this case (the same scene and physics, the state's size, a time not
-// past t_end, finite values); returns the integrator's cache to resume from.
-IntegratorRestart load_restart(const CaseConfig& config, const std::string& path, const StateLayout& L,
-                               std::vector<double>& y, double& t, int& index) {
-  Snapshot snap = read_snapshot(path);
-  if (!snap.stats.count("output_index") || snap.solver_state.empty())
-    throw std::runtime_error(path + ": not a spmode snapshot with restart data");
-  check_restart_case(config, snap.case_toml, path);
-  IntegratorRestart resume = {std::move(snap.restart_derivative), snap.restart_courant_dt,
-                              std::move(snap.restart_previous_derivative), snap.restart_previous_dt};
-  if (snap.solver_state.size() != L.size())
-    throw std::runtime_error(path + ": its state has " + std::to_string(snap.solver_state.size()) +
-                             " values, this case needs " + std::to_string(L.size()));
-  y = snap.solver_state;
-  t = snap.time;
-  const double index_value = snap.stats.at("output_index");
-  if (!(index_value >= 0 && index_value < 9999) || index_value != std::floor(index_value))
-    throw std::runtime_error(path + ": its output index " + std::to_string(index_value) +
-                             " is not a snapshot number");
-  index = static_cast<int>(index_value) + 1;
-  if (!std::isfinite(t) || t > config.scene.t_end * (1 + 1e-12))
-    throw std::runtime_error(path + ": its time t = " + std::to_string(t) + " is past scene.t_end = " +
-                             std::to_string(config.scene.t_end) +
-                             ": nothing to continue (raise it, e.g. --set scene.t_end=" +
-                             std::to_string(2 * config.scene.t_end) + ")");
-  if (auto bad = find_non_finite(L, y)) throw std::runtime_error(path + ": its state is damaged: " + *bad);
-  return resume;
-}
-
 // The time series of the run's folder, where the case asks for one: a fresh run's
 // truncated, a restart's appended to after its rows at and after t are dropped.
 std::unique_ptr<TimeSeriesWriter> open_timeseries(const CaseConfig& config, const RunOptions& options,
@@ -308,12 +244,12 @@ std::unique_ptr<TimeSeriesWriter> open_timeseries(const CaseConfig& config, cons
       options.restart_from.empty() ? TimeSeriesWriter::Mode::truncate : TimeSeriesWriter::Mode::append);
 }
 
-// Where the outputs read the particles: this process's right-hand side and state, or in a
-// distributed run their copies gathered on rank 0 (docs/parallel.md, "Output").
+// Where the outputs read the particles: this process's right-hand side and state; in a
+// distributed run each rank's own, the diagnostics reduced over the ranks and the
+// snapshot written collectively, or (without parallel HDF5) gathered on rank 0 for it
+// (docs/parallel.md, "Output").
 struct OutputSource {
   RunDistribution* dist = nullptr;
-  std::unique_ptr<RightHandSide> gathered;  // rank 0 of a distributed run
-  std::vector<double> y_global;
 
   bool root() const { return !dist || dist->root(); }
   // Evaluates y (every rank) and returns the diagnostics of the whole state (every rank).
@@ -323,14 +259,9 @@ struct OutputSource {
       if (rhs.evaluate(t, y.data(), ydot.data()) != 0)
         throw std::runtime_error("evaluating the output state at t = " + std::to_string(t) + ": " + rhs.last_error());
     }
-    if (!dist) return compute_diagnostics(rhs.layout(), config.physics, y, rhs.masses(), rhs.fields());
-    gathered = dist->gather_fields(rhs);
-    y_global = dist->gather(y);
-    GlobalDiagnostics d;
-    if (root()) d = compute_diagnostics(gathered->layout(), config.physics, y_global, gathered->masses(), gathered->fields());
-    return dist->broadcast(d);
+    return compute_diagnostics(rhs.layout(), config.physics, y, rhs.masses(), rhs.fields(), dist);
   }
-  // The snapshot of the state last evaluated (rank 0 writes it), with the integrator's cache.
+  // The snapshot of the state last evaluated, with the integrator's cache.
   void write(const std::string& path, const CaseConfig& config, const Scene& scene, RightHandSide& rhs,
              const std::vector<double>& y, double t, const Integrator& integrator, int index,
              const IntegratorRestartView& cache) {
@@ -347,6 +278,8 @@ struct OutputSource {
     write_snapshot_collective(path, std::move(part), {y, cache.derivative, cache.previous_derivative},
                               {rows});
 #else
+    const std::unique_ptr<RightHandSide> gathered = dist->gather_fields(rhs);
+    const std::vector<double> y_global = dist->gather(y);
     const std::vector<double> d = dist->gather(cache.derivative), p = dist->gather(cache.previous_derivative);
     if (root()) write_snapshot(path, make_snapshot(config, scene, *gathered, y_global, t, integrator, index), {y_global, d, p});
 #endif
@@ -398,6 +331,23 @@ struct LastGood {
   throw RunError(why + where + "; last good state (t = " + std::to_string(good.t) + ") in " + path, path);
 }
 
+// A distributed run's start: the split by the start's positions (every rank built the
+// whole scene; a restart's are the snapshot's, and each rank reads only its share of the
+// rest: docs/parallel.md, "Restart"), this rank's right-hand side, and y (and a restart's
+// cache, in resume) for this rank's particles.
+std::unique_ptr<RightHandSide> start_distributed(const CaseConfig& config, const std::string& restart_from,
+                                                 const StateLayout& global_layout, const SchemeSetup& setup,
+                                                 RunDistribution& dist, std::vector<double>& y, double& t,
+                                                 int& index, IntegratorRestart& resume) {
+  if (!restart_from.empty())
+    resume = load_restart_part(config, restart_from, global_layout, setup, dist, y, t, index);
+  else
+    dist.split(setup, {y.data(), global_layout.n * static_cast<std::size_t>(global_layout.dim)});
+  std::unique_ptr<RightHandSide> rhs = dist.make_rhs(setup, y);
+  y = dist.local_part(y);
+  return rhs;
+}
+
 // Why a step between outputs is a blow-up of the energy (kEnergyRiseLimit), or "" if its
 // total energy rose less than that.
 std::string energy_blowup(const GlobalDiagnostics& diag, double e_start, double e_scale, const CaseConfig& config,
@@ -443,7 +393,7 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   // The folder's lock next, so that a second run into a busy folder fails at once. It
   // removes nothing: the earlier files are judged once the case has been checked.
   // In a distributed run only rank 0 touches the folder (docs/parallel.md).
-  OutputSource out{options.distribution, nullptr, {}};
+  OutputSource out{options.distribution};
   std::optional<OutputFolder> folder;
   if (out.root()) folder.emplace(dir, "spmode run " + config.source_path);
   // A fresh run into a folder of another run's files is refused here, before the build.
@@ -471,13 +421,10 @@ RunResult run_case(const CaseConfig& config, const RunOptions& options) {
   int index = 0;
   const auto out_times = config.output.output_times(config.scene.t_end);
   IntegratorRestart resume;
-  if (!options.restart_from.empty()) resume = load_restart(config, options.restart_from, global_layout, y, t, index);
-  if (out.dist) {  // every rank read the whole start state (or snapshot) and keeps its own particles
-    rhs = out.dist->make_rhs(scene.setup, y);
+  if (!options.restart_from.empty() && !out.dist) resume = load_restart(config, options.restart_from, global_layout, y, t, index);
+  if (out.dist) {
+    rhs = start_distributed(config, options.restart_from, global_layout, scene.setup, *out.dist, y, t, index, resume);
     release_setup();
-    y = out.dist->local_part(y);
-    resume.derivative = out.dist->local_part(resume.derivative);
-    resume.previous_derivative = out.dist->local_part(resume.previous_derivative);
   }
   const StateLayout& L = rhs->layout();
 
