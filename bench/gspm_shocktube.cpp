@@ -2,7 +2,8 @@
 //   (from the repository root) gspm_shocktube --case rj1a [--n 200,400,800] [--cells 3200] [--scheme gspm|spm]
 //                  [--hydro] [--profile PREFIX] [--set key=value]... [GSPM variant flags]
 // Variant flags (GspmOptions, docs/gspm.md): --induction published|consistent|split|
-// split_conservative (default: GspmInduction::automatic), --limiter minmod3,
+// split_conservative|split_conjugate|split_conjugate_flux (default: GspmInduction::automatic),
+// --limiter minmod3,
 // --no-shock-switch, --no-force-omega, --low-beta-blend, --force-kernel sqrt2_h,
 // --entropy-fallback.
 // --hydro sets B = 0 in the case and in the reference. For each n it prints the L1 errors
@@ -72,8 +73,12 @@ Args parse(int argc, char** argv) {
       if (v == "consistent") a.gspm.induction = GspmInduction::consistent;
       else if (v == "split") a.gspm.induction = GspmInduction::split;
       else if (v == "split_conservative") a.gspm.induction = GspmInduction::split_conservative;
+      else if (v == "split_conjugate") a.gspm.induction = GspmInduction::split_conjugate;
+      else if (v == "split_conjugate_flux") a.gspm.induction = GspmInduction::split_conjugate_flux;
       else if (v == "published") a.gspm.induction = GspmInduction::published;
-      else throw std::invalid_argument("--induction must be published, consistent, split or split_conservative");
+      else throw std::invalid_argument(
+          "--induction must be published, consistent, split, split_conservative, split_conjugate or "
+          "split_conjugate_flux");
     }
     else if (s == "--limiter" && value() == "minmod3") a.gspm.limiter = GspmLimiter::minmod3;
     else if (s == "--no-shock-switch") a.gspm.shock_switch = false;

@@ -55,13 +55,15 @@ std::vector<GspmOptions> variants() {
   v[1].induction = GspmInduction::consistent;
   v[6].induction = GspmInduction::split;
   v[7].induction = GspmInduction::split_conservative;
-  v[8].induction = GspmInduction::published;  // v[0]: automatic, split_conservative if isothermal 1D
+  v[8].induction = GspmInduction::published;  // v[0]: automatic, 1D: split_conservative or split_conjugate
   v[2].limiter = GspmLimiter::minmod3;
   v[3].shock_switch = false;
   v[4].force_kernel = GspmForceKernel::sqrt2_h;  // Inutsuka's published weight
   v[4].force_omega = false;
   v[5].force_kernel = GspmForceKernel::sqrt2_h;  // the former default
   v.emplace_back().entropy_fallback = true;      // the rotor's option (docs/gspm.md §9)
+  v.emplace_back().induction = GspmInduction::split_conjugate;  // v[0] in 1D adiabatic runs
+  v.emplace_back().induction = GspmInduction::split_conjugate_flux;
   return v;
 }
 
@@ -581,7 +583,8 @@ TEST_CASE("GSPM: the published induction of a shear flow is (B.grad) v / rho") {
 TEST_CASE("GSPM: the split inductions keep B_x constant in 1D, the published one does not") {
   for (int order : {1, 2})
     for (bool fixed_h : {true, false})
-      for (GspmInduction form : {GspmInduction::split, GspmInduction::split_conservative, GspmInduction::published}) {
+      for (GspmInduction form : {GspmInduction::split, GspmInduction::split_conservative, GspmInduction::split_conjugate,
+                                 GspmInduction::split_conjugate_flux, GspmInduction::published}) {
         CAPTURE(order); CAPTURE(fixed_h); CAPTURE(static_cast<int>(form));
         Scene s = lattice(1, 32, gspm_physics(EosKind::isothermal, order, "linear", fixed_h), 0.15, 0.2, 41);
         randomise(s, Block::velocity, 0.5, 42);
@@ -623,7 +626,8 @@ TEST_CASE("GSPM: the split inductions keep B_x constant in 1D, the published one
 TEST_CASE("GSPM: the conservative split induction conserves the transverse flux in 1D") {
   for (int order : {1, 2})
     for (bool fixed_h : {true, false})
-      for (GspmInduction form : {GspmInduction::split_conservative, GspmInduction::split}) {
+      for (GspmInduction form : {GspmInduction::split_conservative, GspmInduction::split,
+                                 GspmInduction::split_conjugate_flux, GspmInduction::split_conjugate}) {
         CAPTURE(order); CAPTURE(fixed_h); CAPTURE(static_cast<int>(form));
         Scene s = lattice(1, 32, gspm_physics(EosKind::isothermal, order, "linear", fixed_h), 0.15, 0.2, 51);
         randomise(s, Block::velocity, 0.5, 52);
@@ -641,7 +645,8 @@ TEST_CASE("GSPM: the conservative split induction conserves the transverse flux 
             size += std::abs(m[a] * bdot[a * 3 + k]);
           }
           CAPTURE(k); CAPTURE(total); CAPTURE(size);
-          if (form == GspmInduction::split_conservative) CHECK(std::abs(total) <= 1e-12 * size);
+          const bool flux = form == GspmInduction::split_conservative || form == GspmInduction::split_conjugate_flux;
+          if (flux) CHECK(std::abs(total) <= 1e-12 * size);
           else CHECK(std::abs(total) > 1e-3 * size);
         }
       }
@@ -656,7 +661,8 @@ TEST_CASE("GSPM: the conservative split induction conserves the transverse flux 
 // changes by sum_b m_b (Bbar.e) V_t G_ab; its size in those units is printed
 // (docs/gspm.md §4) and asked to exceed 1e-3.
 TEST_CASE("GSPM: a uniform boost: published induction invariant, split_conservative not") {
-  for (GspmInduction form : {GspmInduction::published, GspmInduction::split_conservative}) {
+  for (GspmInduction form : {GspmInduction::published, GspmInduction::split_conservative,
+                             GspmInduction::split_conjugate, GspmInduction::split_conjugate_flux}) {
     CAPTURE(static_cast<int>(form));
     Scene s = lattice(2, 14, gspm_physics(EosKind::isothermal, 2, "linear", false), 0.15, 0.2, 61);
     const std::array<double, 3> B{0.42, -0.56, 0.3}, V{0.3, -0.2, 0.1};
@@ -681,7 +687,50 @@ TEST_CASE("GSPM: a uniform boost: published induction invariant, split_conservat
                                       fl.h[a] / scale);
     MESSAGE("induction form " << static_cast<int>(form) << ": boost changes rho d(B/rho)/dt by " << change
                               << " |B||V|/(rho h)");
-    if (form == GspmInduction::published) CHECK(change <= 1e-12);
-    else CHECK(change > 1e-3);
+    const bool flux = form == GspmInduction::split_conservative || form == GspmInduction::split_conjugate_flux;
+    if (flux) CHECK(change > 1e-3);
+    else CHECK(change <= 1e-12);
   }
+}
+
+// The same boost, adiabatic, on the thermal rate (docs/gspm.md §5): split_conjugate's u
+// takes the pair work of the remainder stress relative to v_a and the cross-axis
+// induction's magnetic energy change sum_b (Bbar.e)(B_t* - B_a,t).(v*_t - v_a,t) G_ab-like
+// terms, all of velocity differences: a uniform V changes du/dt by round-off only
+// (1e-12 of |B|^2 |V|/(rho h)). With the flux form across the axis (split_conjugate_flux,
+// and split_conservative) u takes B_a,t.V_t sum_b m_b (Bbar.e) G_ab as well, the term that
+// drives u < 0 in RJ1a and Brio-Wu (§4); its size in those units is asked to exceed 1e-3.
+// 1D and 2D jittered lattices (positions, masses), so that sum_b m_b (Bbar.e) G_ab != 0.
+TEST_CASE("GSPM: a uniform boost leaves split_conjugate's thermal rate unchanged") {
+  for (int dim = 1; dim <= 2; ++dim)
+    for (GspmInduction form : {GspmInduction::split_conjugate, GspmInduction::published,
+                               GspmInduction::split_conjugate_flux, GspmInduction::split_conservative}) {
+      CAPTURE(dim); CAPTURE(static_cast<int>(form));
+      Scene s = lattice(dim, dim == 1 ? 32 : 14, gspm_physics(EosKind::adiabatic, 2, "linear", false, 0.0), 0.15,
+                        0.2, 71);
+      const std::array<double, 3> B{0.42, -0.56, 0.3}, V{0.3, -0.2, 0.1};
+      set_energy(s, 1.3);
+      set_uniform_field(s, B);
+      randomise(s, Block::velocity, 0.2, 72);
+      GspmOptions options;
+      options.induction = form;
+      auto rhs = make_gspm(s.setup, options);
+      const auto f0 = evaluate(*rhs, s.y);
+      double* v = s.block(Block::velocity);
+      for (std::size_t a = 0; a < s.n(); ++a)
+        for (int k = 0; k < 3; ++k) v[a * 3 + k] += V[k];
+      const auto f1 = evaluate(*rhs, s.y);
+      const auto& fl = rhs->fields();
+      const std::size_t off = s.layout.offset(Block::energy);
+      const double b2 = B[0] * B[0] + B[1] * B[1] + B[2] * B[2];
+      const double scale = b2 * std::sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2]);
+      double change = 0.0;  // max |delta du/dt| rho h / (|B|^2 |V|)
+      for (std::size_t a = 0; a < s.n(); ++a)
+        change = std::max(change, std::abs(f1[off + a] - f0[off + a]) * fl.rho[a] * fl.h[a] / scale);
+      MESSAGE("dim " << dim << ", induction form " << static_cast<int>(form) << ": boost changes du/dt by " << change
+                     << " |B|^2|V|/(rho h)");
+      const bool flux = form == GspmInduction::split_conservative || form == GspmInduction::split_conjugate_flux;
+      if (flux) CHECK(change > 1e-3);
+      else CHECK(change <= 1e-12);
+    }
 }

@@ -79,7 +79,8 @@ Errors run_tube(const std::string& name, const std::string& scheme, int n, const
 // vx_converges = false skips the v_x convergence check (no case needs it since the
 // total-energy equation, docs/gspm.md §5: GSPM Brio-Wu v_x used to overshoot behind the
 // slow compound wave, L1(v_x) 0.0725 at n = 100 and 0.0738 at n = 200; now 0.118 and
-// 0.089 with the former forms, 0.079 and 0.062 now, converging).
+// 0.089 with the former forms, 0.079 and 0.062 with the published induction, 0.089 and
+// 0.059 with split_conjugate (the 1D adiabatic default, docs/gspm.md §4), converging).
 void check_tube(const std::string& name, const std::string& scheme, const Errors& bound,
                 bool vx_converges = true) {
   const GridProblem p = standard_shock_tube(name);
@@ -101,7 +102,7 @@ void check_tube(const std::string& name, const std::string& scheme, const Errors
 }  // namespace
 
 TEST_CASE("shock tubes: Brio-Wu converges to the grid reference with GSPM") {
-  check_tube("briowu", "gspm", {0.02, 0.08, 0.057});
+  check_tube("briowu", "gspm", {0.018, 0.076, 0.054});  // split_conjugate (1D adiabatic default)
 }
 TEST_CASE("shock tubes: Brio-Wu converges to the grid reference with SPM + dissipation") {
   check_tube("briowu", "spm", {0.032, 0.125, 0.08});
@@ -118,7 +119,8 @@ TEST_CASE("shock tubes: isothermal Brio-Wu converges with SPM + dissipation") {
 // only by the time-integration error (measured 1.1e-7 at n = 100 with the case's rtol 1e-5,
 // 3.3e-10 with rtol 1e-7: the shock switch makes the RHS non-smooth; bound 1e-6).
 // With the case's xi = 1/2 the correction force does work (not conservative, like SPM's):
-// measured +0.58 % at n = 200 (+0.24 % at n = 400); bound 1 %. The old gas-share energy equation lost
+// measured +0.78 % at n = 200 (+0.51 % at n = 400; +0.58 % and +0.24 % with the published
+// induction); bound 1 %. The old gas-share energy equation lost
 // 2.5 % here.
 TEST_CASE("shock tubes: GSPM Brio-Wu conserves total energy (xi = 0) and nearly (xi = 1/2)") {
   const GridProblem p = standard_shock_tube("briowu");
@@ -131,9 +133,10 @@ TEST_CASE("shock tubes: GSPM Brio-Wu conserves total energy (xi = 0) and nearly 
 
 // RJ1a (strong fast shocks, B_n = B_t; low-beta expansion at the mirrored interface of the
 // periodic box): GSPM runs through with the conservative energy equation (no low-beta blend,
-// docs/gspm.md §5) and converges. Measured n = 100 / 200: rho 0.069 / 0.038, v_x 0.207 /
-// 0.116, B_y 0.128 / 0.084, energy -0.18 % / -0.15 % (the xi = 1/2 correction's work).
+// docs/gspm.md §5) and converges. Measured n = 100 / 200 (split_conjugate, the 1D adiabatic
+// default): rho 0.063 / 0.035, v_x 0.200 / 0.120, B_y 0.095 / 0.050, energy -0.22 % / -0.19 %
+// (the xi = 1/2 correction's work).
 // Bounds: the n = 200 values x ~1.3 (docs/gspm.md §7; n = 800 in bench/gspm_shocktube).
 TEST_CASE("shock tubes: RJ1a converges to the grid reference with GSPM") {
-  check_tube("rj1a", "gspm", {0.05, 0.15, 0.11});
+  check_tube("rj1a", "gspm", {0.045, 0.155, 0.065});
 }

@@ -95,15 +95,27 @@ class Gspm final : public GspmRhs {
 
  private:
 
-  // The default induction (GspmInduction::automatic, docs/gspm.md §4): the split conservative
-  // form for isothermal 1D runs; with an energy equation its frame-dependent cross-axis term
-  // heats or cools u (Brio-Wu at n = 800 and RJ1a reach u < 0), and in 2D/3D its flux form
-  // is not Galilean invariant on disordered particles (tested), so published there.
+  // The default induction (GspmInduction::automatic, docs/gspm.md §4): in 1D the split forms,
+  // which keep B_x constant: split_conservative for isothermal runs (its cross-axis flux gives
+  // the jump conditions; with an energy equation its frame-dependent magnetic energy change
+  // drives u < 0 in Brio-Wu and RJ1a), split_conjugate for adiabatic ones (its force is
+  // conjugate to it, so u takes no such term). 2D/3D: published (no multi-D runs were made
+  // with the split forms).
   static GspmOptions resolved(GspmOptions o, const PhysicsOptions& physics) {
-    if (o.induction == GspmInduction::automatic)
-      o.induction = physics.eos == EosKind::isothermal && D == 1 ? GspmInduction::split_conservative
-                                                                 : GspmInduction::published;
+    if (o.induction == GspmInduction::automatic) {
+      if (D != 1) o.induction = GspmInduction::published;
+      else o.induction = physics.eos == EosKind::isothermal ? GspmInduction::split_conservative
+                                                            : GspmInduction::split_conjugate;
+    }
     return o;
+  }
+  bool conjugate_form() const {
+    return options_.induction == GspmInduction::split_conjugate ||
+           options_.induction == GspmInduction::split_conjugate_flux;
+  }
+  bool split_form() const {
+    return options_.induction == GspmInduction::split || options_.induction == GspmInduction::split_conservative ||
+           conjugate_form();
   }
 
   static sph::CoreOptions core_options(const GspmOptions& options, const GspmTestOptions& test) {
@@ -554,9 +566,10 @@ class Gspm final : public GspmRhs {
     PairForms forms;
     forms.adiabatic = layout_.has_energy;
     forms.published_induction = options_.induction == GspmInduction::published;
-    forms.split_induction = options_.induction == GspmInduction::split ||
-                            options_.induction == GspmInduction::split_conservative;
-    forms.conservative_split = options_.induction == GspmInduction::split_conservative;
+    forms.split_induction = split_form();
+    forms.conservative_split = options_.induction == GspmInduction::split_conservative ||
+                               options_.induction == GspmInduction::split_conjugate_flux;
+    forms.conjugate_normal = conjugate_form();
     forms.low_beta_blend = options_.low_beta_blend;
     forms.cleaning = layout_.has_cleaning;
     counters_.riemann_solves = solve_pairs();
@@ -604,7 +617,7 @@ class Gspm final : public GspmRhs {
       const Vec3 tn{sign * sol[0], sign * sol[1], sign * sol[2]};  // (T.n)*, = -(T.e_ab)*
       const Vec3 vstar{sol[3], sol[4], sol[5]};
       const double G = B.m * sol[6];
-      const double dwb = forms.cleaning ? B.m * Kern::dWdr(r, B.h) : 0.0;
+      const double dwb = forms.cleaning || forms.conjugate_normal ? B.m * Kern::dWdr(r, B.h) : 0.0;
       add_pair_terms(A, B, e, n, tn, vstar, G, B.m * Kern::dWdr(r, A.h), dwb, forms, s);
     }
     return s;
@@ -636,13 +649,16 @@ class Gspm final : public GspmRhs {
       // du_a/dt = work - d(B_a^2/2rho_a)/dt, d(rho b^2/2)/dt = (b^2/2) drho/dt + B.db/dt
       // (b = B/rho): the magnetic energy change of the induction equation, so that the
       // thermal energy takes up exactly what the pair work leaves (docs/gspm.md §5).
+      // split_conjugate: the force's SPM part pays for the density's and the along-axis
+      // induction's magnetic energy change by its work, so u takes the cross-axis one only.
       const double rho = A.q[q_rho];
+      const bool conjugate = conjugate_form();
       double b2 = 0.0, bdb = 0.0;
       for (int k = 0; k < 3; ++k) {
         b2 += A.q[q_bx + k] * A.q[q_bx + k];
-        bdb += A.q[q_bx + k] * bdot[a * 3 + k];
+        bdb += A.q[q_bx + k] * (conjugate ? s.ind[k] : bdot[a * 3 + k]);
       }
-      const double exact = s.heat - 0.5 * b2 / (rho * rho) * s.krho / A.omega - bdb;
+      const double exact = conjugate ? s.heat - bdb : s.heat - 0.5 * b2 / (rho * rho) * s.krho / A.omega - bdb;
       // Former low-beta rule (option, off by default): below beta_exact the rate is
       // blended linearly into the gas-share p*v* rate (w = 0 at beta_gas); not conservative.
       double w = 1.0;

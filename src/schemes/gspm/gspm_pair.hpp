@@ -29,7 +29,7 @@ struct PairSums {
   double ind[3] = {0, 0, 0};  // the induction sum (published or consistent form; split: its transverse part)
   double ind_n[3] = {0, 0, 0};  // split induction: sum m_b ((v_a - v_b).e)(B_a.e) dW(r, h_a)/dr e
   double corr = 0.0;          // sum m_b (Bbar_ab.e_ab) G_ab
-  double heat = 0.0;          // sum m_b (T.n)*.(v_a - v*) G_ab
+  double heat = 0.0;          // sum m_b (T.n)*.(v_a - v*) G_ab (split_conjugate: of the remainder stress)
   double heat_gas = 0.0;      // the low-beta fallback's gas-share work
   double div = 0.0;           // sum m_b (B_a - B_b).e_ab dW(r, h_a)/dr
   double krho = 0.0;          // sum m_b v_ab.e_ab dW(r, h_a)/dr  (= Omega_a drho_a/dt)
@@ -63,13 +63,36 @@ struct PairForms {
   bool published_induction = true;
   bool split_induction = false;     // split or split_conservative (published_induction is false then)
   bool conservative_split = false;  // split_conservative: no -v_a term across e
+  bool conjugate_normal = false;    // split_conjugate: the along-axis magnetic stress by SPM's operator
   bool low_beta_blend = false;
   bool cleaning = false;  // divergence cleaning: the grad psi sum
 };
 
+// GspmInduction::split_conjugate (docs/gspm.md §4, §5): the along-axis magnetic stress
+// mu = -|B|^2/2 + (B.e)^2 of each partner by SPM's operator, conjugate to the split
+// induction's along-axis term and the summation density (SPM's energy identity,
+// docs/spm.md), and the Riemann stress less the pair mean of mu with G: force
+// sum_b [(mu_a s_a dwa + mu_b s_b dwb) e - mubar e G], thermal work of the remainder only
+// (Gspm::finish subtracts the cross-axis induction's magnetic energy change alone).
+inline void add_conjugate_normal(const Particle& A, const Particle& B, const Vec3& e, const Vec3& vstar, double G,
+                                 double dwa, double dwb, bool adiabatic, PairSums& s) {
+  double b2a = 0.0, b2b = 0.0, bea = 0.0, beb = 0.0, we = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    b2a += A.q[q_bx + k] * A.q[q_bx + k];
+    b2b += B.q[q_bx + k] * B.q[q_bx + k];
+    bea += A.q[q_bx + k] * e[k];
+    beb += B.q[q_bx + k] * e[k];
+    we += (vstar[k] - A.q[q_vx + k]) * e[k];
+  }
+  const double mua = bea * bea - 0.5 * b2a, mub = beb * beb - 0.5 * b2b, mubar = 0.5 * (mua + mub);
+  const double f = mua * A.s * dwa + mub * B.s * dwb - mubar * G;
+  for (int k = 0; k < 3; ++k) s.acc[k] += f * e[k];
+  if (adiabatic) s.heat -= mubar * we * G;
+}
+
 // The pair (a, b): e = e_ab = (r_a - r_b)/r, n = -e; its Riemann solution tn = (T.n)*,
 // vstar = v*; G = G_ab; dwa = m_b dW(r, h_a)/dr, dwb = m_b dW(r, h_b)/dr (the density
-// kernel; dwb is used with cleaning only). Adds to s.
+// kernel; dwb is used with cleaning and split_conjugate only). Adds to s.
 [[gnu::always_inline]] inline void add_pair_terms(const Particle& A, const Particle& B, const Vec3& e, const Vec3& n,
                                                   const Vec3& tn, const Vec3& vstar, double G, double dwa, double dwb,
                                                   const PairForms& forms, PairSums& s) {
@@ -113,6 +136,7 @@ struct PairForms {
     for (int k = 0; k < 3; ++k) s.ind[k] += (A.q[q_vx + k] - B.q[q_vx + k] + c[k] - ce * e[k]) * bae * dwa;
   }
   s.corr += bbar_e * G;
+  if (forms.conjugate_normal) add_conjugate_normal(A, B, e, vstar, G, dwa, dwb, forms.adiabatic, s);
   if (forms.adiabatic) {
     // Work of the interface stress on the interface velocity, relative to v_a
     // (docs/gspm.md §5): (T.e_ab)* . (v* - v_a) G = (T.n)* . (v_a - v*) G. The

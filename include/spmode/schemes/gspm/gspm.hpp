@@ -12,9 +12,13 @@
 // consistent only for the Gaussian kernel, whose self-convolution it is (docs/gspm.md §3):
 //
 //   dv_a/dt      = sum_b m_b (T.e_ab)*_ab G_ab  -  xi_a B_a sum_b m_b (Bbar_ab.e_ab) G_ab
-//   d(B_a/rho_a)/dt = sum_b m_b (Bbar_ab.e_ab) (v*_ab - v_a) G_ab      (published, default)
+//   d(B_a/rho_a)/dt = sum_b m_b (Bbar_ab.e_ab) (v*_ab - v_a) G_ab      (published, 2D/3D default)
 //                 or SPM's -1/(Omega_a rho_a^2) sum_b m_b w_ab (B_a.e_ab) dW(r, h_a)/dr,
 //                 w_ab = (v_a - v_b) + [2 (vbar_ab - v*_ab)]_t        (consistent variant)
+//                 or the split forms (GspmInduction, docs/gspm.md §4; the 1D defaults), whose
+//                 along-axis part is SPM's with W(h_a), so that B_x stays constant in 1D;
+//                 split_conjugate (1D adiabatic default) also takes the force's along-axis
+//                 magnetic stress with SPM's operator and the energy equation of §5 with it
 //   du_a/dt      = sum_b m_b (T.n)*_ab . (v_a - v*_ab) G_ab - d(B_a^2/2rho_a)/dt   (adiabatic)
 //                 (the work of the interface stress relative to v_a, minus the magnetic
 //                 energy change (|b|^2/2) drho/dt + B.d(B/rho)/dt of the induction above:
@@ -59,7 +63,15 @@ enum class GspmInduction {
   split_conservative,  // split, the cross-axis part without its -v_a term: the Godunov flux
                        // sum_b m_b B_n v*_t g_ab, antisymmetric in the pair, so the transverse
                        // magnetic flux sum m B_t/rho is conserved (correct jump conditions)
-  automatic,   // split_conservative for isothermal 1D runs, else published (docs/gspm.md §4)
+  split_conjugate,  // split, and the force's along-axis magnetic stress -B^2/2 + (B.e)^2 by SPM's
+                    // operator dW(h_a)/(Omega_a rho_a^2) + dW(h_b)/(Omega_b rho_b^2), conjugate to the
+                    // along-axis induction (its work is that term's magnetic energy change), the
+                    // Riemann stress less that part with g_ab; u takes only the cross-axis term's
+                    // magnetic energy change, which is Galilean invariant (docs/gspm.md §4, §5)
+  split_conjugate_flux,  // split_conjugate with split_conservative's cross-axis flux: its magnetic
+                         // energy change is frame dependent and drives u < 0 (RJ1a, Brio-Wu; §4)
+  automatic,   // 1D: split_conjugate (adiabatic) or split_conservative (isothermal); else
+               // published (docs/gspm.md §4)
 };
 
 // The slope limiter of the second-order reconstruction (docs/gspm.md §2).
