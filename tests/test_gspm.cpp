@@ -652,55 +652,74 @@ TEST_CASE("GSPM: the conservative split induction conserves the transverse flux 
       }
 }
 
+namespace {
+
+// The uniform boost of the two tests below: the RHS of s with the induction form, then with
+// V = (0.3, -0.2, 0.1) added to every velocity; the largest change of the block's entries,
+// times weight(a, fields) (which makes it dimensionless).
+template <class Weight>
+double boost_change(Scene s, GspmInduction form, Block block, int per_particle, Weight weight) {
+  GspmOptions options;
+  options.induction = form;
+  auto rhs = make_gspm(s.setup, options);
+  const auto f0 = evaluate(*rhs, s.y);
+  const std::array<double, 3> V{0.3, -0.2, 0.1};
+  double* v = s.block(Block::velocity);
+  for (std::size_t a = 0; a < s.n(); ++a)
+    for (int k = 0; k < 3; ++k) v[a * 3 + k] += V[k];
+  const auto f1 = evaluate(*rhs, s.y);
+  const std::size_t off = s.layout.offset(block);
+  double change = 0.0;
+  for (std::size_t a = 0; a < s.n(); ++a)
+    for (int k = 0; k < per_particle; ++k) {
+      const std::size_t i = off + a * per_particle + k;
+      change = std::max(change, std::abs(f1[i] - f0[i]) * weight(a, rhs->fields()));
+    }
+  return change;
+}
+
+bool flux_form(GspmInduction form) {
+  return form == GspmInduction::split_conservative || form == GspmInduction::split_conjugate_flux;
+}
+
+}  // namespace
+
 // The price of the conservative split form: its cross-axis term m_b B_n v*_t G_ab is a flux,
 // not a difference, so it is not Galilean invariant where sum_b m_b (Bbar.e_ab) G_ab (the
 // discrete div B of the force operator) is not zero, as GSPH's momentum sum_b m_b P* G_ab e_ab
 // is not exact for a uniform P there. 2D jittered lattice (positions and masses), isothermal,
-// uniform B, random v: adding a uniform V leaves the published rate unchanged (1e-12 of
-// |B||V|/(rho h), round-off: v* - v_a does not change), while the conservative split rate
-// changes by sum_b m_b (Bbar.e) V_t G_ab; its size in those units is printed
-// (docs/gspm.md §4) and asked to exceed 1e-3.
+// uniform B, random v: adding a uniform V leaves the published and split_conjugate rates
+// unchanged (1e-12 of |B||V|/(rho h), round-off: v* - v_a and v_a - v_b do not change), while
+// the flux forms' rate changes by sum_b m_b (Bbar.e) V_t G_ab; its size in those units is
+// printed (docs/gspm.md §4) and asked to exceed 1e-3.
 TEST_CASE("GSPM: a uniform boost: published induction invariant, split_conservative not") {
   for (GspmInduction form : {GspmInduction::published, GspmInduction::split_conservative,
                              GspmInduction::split_conjugate, GspmInduction::split_conjugate_flux}) {
     CAPTURE(static_cast<int>(form));
     Scene s = lattice(2, 14, gspm_physics(EosKind::isothermal, 2, "linear", false), 0.15, 0.2, 61);
-    const std::array<double, 3> B{0.42, -0.56, 0.3}, V{0.3, -0.2, 0.1};
+    const std::array<double, 3> B{0.42, -0.56, 0.3};
     set_uniform_field(s, B);
     randomise(s, Block::velocity, 0.2, 62);
-    GspmOptions options;
-    options.induction = form;
-    auto rhs = make_gspm(s.setup, options);
-    const auto f0 = evaluate(*rhs, s.y);
-    double* v = s.block(Block::velocity);
-    for (std::size_t a = 0; a < s.n(); ++a)
-      for (int k = 0; k < 3; ++k) v[a * 3 + k] += V[k];
-    const auto f1 = evaluate(*rhs, s.y);
-    const auto& fl = rhs->fields();
-    const std::size_t off = s.layout.offset(Block::magnetic);
-    const double scale = std::sqrt(B[0] * B[0] + B[1] * B[1] + B[2] * B[2]) *
-                         std::sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2]);
-    double change = 0.0;  // max |rho delta d(B/rho)/dt| rho h / (|B||V|)
-    for (std::size_t a = 0; a < s.n(); ++a)
-      for (int k = 0; k < 3; ++k)
-        change = std::max(change, std::abs(f1[off + a * 3 + k] - f0[off + a * 3 + k]) * fl.rho[a] * fl.rho[a] *
-                                      fl.h[a] / scale);
+    const double scale = std::sqrt(B[0] * B[0] + B[1] * B[1] + B[2] * B[2]) * std::sqrt(0.14);  // |B||V|
+    // max |rho delta d(B/rho)/dt| rho h / (|B||V|)
+    const double change = boost_change(s, form, Block::magnetic, 3, [&](std::size_t a, const ParticleFields& fl) {
+      return fl.rho[a] * fl.rho[a] * fl.h[a] / scale;
+    });
     MESSAGE("induction form " << static_cast<int>(form) << ": boost changes rho d(B/rho)/dt by " << change
                               << " |B||V|/(rho h)");
-    const bool flux = form == GspmInduction::split_conservative || form == GspmInduction::split_conjugate_flux;
-    if (flux) CHECK(change > 1e-3);
+    if (flux_form(form)) CHECK(change > 1e-3);
     else CHECK(change <= 1e-12);
   }
 }
 
-// The same boost, adiabatic, on the thermal rate (docs/gspm.md §5): split_conjugate's u
-// takes the pair work of the remainder stress relative to v_a and the cross-axis
-// induction's magnetic energy change sum_b (Bbar.e)(B_t* - B_a,t).(v*_t - v_a,t) G_ab-like
-// terms, all of velocity differences: a uniform V changes du/dt by round-off only
-// (1e-12 of |B|^2 |V|/(rho h)). With the flux form across the axis (split_conjugate_flux,
-// and split_conservative) u takes B_a,t.V_t sum_b m_b (Bbar.e) G_ab as well, the term that
+// The same boost, adiabatic, on the thermal rate (docs/gspm.md §4, §5): split_conjugate's u
+// takes the remainder stress's work relative to v_a and the cross-axis induction's magnetic
+// energy change, sum_b m_b (Bbar.e)(B_t* - B_a,t).(v*_t - v_a,t) g_ab: velocity differences
+// only, so a uniform V changes du/dt by round-off (1e-12 of |B|^2 |V|/(rho h)), as for the
+// published form. With the flux form across the axis (split_conjugate_flux,
+// split_conservative) u takes -B_a,t.V_t sum_b m_b (Bbar.e) g_ab as well, the term that
 // drives u < 0 in RJ1a and Brio-Wu (§4); its size in those units is asked to exceed 1e-3.
-// 1D and 2D jittered lattices (positions, masses), so that sum_b m_b (Bbar.e) G_ab != 0.
+// 1D and 2D jittered lattices (positions, masses), so that sum_b m_b (Bbar.e) g_ab != 0.
 TEST_CASE("GSPM: a uniform boost leaves split_conjugate's thermal rate unchanged") {
   for (int dim = 1; dim <= 2; ++dim)
     for (GspmInduction form : {GspmInduction::split_conjugate, GspmInduction::published,
@@ -708,29 +727,18 @@ TEST_CASE("GSPM: a uniform boost leaves split_conjugate's thermal rate unchanged
       CAPTURE(dim); CAPTURE(static_cast<int>(form));
       Scene s = lattice(dim, dim == 1 ? 32 : 14, gspm_physics(EosKind::adiabatic, 2, "linear", false, 0.0), 0.15,
                         0.2, 71);
-      const std::array<double, 3> B{0.42, -0.56, 0.3}, V{0.3, -0.2, 0.1};
+      const std::array<double, 3> B{0.42, -0.56, 0.3};
       set_energy(s, 1.3);
       set_uniform_field(s, B);
       randomise(s, Block::velocity, 0.2, 72);
-      GspmOptions options;
-      options.induction = form;
-      auto rhs = make_gspm(s.setup, options);
-      const auto f0 = evaluate(*rhs, s.y);
-      double* v = s.block(Block::velocity);
-      for (std::size_t a = 0; a < s.n(); ++a)
-        for (int k = 0; k < 3; ++k) v[a * 3 + k] += V[k];
-      const auto f1 = evaluate(*rhs, s.y);
-      const auto& fl = rhs->fields();
-      const std::size_t off = s.layout.offset(Block::energy);
-      const double b2 = B[0] * B[0] + B[1] * B[1] + B[2] * B[2];
-      const double scale = b2 * std::sqrt(V[0] * V[0] + V[1] * V[1] + V[2] * V[2]);
-      double change = 0.0;  // max |delta du/dt| rho h / (|B|^2 |V|)
-      for (std::size_t a = 0; a < s.n(); ++a)
-        change = std::max(change, std::abs(f1[off + a] - f0[off + a]) * fl.rho[a] * fl.h[a] / scale);
+      const double scale = (B[0] * B[0] + B[1] * B[1] + B[2] * B[2]) * std::sqrt(0.14);  // |B|^2 |V|
+      // max |delta du/dt| rho h / (|B|^2 |V|)
+      const double change = boost_change(s, form, Block::energy, 1, [&](std::size_t a, const ParticleFields& fl) {
+        return fl.rho[a] * fl.h[a] / scale;
+      });
       MESSAGE("dim " << dim << ", induction form " << static_cast<int>(form) << ": boost changes du/dt by " << change
                      << " |B|^2|V|/(rho h)");
-      const bool flux = form == GspmInduction::split_conservative || form == GspmInduction::split_conjugate_flux;
-      if (flux) CHECK(change > 1e-3);
+      if (flux_form(form)) CHECK(change > 1e-3);
       else CHECK(change <= 1e-12);
     }
 }
