@@ -24,10 +24,10 @@ for c in briowu rj2a rj1a; do
   profiles=()
   for n in ${ns//,/ }; do
     for v in default published; do
-      [ -f "$out/${v}_${c}_n$n.csv" ] && profiles+=("$v n=$n=$out/${v}_${c}_n$n.csv")
+      if [ -f "$out/${v}_${c}_n$n.csv" ]; then profiles+=("${v}_n$n=$out/${v}_${c}_n$n.csv"); fi
     done
   done
-  profiles+=("spm n=800=$out/spm_${c}_n800.csv")
+  profiles+=("spm_n800=$out/spm_${c}_n800.csv")
   echo "== $c (windows: plateau less $k h at each end)"
   /usr/bin/python3 tools/plateau_windows.py --ref "$out/ref_$c.csv" --k "$k" "${profiles[@]}"
 done

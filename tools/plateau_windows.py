@@ -15,6 +15,7 @@ per plateau and profile, the window, the particles in it, the median's error in 
 the range of B_x over all particles of the profile.
 """
 import argparse
+import os
 import sys
 
 import numpy as np
@@ -49,12 +50,16 @@ def main():
     ap.add_argument("--min-length", type=float, default=0.02)
     ap.add_argument("profiles", nargs="+", metavar="LABEL=FILE")
     a = ap.parse_args()
+    if not os.path.isfile(a.ref):
+        sys.exit(f"plateau_windows.py: reference '{a.ref}' does not exist")
     ref = np.genfromtxt(a.ref, delimiter=",", names=True, skip_header=1)  # line 1: the grid comment
     runs = []
     for item in a.profiles:
         if "=" not in item:
             sys.exit(f"plateau_windows.py: '{item}' is not LABEL=FILE")
         label, path = item.split("=", 1)
+        if not os.path.isfile(path):
+            sys.exit(f"plateau_windows.py: profile '{path}' (label '{label}') does not exist")
         d = np.genfromtxt(path, delimiter=",", names=True)
         runs.append((label, d))
         print(f"{label}: B_x in [{d['bx'].min():.4f}, {d['bx'].max():.4f}]")
