@@ -20,7 +20,7 @@ struct Particle {
   double cf = 0;            // fast speed sqrt(c^2 + B^2/rho)
   double xi = 0;            // BOT correction strength
   double psi = 0;           // cleaning field psi = c_h (psi/c_h) (0 without cleaning)
-  double s = 0;             // 1/(Omega rho^2), the cleaning operators' weight
+  double s = 0;             // 1/(Omega rho^2), the weight of cleaning and of split_conjugate's SPM force
 };
 
 // Particle a's sums over its pairs.
@@ -63,7 +63,7 @@ struct PairForms {
   bool published_induction = true;
   bool split_induction = false;     // split or split_conservative (published_induction is false then)
   bool conservative_split = false;  // split_conservative: no -v_a term across e
-  bool conjugate_normal = false;    // split_conjugate: the along-axis magnetic stress by SPM's operator
+  bool conjugate_normal = false;    // split_conjugate(_flux): the along-axis magnetic stress by SPM's operator
   bool low_beta_blend = false;
   bool cleaning = false;  // divergence cleaning: the grad psi sum
 };
