@@ -8,7 +8,7 @@
 # wave), the particles in what is left, their median's error, and the range of B_x.
 #   bench/gspm_plateaus.sh [400,800,1600] [K]
 # Needs build/gspm_shocktube and build/reference_shocktube (cmake --build build); one
-# thread, about 15 minutes of CPU in all (RJ1a at n = 1600 the most).
+# thread, about 7 minutes of CPU in all (RJ1a at n = 1600 the most).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ns=${1:-400,800,1600}
