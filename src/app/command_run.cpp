@@ -126,7 +126,8 @@ int run_command(int argc, char** argv) {
   std::unique_ptr<RunDistribution> distribution;
   if (mpi && mpi->size() > 1)
     distribution =
-        parallel::make_mpi_distribution(config.parallel.rebalance ? config.parallel.rebalance_threshold : 0.0);
+        parallel::make_mpi_distribution(config.parallel.rebalance ? config.parallel.rebalance_threshold : 0.0,
+                                        config.parallel.overlap);
   options.distribution = distribution.get();
   const bool root = !mpi || mpi->rank() == 0;
   // max_stress's sigma is a maximum over all particles, which a rank's scheme (its own

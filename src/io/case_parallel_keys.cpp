@@ -16,7 +16,11 @@ const Table& parallel_table() {
               +[](CaseConfig& c) -> double& { return c.parallel.rebalance_threshold; },
               {.meaning = "re-partition when more than this share of the particles lies outside the Morton range "
                           "its rank held at the split (checked at each halo rebuild)",
-               .used_by = "rebalance = true"})},
+               .used_by = "rebalance = true"}),
+       boolean("overlap", +[](CaseConfig& c) -> bool& { return c.parallel.overlap; },
+               {.meaning = "send the halo's second stage (the ghosts' densities and state) non-blocking and compute "
+                           "the forces of the particles with no ghost neighbour meanwhile (docs/parallel.md)",
+                .used_by = "SPM without the resistivity switch on several MPI ranks"})},
       nullptr};
   return table;
 }

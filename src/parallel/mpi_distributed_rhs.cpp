@@ -16,14 +16,20 @@ namespace spmode::parallel {
 
 namespace {
 
-// How many kernel supports the ghosts must reach beyond the own particles: an own
-// particle's pair terms read a neighbour's density (1 support away), whose sum reads its
-// neighbours (2). A pass between the density and the forces that reads the neighbours'
-// densities adds one: the resistivity switch's |grad B| (B = (B/rho) rho of each
-// neighbour), GSPM's gradients for its interpolation and Riemann states (3).
-double halo_hops(const PhysicsOptions& p) {
-  return p.scheme == Scheme::spm && !(p.resistivity && p.resistivity_switch) ? 2.0 : 3.0;
-}
+// SPM without the resistivity switch runs in two stages (the ghosts' derived records
+// from their owners between its per-particle and its force pass).
+bool two_stages(const PhysicsOptions& p) { return p.scheme == Scheme::spm && !(p.resistivity && p.resistivity_switch); }
+
+// With one stage, how many kernel supports the ghosts must reach beyond the own
+// particles: an own particle's pair terms read a neighbour's density (1 support away),
+// whose sum reads its neighbours (2). A pass between the density and the forces that
+// reads the neighbours' densities adds one: the resistivity switch's |grad B| (B =
+// (B/rho) rho of each neighbour), GSPM's gradients for its interpolation and Riemann
+// states (3).
+double one_stage_hops(const PhysicsOptions& p) { return two_stages(p) ? 2.0 : 3.0; }
+
+// The second stage's point-to-point messages (overlap).
+constexpr int kRecordTag = 23;
 
 // Extra margin, as a fraction of the needed reach, so the halo is kept for several steps
 // (a quarter gave twice the rebuilds and a slower run of Orszag-Tang at 128^2 on 2 ranks).
@@ -47,8 +53,15 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 DistributedRhs::DistributedRhs(MPI_Comm comm, const SchemeSetup& global, const std::vector<double>& y,
-                               std::vector<std::size_t> ids, std::shared_ptr<HaloStats> stats)
-    : comm_(comm), setup_(global), ids_(std::move(ids)), stats_(std::move(stats)) {
+                               std::vector<std::size_t> ids, std::shared_ptr<HaloStats> stats, bool overlap)
+    : comm_(comm),
+      setup_(global),
+      two_stage_(two_stages(global.physics)),
+      overlap_(overlap && two_stage_),
+      ids_(std::move(ids)),
+      stats_(std::move(stats)) {
+  stats_->stages = two_stage_ ? 2 : 1;
+  stats_->overlap = overlap_;
   MPI_Comm_rank(comm_, &rank_);
   MPI_Comm_size(comm_, &size_);
   validate_setup(global);
@@ -115,7 +128,7 @@ void DistributedRhs::build_halo(const double* y) {
   const std::size_t n = layout_.n;
   double h_max = local_h_max();
   MPI_Allreduce(MPI_IN_PLACE, &h_max, 1, MPI_DOUBLE, MPI_MAX, comm_);
-  margin_ = halo_hops(setup_.physics) * support_ * h_max * (1.0 + kHaloSkin);
+  margin_ = halo_hops() * support_ * h_max * (1.0 + kHaloSkin);
   const DomainBox mine = bounding_box(setup_, {y, n * D});
   std::vector<DomainBox> boxes(static_cast<std::size_t>(size_));
   MPI_Allgather(&mine, sizeof(DomainBox), MPI_BYTE, boxes.data(), sizeof(DomainBox), MPI_BYTE, comm_);
@@ -164,7 +177,15 @@ void DistributedRhs::build_halo(const double* y) {
     past_work_.build_seconds += w.build_seconds;
   }
   inner_.reset();  // freed first, so that the new scheme's arrays take its place in the heap
-  inner_ = make_rhs(inner);
+  if (two_stage_) {
+    SpmOptions options;
+    options.two_stage = true;
+    std::unique_ptr<SpmRhs> spm = make_spm(inner, options);
+    spm->set_halo_hook(this);
+    inner_ = std::move(spm);
+  } else {
+    inner_ = make_rhs(inner);
+  }
   inner_layout_ = inner_->layout();
   inner_y_.assign(inner_layout_.size(), 0.0);
   inner_ydot_.assign(inner_layout_.size(), 0.0);
@@ -189,8 +210,13 @@ void DistributedRhs::alltoallv(const double* out, double* in, std::size_t w) con
 // was within R + 2 moved_ then (the triangle inequality, as the neighbour skin's rule (S)
 // in neighbours.hpp); the margin must cover that for the largest h anywhere.
 bool DistributedRhs::covers(double h_max) const {
-  return 2.0 * moved_ + halo_hops(setup_.physics) * support_ * h_max <= margin_;
+  return 2.0 * moved_ + halo_hops() * support_ * h_max <= margin_;
 }
+
+// How many kernel supports the ghosts must reach beyond the own particles. Two stages:
+// one, for the own particles' density sums and force pairs (the neighbours' densities and
+// state come from their owners, whose own neighbours are their ghosts).
+double DistributedRhs::halo_hops() const { return two_stage_ ? 1.0 : one_stage_hops(setup_.physics); }
 
 // covers() for the own positions of y and the last h, both over all ranks (moved_ kept
 // for the check after the evaluation, with its new h).
@@ -216,8 +242,13 @@ bool DistributedRhs::halo_covers(const double* y) {
   return covers(worst[1]);
 }
 
-// The scheme's state: the own rows of y and the ghosts' rows from their ranks.
+// The scheme's state: the own rows of y and the ghosts' rows from their ranks (two
+// stages: their positions and velocities only).
 void DistributedRhs::exchange(const double* y) {
+  if (two_stage_) {
+    exchange_motion(y);
+    return;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t W = row_width(layout_);
   send_buf_.resize(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)));
@@ -236,6 +267,93 @@ void DistributedRhs::exchange(const double* y) {
   ++stats_->exchanges;
   stats_->bytes_received += double(recv_buf_.size() * sizeof(double));
   stats_->exchange_seconds += seconds_since(t0);
+}
+
+// The first stage: the ghosts' positions and velocities (what the lists, the density
+// sums and the load's check read; the rest of their rows stays 0, read by no pass), the
+// own rows whole.
+void DistributedRhs::exchange_motion(const double* y) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t D = static_cast<std::size_t>(layout_.dim), W = D + 3;
+  const std::size_t vo = layout_.offset(Block::velocity), inner_vo = inner_layout_.offset(Block::velocity);
+  send_buf_.resize(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)));
+  double* out = send_buf_.data();
+  for (const auto& list : send_)
+    for (std::size_t a : list) {
+      out = std::copy(y + a * D, y + (a + 1) * D, out);
+      out = std::copy(y + vo + a * 3, y + vo + (a + 1) * 3, out);
+    }
+  recv_buf_.resize(W * slot_of_ghost_.size());
+  alltoallv(send_buf_.data(), recv_buf_.data(), W);
+  std::vector<double> row(row_width(layout_));
+  for (std::size_t k = 0; k < layout_.n; ++k) {
+    copy_row(layout_, y, k, row.data());
+    put_row(inner_layout_, row.data(), slot_of_own_[k], inner_y_.data());
+  }
+  for (std::size_t g = 0; g < slot_of_ghost_.size(); ++g) {
+    const double* in = recv_buf_.data() + g * W;
+    const std::size_t s = slot_of_ghost_[g];
+    std::copy(in, in + D, inner_y_.data() + s * D);
+    std::copy(in + D, in + W, inner_y_.data() + inner_vo + s * 3);
+  }
+  ++stats_->exchanges;
+  stats_->bytes_received += double(recv_buf_.size() * sizeof(double));
+  stats_->exchange_seconds += seconds_since(t0);
+}
+
+// The second stage's start: the own particles' derived records to the ranks that hold
+// them as ghosts (blocking, or posted without overlap).
+int DistributedRhs::begin(const SpmRhs& scheme) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t W = scheme.derived_width();
+  record_out_.resize(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)));
+  double* out = record_out_.data();
+  for (const auto& list : send_)
+    for (std::size_t a : list) scheme.pack_derived(slot_of_own_[a], out), out += W;
+  post_records(W);
+  stage_two_ran_ = true;
+  stats_->exchange_seconds += seconds_since(t0);
+  return 0;
+}
+
+// Its end: the ghosts' records into the scheme.
+int DistributedRhs::finish(SpmRhs& scheme) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t W = scheme.derived_width();
+  wait_records();
+  for (std::size_t g = 0; g < slot_of_ghost_.size(); ++g) scheme.unpack_derived(slot_of_ghost_[g], record_in_.data() + g * W);
+  stats_->bytes_received += double(record_in_.size() * sizeof(double));
+  stats_->exchange_seconds += seconds_since(t0);
+  return 0;
+}
+
+// record_out_ to the peers, record_in_ from them (W doubles a row): MPI_Alltoallv, or (overlap) one
+// MPI_Irecv and one MPI_Isend per peer with rows to exchange, completed by wait_records().
+void DistributedRhs::post_records(std::size_t W) {
+  record_in_.resize(W * slot_of_ghost_.size());
+  if (!overlap_) {
+    alltoallv(record_out_.data(), record_in_.data(), W);
+    return;
+  }
+  requests_.clear();
+  for (int r = 0; r < size_; ++r) {
+    const std::size_t k = static_cast<std::size_t>(r);
+    if (recv_counts_[k] == 0) continue;
+    requests_.emplace_back();
+    MPI_Irecv(record_in_.data() + W * static_cast<std::size_t>(recv_displs_[k]), recv_counts_[k] * static_cast<int>(W),
+              MPI_DOUBLE, r, kRecordTag, comm_, &requests_.back());
+  }
+  for (int r = 0; r < size_; ++r) {
+    const std::size_t k = static_cast<std::size_t>(r);
+    if (send_counts_[k] == 0) continue;
+    requests_.emplace_back();
+    MPI_Isend(record_out_.data() + W * static_cast<std::size_t>(send_displs_[k]), send_counts_[k] * static_cast<int>(W),
+              MPI_DOUBLE, r, kRecordTag, comm_, &requests_.back());
+  }
+}
+
+void DistributedRhs::wait_records() {
+  if (overlap_) MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
 }
 
 // One reduction after the scheme's evaluation: every rank's return code alike (the most
@@ -296,8 +414,16 @@ int DistributedRhs::evaluate(double t, const double* y, double* ydot) {
     if (!halo_covers(y)) build_halo(y);
     exchange(y);
     const auto t0 = std::chrono::steady_clock::now();
+    stage_two_ran_ = false;
+    const double exchanged = stats_->exchange_seconds;  // the second stage's, inside the scheme's evaluation
     const int rc = inner_->evaluate(t, inner_y_.data(), inner_ydot_.data());
-    stats_->scheme_seconds += seconds_since(t0);
+    if (two_stage_ && !stage_two_ran_) {  // failed before it: the peers wait for its messages
+      const std::size_t W = static_cast<const SpmRhs&>(*inner_).derived_width();
+      record_out_.assign(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)), 0.0);
+      post_records(W);
+      wait_records();
+    }
+    stats_->scheme_seconds += seconds_since(t0) - (stats_->exchange_seconds - exchanged);
     if (rc != 0) error_ = inner_->last_error();
     const Outcome o = global_outcome(rc);
     if (o.code != 0) return o.code;

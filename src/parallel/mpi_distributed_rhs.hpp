@@ -3,8 +3,12 @@
 // on this rank's particles together with the ghosts, copies of the other ranks' particles
 // within the halo margin of this rank's box, and only the own particles' derivatives,
 // fields and Courant limit are kept (the ghosts are inactive there: SPM skips their
-// forces, SchemeSetup::active). The ghosts' whole state rows come over on every
-// evaluation; the ghost set (and with it the scheme over own + ghosts) is rebuilt when the
+// forces, SchemeSetup::active). SPM (without the resistivity switch) runs in two stages:
+// the ghosts' positions and velocities come over, the scheme computes the own particles'
+// densities and state, then the ghosts' derived records (h, rho, P, B, ...) come from
+// their owners (SpmHaloHook) before the force pass; the margin is one support. Otherwise
+// (GSPM, the switch) one stage: the ghosts' whole state rows, and a margin of 2 or 3
+// supports. The ghost set (and with it the scheme over own + ghosts) is rebuilt when the
 // particles have moved, or h has grown, so far that the margin might miss one.
 #include <mpi.h>
 
@@ -15,6 +19,7 @@
 #include <vector>
 
 #include "parallel/decomposition.hpp"
+#include "schemes/spm/spm_rhs.hpp"
 #include "spmode/core/rhs.hpp"
 #include "spmode/core/scheme.hpp"
 
@@ -24,7 +29,9 @@ namespace spmode::parallel {
 struct HaloStats {
   std::size_t owned = 0, ghosts = 0;  // the current halo
   std::size_t rebuilds = 0, exchanges = 0;
-  double bytes_received = 0.0;        // ghost rows over all exchanges
+  int stages = 1;                     // exchanges per evaluation: 1 (whole rows) or 2 (SPM)
+  bool overlap = false;               // the second stage overlapped with the interior forces
+  double bytes_received = 0.0;        // ghost rows (both stages) over all evaluations
   double exchange_seconds = 0.0;      // packing, MPI_Alltoallv (waiting included), unpacking
   double rebuild_seconds = 0.0;       // halo builds with their scheme's construction
   double scheme_seconds = 0.0;        // the scheme's evaluations over own + ghosts
@@ -35,13 +42,15 @@ struct HaloStats {
   double repartition_bytes = 0.0, repartition_seconds = 0.0;
 };
 
-class DistributedRhs final : public RightHandSide {
+class DistributedRhs final : public RightHandSide, private SpmHaloHook {
  public:
   // global: the whole setup; y: the whole state; ids: this rank's particles (ascending);
   // stats: where the halo's work is counted (shared, so the counts outlive the run's
-  // right-hand side for the summary line).
+  // right-hand side for the summary line); overlap: with two stages, the second one's
+  // messages non-blocking while the forces of the own particles with only own neighbours
+  // are computed (case key parallel.overlap).
   DistributedRhs(MPI_Comm comm, const SchemeSetup& global, const std::vector<double>& y, std::vector<std::size_t> ids,
-                 std::shared_ptr<HaloStats> stats);
+                 std::shared_ptr<HaloStats> stats, bool overlap = false);
   const StateLayout& layout() const override { return layout_; }
   int evaluate(double t, const double* y, double* ydot) override;
   double courant_dt() const override { return courant_dt_; }
@@ -68,7 +77,15 @@ class DistributedRhs final : public RightHandSide {
   void build_halo(const double* y);
   bool halo_covers(const double* y);
   bool covers(double h_max) const;
+  double halo_hops() const;
   void exchange(const double* y);
+  void exchange_motion(const double* y);
+  // The second stage (SpmHaloHook): the own records out, the ghosts' in.
+  int begin(const SpmRhs& scheme) override;
+  int finish(SpmRhs& scheme) override;
+  bool overlap() const override { return overlap_; }
+  void post_records(std::size_t w);
+  void wait_records();
   void alltoallv(const double* out, double* in, std::size_t w) const;
   struct Outcome { int code; double h_max, courant_dt; };
   Outcome global_outcome(int rc);
@@ -80,6 +97,9 @@ class DistributedRhs final : public RightHandSide {
   SchemeSetup setup_;               // the global setup's box and physics (no particles)
   double mean_h0_ = 0.0;            // of the global setup: its neighbour skin
   double support_ = 2.0;
+  bool two_stage_ = false;          // SPM without the resistivity switch
+  bool overlap_ = false;
+  bool stage_two_ran_ = false;      // in this evaluation (a failed scheme skips it)
   std::vector<std::size_t> ids_;    // own particles' global indices, ascending
   StateLayout layout_;
   std::vector<double> masses_, h0_, h_;  // own: masses, initial and last h
@@ -93,6 +113,8 @@ class DistributedRhs final : public RightHandSide {
   double moved_ = 0.0;              // the largest displacement since then, over all ranks
   double margin_ = 0.0;
   std::unique_ptr<RightHandSide> inner_;
+  std::vector<double> record_out_, record_in_;  // the second stage's records
+  std::vector<MPI_Request> requests_;
   StateLayout inner_layout_;
   std::vector<double> inner_y_, inner_ydot_, send_buf_, recv_buf_;
   NeighbourWork past_work_;         // of the schemes of earlier halos

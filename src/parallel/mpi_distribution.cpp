@@ -57,7 +57,7 @@ namespace {
 
 class MpiDistribution final : public RunDistribution {
  public:
-  explicit MpiDistribution(double rebalance_threshold) : rebalance_threshold_(rebalance_threshold) {
+  MpiDistribution(double rebalance_threshold, bool overlap) : rebalance_threshold_(rebalance_threshold), overlap_(overlap) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
     use_global_vectors(true);
@@ -76,7 +76,7 @@ class MpiDistribution final : public RunDistribution {
     geometry_ = setup;
     geometry_.masses.clear();
     geometry_.h0.clear();
-    auto rhs = std::make_unique<DistributedRhs>(comm_, setup, y, ids_[static_cast<std::size_t>(rank_)], stats_);
+    auto rhs = std::make_unique<DistributedRhs>(comm_, setup, y, ids_[static_cast<std::size_t>(rank_)], stats_, overlap_);
     rhs_ = rhs.get();
     return rhs;
   }
@@ -184,14 +184,15 @@ class MpiDistribution final : public RunDistribution {
   SchemeSetup geometry_;             // the run's box (no particles): for a re-split
   DistributedRhs* rhs_ = nullptr;    // make_rhs's, which the run owns
   double rebalance_threshold_ = 0.0;  // 0: no re-partitions
+  bool overlap_ = false;              // the halo's second stage overlapped (DistributedRhs)
   std::shared_ptr<HaloStats> stats_;
   HaloStats none_;
 };
 
 }  // namespace
 
-std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold) {
-  return std::make_unique<MpiDistribution>(rebalance_threshold);
+std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold, bool overlap) {
+  return std::make_unique<MpiDistribution>(rebalance_threshold, overlap);
 }
 
 std::string halo_summary(const RunDistribution& distribution) {
@@ -207,7 +208,7 @@ std::string halo_summary(const RunDistribution& distribution) {
   MPI_Allreduce(MPI_IN_PLACE, maxes, 6, MPI_DOUBLE, MPI_MAX, d.comm());
   MPI_Allreduce(MPI_IN_PLACE, moved, 2, MPI_DOUBLE, MPI_SUM, d.comm());
   std::ostringstream line;
-  line << "halo: ranks=" << d.ranks() << " ghosts=" << sums[1] << " ghost_fraction=" << sums[1] / sums[0]
+  line << "halo: ranks=" << d.ranks() << " stages=" << s.stages << " overlap=" << (s.overlap ? 1 : 0) << " ghosts=" << sums[1] << " ghost_fraction=" << sums[1] / sums[0]
        << " halo_bytes_per_rhs=" << (maxes[0] > 0 ? sums[3] / maxes[0] : 0.0) << " halo_rebuilds="
        << sums[2] / d.ranks() << " exchange_s=" << maxes[1] << " rebuild_s=" << maxes[2]
        << " scheme_s=" << maxes[3] << " sync_s=" << maxes[4] << " repartitions=" << s.repartitions

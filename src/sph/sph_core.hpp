@@ -253,6 +253,12 @@ class SphCore {
     mark_reach();
   }
 
+  // Variable h: the lists rebuilt if some h, set from outside since the density pass (an
+  // MPI rank's ghosts' h from their owners), outgrew them.
+  void cover_new_h(std::span<const double> x) {
+    if (!physics_.fixed_h && list_is_stale(x)) rebuild_lists(x);
+  }
+
   // Scratch for the pair passes: one per thread, as long as the longest list. Resized
   // only after a list build (or a change of the thread count), so evaluate() does not
   // allocate.

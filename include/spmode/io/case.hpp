@@ -164,6 +164,7 @@ struct OutputConfig {
 struct ParallelConfig {
   bool rebalance = true;
   double rebalance_threshold = 0.1;  // share of the particles outside their rank's Morton range
+  bool overlap = false;              // the halo's second stage overlapped with inner forces (SPM)
 };
 
 struct CaseConfig {

@@ -35,10 +35,13 @@ class MpiSession {
 // norms global (SUNDIALS' MPI+X vector) while it lives. It re-partitions the particles
 // when more than rebalance_threshold of them lie outside their rank's Morton range at a
 // halo rebuild (case keys parallel.rebalance, parallel.rebalance_threshold); 0: never.
-std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold);
+// overlap: the halo's second stage (SPM) non-blocking, overlapped with the forces of the
+// particles that read no ghost (case key parallel.overlap).
+std::unique_ptr<RunDistribution> make_mpi_distribution(double rebalance_threshold, bool overlap);
 
 // One line on the halo exchange of the distribution's right-hand side (collective; rank 0's
-// string holds the totals): ranks, ghosts per owned particle, bytes per evaluation, rebuilds.
+// string holds the totals): ranks, exchange stages, overlap, ghosts per owned particle, bytes
+// per evaluation, rebuilds.
 std::string halo_summary(const RunDistribution& distribution);
 
 }  // namespace spmode::parallel

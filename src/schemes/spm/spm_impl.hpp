@@ -185,8 +185,9 @@ class Spm final : public SpmRhs {
 
  public:
   Spm(const SchemeSetup& setup, const SpmOptions& options)
-      : physics_(setup.physics), core_(setup, core_options(setup.physics, options)), layout_(layout_for(setup)), active_(setup.active) {
+      : physics_(setup.physics), core_(setup, core_options(setup, options)), layout_(layout_for(setup)), active_(setup.active) {
     n_ = layout_.n;
+    two_stage_ = options.two_stage;
     xi_.assign(n_, 0.0);
     if (physics_.cleaning) psi_.assign(n_, 0.0);
     // Each particle's viscosity alpha: the constant, or the switch's (particle_state).
@@ -211,6 +212,49 @@ class Spm final : public SpmRhs {
     return r;
   }
 
+  void set_halo_hook(SpmHaloHook* hook) override {
+    if (hook && !two_stage_) throw std::logic_error("SPM: a halo hook needs SpmOptions::two_stage");
+    hook_ = hook;
+  }
+
+  // The record's last two places: psi (cleaning), alpha_visc (the viscosity switch's state).
+  std::size_t derived_width() const override {
+    return 9 + (layout_.has_cleaning ? 1 : 0) + (layout_.has_alpha_visc ? 1 : 0);
+  }
+
+  void pack_derived(std::size_t a, double* out) const override {
+    const ParticleData& P = core_.particles()[a];
+    const double rec[9] = {core_.fields().h[a], P.rho, P.g, P.p, P.cf, P.B[0], P.B[1], P.B[2], xi_[a]};
+    out = std::copy(rec, rec + 9, out);
+    if (layout_.has_cleaning) *out++ = psi_[a];
+    if (layout_.has_alpha_visc) *out = alpha_v_[a];
+  }
+
+  // As particle_state sets them (1/h from h: the same bits). alpha_B is the constant
+  // alpha_resist (no switch with two stages). Also adds the record's B, xi and psi to the
+  // flags that pick the force loop.
+  void unpack_derived(std::size_t a, const double* in) override {
+    ParticleData& P = core_.particles()[a];
+    ParticleFields& f = core_.fields();
+    f.h[a] = in[0];
+    P.hinv = 1.0 / in[0];
+    P.rho = f.rho[a] = in[1];
+    P.g = in[2];
+    P.p = in[3];
+    P.cf = in[4];
+    for (int k = 0; k < 3; ++k) P.B[k] = in[5 + k];
+    P.alpha_b = physics_.alpha_resist;
+    xi_[a] = in[8];
+    any_field_ = any_field_ || P.B[0] * P.B[0] + P.B[1] * P.B[1] + P.B[2] * P.B[2] > 0.0;
+    any_xi_ = any_xi_ || in[8] != 0.0;
+    in += 9;
+    if (layout_.has_cleaning) {
+      psi_[a] = *in++;
+      any_psi_ = any_psi_ || psi_[a] != 0.0;
+    }
+    if (layout_.has_alpha_visc) alpha_v_[a] = *in;
+  }
+
   int evaluate(double /*t*/, const double* y, double* ydot) override {
     error_.clear();
     try {
@@ -222,11 +266,17 @@ class Spm final : public SpmRhs {
   }
 
  private:
-  static sph::CoreOptions core_options(const PhysicsOptions& physics, const SpmOptions& options) {
+  static sph::CoreOptions core_options(const SchemeSetup& setup, const SpmOptions& options) {
+    const PhysicsOptions& physics = setup.physics;
+    const bool switched = physics.resistivity && physics.resistivity_switch;
+    if (options.two_stage && (switched || setup.active.empty()))
+      throw std::invalid_argument(switched ? "SPM: the two-stage halo does not take the resistivity switch"
+                                           : "SPM: the two-stage halo needs active flags");
     sph::CoreOptions c;
     // The active particles' force sums read their neighbours' particle state (1 hop); the
-    // resistivity switch's |grad B| of those neighbours reads theirs (2).
-    c.density_reach = physics.resistivity && physics.resistivity_switch ? 2 : 1;
+    // resistivity switch's |grad B| of those neighbours reads theirs (2). Two stages: the
+    // neighbours' state comes from their owners (0).
+    c.density_reach = options.two_stage ? 0 : switched ? 2 : 1;
     c.scheme = "SPM";
     // Sorted: the sums' order then follows from the state alone (docs/spm.md, determinism).
     c.order = ListOrder::ascending;
@@ -262,8 +312,59 @@ class Spm final : public SpmRhs {
     if (density_rc != 0) return density_rc;
     if (int rc = particle_state(y); rc != 0) return rc;
     state_ = y;
+    if (!hook_) {
+      core_.size_scratch();
+      forces(ydot, Phase::all);
+    } else if (int rc = two_stage_forces(x, ydot); rc != 0) {
+      return rc;
+    }
+    counters_.listed_pairs = core_.listed_pairs();
+    counters_.neighbour_builds = core_.builds();
+    return 0;
+  }
 
+  // Which active particles a force pass computes: all, those whose listed neighbours are
+  // all active (interior_), or the others.
+  enum class Phase { all, interior, rest };
+  bool selected(std::size_t a, Phase phase) const {
+    if (!active_.empty() && !active_[a]) return false;  // a neighbour only (SchemeSetup::active)
+    return phase == Phase::all || (phase == Phase::interior) == (interior_[a] != 0);
+  }
+
+  // The inactive particles' records from the hook (variable h: their new h may need a
+  // wider list, which the own sums then also get: they stay the same, the pairs inside
+  // the support being the same), then the forces; with the hook's overlap the interior
+  // particles' forces first, while the records travel.
+  int two_stage_forces(std::span<const double> x, double* ydot) {
+    if (int rc = hook_->begin(*this); rc != 0) return rc;
+    const bool split = hook_->overlap();
+    if (split) {
+      mark_interior();
+      core_.size_scratch();
+      forces(ydot, Phase::interior);
+    }
+    if (int rc = hook_->finish(*this); rc != 0) return rc;
+    core_.cover_new_h(x);
     core_.size_scratch();
+    forces(ydot, split ? Phase::rest : Phase::all);
+    return 0;
+  }
+
+  // interior_: the active particles none of whose listed neighbours is inactive.
+  void mark_interior() {
+    if (interior_builds_ == core_.builds()) return;
+    interior_.assign(n_, 0);
+    for (std::size_t a = 0; a < n_; ++a) {
+      if (!active_[a]) continue;
+      const std::span<const std::uint32_t> nb = neighbours(a);
+      interior_[a] = std::all_of(nb.begin(), nb.end(), [&](std::uint32_t b) { return active_[b] != 0; }) ? 1 : 0;
+    }
+    interior_builds_ = core_.builds();
+  }
+
+  // The force pass over the particles of `phase`, in the loop the flags pick.
+  void forces(double* ydot, Phase phase) {
+    phase_ = phase;
     // Cleaning with psi != 0 somewhere needs the magnetic terms even where B = 0.
     const bool magnetic = any_field_ || any_psi_;
     const bool correction = magnetic && any_xi_;
@@ -285,9 +386,6 @@ class Spm final : public SpmRhs {
         for (std::size_t a = 0; a < n_; ++a) psidot[a] = 0.0;
       }
     }
-    counters_.listed_pairs = core_.listed_pairs();
-    counters_.neighbour_builds = core_.builds();
-    return 0;
   }
 
   template <bool Clean, bool Morris>
@@ -483,7 +581,7 @@ class Spm final : public SpmRhs {
       PairScratch& S = core_.scratch(omp_get_thread_num());
 #pragma omp for schedule(static) reduction(min : min_dt) reduction(+ : pairs)
       for (std::size_t a = 0; a < n_; ++a) {
-        if (!active_.empty() && !active_[a]) continue;  // a neighbour only (SchemeSetup::active)
+        if (!selected(a, phase_)) continue;
 #if SPMODE_HAVE_AVX512_PATH
         const ForceResult r = use_wide(a) ? force_particle_avx512<Mag, Corr, Diss, Clean, Morris, Tr>(a, S, c)
                                           : force_particle<Mag, Corr, Diss, Clean, Morris, Tr>(a, S, c);
@@ -494,8 +592,9 @@ class Spm final : public SpmRhs {
         pairs += r.pairs;
       }
     }  // omp parallel
-    courant_dt_ = min_dt;
-    counters_.force_pairs = pairs;
+    const bool second = phase_ == Phase::rest;  // the interior's pass came first
+    courant_dt_ = second ? std::min(courant_dt_, min_dt) : min_dt;
+    counters_.force_pairs = second ? counters_.force_pairs + pairs : pairs;
   }
 
   // The forces on one particle a, in two passes. (1) Compaction: the list holds every
@@ -751,6 +850,11 @@ class Spm final : public SpmRhs {
   StateLayout layout_;
   std::size_t n_ = 0;
   std::vector<unsigned char> active_;  // empty: every particle's forces
+  bool two_stage_ = false;             // SpmOptions::two_stage
+  SpmHaloHook* hook_ = nullptr;        // the two-stage exchange (not owned)
+  Phase phase_ = Phase::all;           // of the force pass in progress
+  std::vector<unsigned char> interior_;  // mark_interior
+  std::size_t interior_builds_ = std::numeric_limits<std::size_t>::max();  // core_.builds() at mark_interior
   std::vector<double> xi_;
   std::vector<double> psi_;  // psi = c_h (psi/c_h) per particle (cleaning only)
   std::vector<double> alpha_v_;  // viscosity alpha per particle (with viscosity or resistivity)

@@ -19,6 +19,28 @@ struct SpmOptions {
   // CPU has AVX-512 (x86-64-v4), whose versions are otherwise taken. The two agree to
   // round-off (FMA contraction, order of the vector sums); each is deterministic.
   bool portable_force_loop = false;
+  // An MPI rank's two-stage halo (docs/parallel.md, "Halo"): the density, h and particle
+  // state of the active particles only; the inactive ones' derived records come from
+  // their owners through the SpmHaloHook between the per-particle and the force pass.
+  // Needs active flags; not with the resistivity switch (its |grad B| would need a third
+  // stage): make_spm throws std::invalid_argument.
+  bool two_stage = false;
+};
+
+class SpmRhs;
+
+// The exchange between the two stages of a two-stage evaluation (SpmOptions::two_stage).
+// begin(): the active particles' derived records are ready (pack_derived); post their
+// exchange. finish(): the inactive ones' records are wanted (unpack_derived) before the
+// force on the particles that read them. With overlap() the scheme computes the forces of
+// the active particles whose listed neighbours are all active between the two calls.
+// A non-zero return ends the evaluation with that code.
+class SpmHaloHook {
+ public:
+  virtual ~SpmHaloHook() = default;
+  virtual int begin(const SpmRhs& scheme) = 0;
+  virtual int finish(SpmRhs& scheme) = 0;
+  virtual bool overlap() const = 0;
 };
 
 // Counters of the last evaluate(), for benchmarks and diagnostics.
@@ -43,6 +65,16 @@ class SpmRhs : public RightHandSide {
     double binning_seconds = 0.0;
   };
   virtual Rebuild rebuild_neighbours(const double* y) = 0;
+
+  // Two-stage evaluation (SpmOptions::two_stage): the hook called between the passes (not
+  // owned; nullptr: none), and the per-particle record the force pass reads of a
+  // neighbour (h, rho, the pair factor g = sigma h^-(D+1) / (Omega rho^2), P + B^2/2,
+  // c_f, B, xi, and psi with cleaning, alpha_visc with the viscosity switch):
+  // derived_width() doubles, packed from and unpacked into particle a.
+  virtual std::size_t derived_width() const = 0;
+  virtual void set_halo_hook(SpmHaloHook* hook) = 0;
+  virtual void pack_derived(std::size_t a, double* out) const = 0;
+  virtual void unpack_derived(std::size_t a, const double* in) = 0;
 };
 
 // make_spm with options, and the SPM class's own interface. Throws std::invalid_argument
