@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -642,6 +643,88 @@ TEST_CASE("SPM: active particles' sums are computed from the densities they read
     }
     CHECK(computed[0] < computed[1]);  // the switch's second hop
   }
+}
+
+// The two-stage evaluation of an MPI rank's halo (docs/parallel.md): the scheme computes
+// the active particles' densities and state only, and takes the others' derived records
+// from the hook, here those of a scheme over all particles (as their owners would send
+// them). The active particles' derivatives must be those of the scheme over all, bit for
+// bit, with the hook's overlap (the interior particles' forces first) and without; a
+// record not delivered (zeros) must change them, so the force pass really reads it.
+namespace {
+struct RecordsFrom final : SpmHaloHook {
+  const SpmRhs* owner = nullptr;
+  const std::vector<unsigned char>* active = nullptr;
+  bool split = false, deliver = true;
+  int begins = 0, finishes = 0;
+  int begin(const SpmRhs&) override { return ++begins, 0; }
+  int finish(SpmRhs& scheme) override {
+    ++finishes;
+    std::vector<double> rec(scheme.derived_width());
+    for (std::size_t a = 0; a < active->size(); ++a) {
+      if ((*active)[a]) continue;
+      if (deliver) owner->pack_derived(a, rec.data());
+      else std::fill(rec.begin(), rec.end(), 0.0);
+      scheme.unpack_derived(a, rec.data());
+    }
+    return 0;
+  }
+  bool overlap() const override { return split; }
+};
+}  // namespace
+
+TEST_CASE("SPM: two stages with the neighbours' records from outside give the same bits") {
+  for (bool fixed_h : {true, false})
+    for (bool cleaning : {false, true}) {
+      CAPTURE(fixed_h); CAPTURE(cleaning);
+      PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, Induction::b, 0.0);
+      p.xi_policy = XiPolicy::beta_ramp;
+      p.viscosity = p.resistivity = true;
+      p.cleaning = cleaning;
+      Scene s = lattice(2, 40, p, 0.3, 0.2, 81);
+      s.setup.skin_fraction = 0.3;
+      randomise(s, Block::velocity, 0.5, 82);
+      randomise(s, Block::magnetic, 1.0, 83);
+      if (cleaning) randomise(s, Block::cleaning, 0.1, 84);
+      set_energy(s, 0.8);
+      auto all = make_spm(s.setup, {});
+      const auto f_all = evaluate(*all, s.y);
+      SchemeSetup some = s.setup;
+      some.active.assign(s.n(), 0);
+      for (std::size_t a = 0; a < s.n(); ++a) some.active[a] = s.block(Block::position)[2 * a] < 0.5 ? 1 : 0;
+      for (int mode = 0; mode < 3; ++mode) {  // blocking, overlapped, records withheld
+        CAPTURE(mode);
+        SpmOptions o;
+        o.two_stage = true;
+        auto part = make_spm(some, o);
+        RecordsFrom hook;
+        hook.owner = all.get();
+        hook.active = &some.active;
+        hook.split = mode == 1;
+        hook.deliver = mode != 2;
+        part->set_halo_hook(&hook);
+        const auto f_part = evaluate(*part, s.y);
+        REQUIRE(hook.begins == 1);
+        REQUIRE(hook.finishes == 1);
+        bool same = true;
+        for (int b = 0; b < kNumBlocks; ++b) {
+          const std::size_t w = s.layout.width(static_cast<Block>(b)), off = s.layout.offset(static_cast<Block>(b));
+          for (std::size_t a = 0; a < s.n(); ++a)
+            for (std::size_t c = 0; c < w && some.active[a]; ++c)
+              same = same && std::memcmp(&f_part[off + a * w + c], &f_all[off + a * w + c], sizeof(double)) == 0;
+        }
+        CHECK(same == (mode != 2));
+        // Only the active particles' densities are computed (the others' come in).
+        CHECK(part->counters().density_passes < all->counters().density_passes);
+      }
+    }
+  PhysicsOptions p = base_physics(true, EosKind::adiabatic, Induction::b, 0.0);
+  p.resistivity = p.resistivity_switch = true;
+  Scene s = lattice(2, 8, p, 0.3, 0.2, 85);
+  s.setup.active.assign(s.n(), 1);
+  SpmOptions o;
+  o.two_stage = true;
+  CHECK_THROWS_AS(make_spm(s.setup, o), std::invalid_argument);  // the switch needs a third stage
 }
 
 // The scenes above are small enough to run serially whatever the thread count; this one
