@@ -8,7 +8,9 @@
 # halo line. The ranks yield their core while they wait in MPI (mpi_yield_when_idle):
 # Open MPI's default busy polling took a third of each rank's CPU time here, from the rank
 # it waits for when the cores are shared. SPIN=1 keeps the polling; SPIN=both adds a 2x1
-# run with it after the yielding one. WEAK=0 leaves the weak rows out.
+# run with it after the yielding one. WEAK=0 leaves the weak rows out. STRONG="1x1 2x1"
+# picks the strong rows (default "1x1 1x2 2x1"); SET="key=value ..." adds --set options
+# to every run (e.g. SET=parallel.overlap=true).
 #
 #   bench/mpi_scaling.sh [BUILD_DIR] [n] [t_end] [CASE]   defaults: build 128 0.02 cases/orszag_tang.toml
 set -euo pipefail
@@ -24,6 +26,8 @@ trap 'rm -rf "$out"' EXIT
 export OMP_WAIT_POLICY=passive
 spin=${SPIN:-0}
 runs=0
+extra=()
+for kv in ${SET:-}; do extra+=(--set "$kv"); done
 run() {  # ranks threads n [yield]
   runs=$((runs + 1))
   local dir="$out/run$runs"
@@ -33,7 +37,7 @@ run() {  # ranks threads n [yield]
   text=$(mpirun --allow-run-as-root --oversubscribe --bind-to none --mca mpi_yield_when_idle "$yield" \
     -np "$1" -x OMP_NUM_THREADS="$2" -x OMP_WAIT_POLICY "$build/spmode" run "$case_file" \
     --set scene.n="$3" --set scene.t_end="$t_end" --set output.count=1 --set integrator.method=leapfrog \
-    --set output.snapshots=false --out "$dir" --no-progress --quiet
+    --set output.snapshots=false "${extra[@]}" --out "$dir" --no-progress --quiet
     awk -v tck="$(getconf CLK_TCK)" '{printf "cpu_s=%.2f\n", ($16 + $17) / tck}' "/proc/$BASHPID/stat")
   cpu=$(grep -o '^cpu_s=[0-9.]*' <<<"$text")
   local stats halo
@@ -44,9 +48,7 @@ run() {  # ranks threads n [yield]
     "$cpu" "${halo#halo: }"
 }
 echo "== strong scaling: $case_file, scene.n = $n"
-run 1 1 "$n"
-run 1 2 "$n"
-run 2 1 "$n"
+for row in ${STRONG:-1x1 1x2 2x1}; do run "${row%x*}" "${row#*x}" "$n"; done
 [[ "$spin" == both ]] && run 2 1 "$n" 0
 [[ "${WEAK:-1}" == 0 ]] && exit 0
 echo "== weak scaling: scene.n = $half on one rank, $n on two"
