@@ -228,9 +228,13 @@ def main(spmode, mpiexec):
         # A cleaning wave faster than the signal speed (c_h = 3 c_f) sets the Courant limit.
         same_on_ranks(spmode, mpiexec, tmp, "fast_cleaning_leapfrog", DP, SAME_STEPS, "--set",
                       "integrator.method=leapfrog", "--set", "physics.cleaning_speed=3", ranks=(1, 2))
-        # The viscosity switch's alpha is a state block: its ghosts come with the state rows.
+        # The viscosity switch's alpha is a state block: the ghosts' come in their derived records.
         same_on_ranks(spmode, mpiexec, tmp, "viscosity_switch_leapfrog", OT, SAME_STEPS, "--set",
                       "integrator.method=leapfrog", "--set", "physics.viscosity_switch=true", ranks=(1, 2))
+        # The halo's second stage overlapped with the forces of the particles with no ghost
+        # neighbour (non-blocking messages to each of 2 peers).
+        same_on_ranks(spmode, mpiexec, tmp, "overlap_leapfrog", OT, SAME_STEPS, "--set", "integrator.method=leapfrog",
+                      "--set", "parallel.overlap=true", ranks=(1, 3))
         restart_on_other_ranks(spmode, mpiexec, tmp)
         failure_on_ranks(spmode, mpiexec, tmp)
         failed_write_on_ranks(spmode, mpiexec, tmp)

@@ -4,7 +4,6 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
-#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -650,7 +649,7 @@ TEST_CASE("SPM: active particles' sums are computed from the densities they read
 // from the hook, here those of a scheme over all particles (as their owners would send
 // them). The active particles' derivatives must be those of the scheme over all, bit for
 // bit, with the hook's overlap (the interior particles' forces first) and without; a
-// record not delivered (zeros) must change them, so the force pass really reads it.
+// record altered (rho 0.1 % off) must change them, so the force pass really reads it.
 namespace {
 struct RecordsFrom final : SpmHaloHook {
   const SpmRhs* owner = nullptr;
@@ -663,8 +662,8 @@ struct RecordsFrom final : SpmHaloHook {
     std::vector<double> rec(scheme.derived_width());
     for (std::size_t a = 0; a < active->size(); ++a) {
       if ((*active)[a]) continue;
-      if (deliver) owner->pack_derived(a, rec.data());
-      else std::fill(rec.begin(), rec.end(), 0.0);
+      owner->pack_derived(a, rec.data());
+      if (!deliver) rec[1] *= 1.001;  // rho
       scheme.unpack_derived(a, rec.data());
     }
     return 0;
@@ -692,7 +691,7 @@ TEST_CASE("SPM: two stages with the neighbours' records from outside give the sa
       SchemeSetup some = s.setup;
       some.active.assign(s.n(), 0);
       for (std::size_t a = 0; a < s.n(); ++a) some.active[a] = s.block(Block::position)[2 * a] < 0.5 ? 1 : 0;
-      for (int mode = 0; mode < 3; ++mode) {  // blocking, overlapped, records withheld
+      for (int mode = 0; mode < 3; ++mode) {  // blocking, overlapped, records altered
         CAPTURE(mode);
         SpmOptions o;
         o.two_stage = true;

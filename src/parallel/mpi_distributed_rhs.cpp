@@ -33,7 +33,11 @@ constexpr int kRecordTag = 23;
 
 // Extra margin, as a fraction of the needed reach, so the halo is kept for several steps
 // (a quarter gave twice the rebuilds and a slower run of Orszag-Tang at 128^2 on 2 ranks).
+// Two stages reach one support: a whole one of skin, the length the one-stage SPM halo
+// has (half of one gave 25 halo rebuilds instead of 14 in Orszag-Tang at 256^2 on 2
+// ranks, for 4 % fewer ghosts, and a slower run).
 constexpr double kHaloSkin = 0.5;
+constexpr double kTwoStageSkin = 1.0;
 
 std::vector<int> scaled(std::vector<int> counts, std::size_t w) {
   for (int& c : counts) c *= static_cast<int>(w);
@@ -128,7 +132,7 @@ void DistributedRhs::build_halo(const double* y) {
   const std::size_t n = layout_.n;
   double h_max = local_h_max();
   MPI_Allreduce(MPI_IN_PLACE, &h_max, 1, MPI_DOUBLE, MPI_MAX, comm_);
-  margin_ = halo_hops() * support_ * h_max * (1.0 + kHaloSkin);
+  margin_ = halo_hops() * support_ * h_max * (1.0 + (two_stage_ ? kTwoStageSkin : kHaloSkin));
   const DomainBox mine = bounding_box(setup_, {y, n * D});
   std::vector<DomainBox> boxes(static_cast<std::size_t>(size_));
   MPI_Allgather(&mine, sizeof(DomainBox), MPI_BYTE, boxes.data(), sizeof(DomainBox), MPI_BYTE, comm_);
@@ -243,12 +247,8 @@ bool DistributedRhs::halo_covers(const double* y) {
 }
 
 // The scheme's state: the own rows of y and the ghosts' rows from their ranks (two
-// stages: their positions and velocities only).
+// stages: the first stage).
 void DistributedRhs::exchange(const double* y) {
-  if (two_stage_) {
-    exchange_motion(y);
-    return;
-  }
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t W = row_width(layout_);
   send_buf_.resize(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)));
@@ -269,40 +269,8 @@ void DistributedRhs::exchange(const double* y) {
   stats_->exchange_seconds += seconds_since(t0);
 }
 
-// The first stage: the ghosts' positions and velocities (what the lists, the density
-// sums and the load's check read; the rest of their rows stays 0, read by no pass), the
-// own rows whole.
-void DistributedRhs::exchange_motion(const double* y) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::size_t D = static_cast<std::size_t>(layout_.dim), W = D + 3;
-  const std::size_t vo = layout_.offset(Block::velocity), inner_vo = inner_layout_.offset(Block::velocity);
-  send_buf_.resize(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)));
-  double* out = send_buf_.data();
-  for (const auto& list : send_)
-    for (std::size_t a : list) {
-      out = std::copy(y + a * D, y + (a + 1) * D, out);
-      out = std::copy(y + vo + a * 3, y + vo + (a + 1) * 3, out);
-    }
-  recv_buf_.resize(W * slot_of_ghost_.size());
-  alltoallv(send_buf_.data(), recv_buf_.data(), W);
-  std::vector<double> row(row_width(layout_));
-  for (std::size_t k = 0; k < layout_.n; ++k) {
-    copy_row(layout_, y, k, row.data());
-    put_row(inner_layout_, row.data(), slot_of_own_[k], inner_y_.data());
-  }
-  for (std::size_t g = 0; g < slot_of_ghost_.size(); ++g) {
-    const double* in = recv_buf_.data() + g * W;
-    const std::size_t s = slot_of_ghost_[g];
-    std::copy(in, in + D, inner_y_.data() + s * D);
-    std::copy(in + D, in + W, inner_y_.data() + inner_vo + s * 3);
-  }
-  ++stats_->exchanges;
-  stats_->bytes_received += double(recv_buf_.size() * sizeof(double));
-  stats_->exchange_seconds += seconds_since(t0);
-}
-
-// The second stage's start: the own particles' derived records to the ranks that hold
-// them as ghosts (blocking, or posted without overlap).
+// The second stage's start: the own particles' derived records (h, rho, Omega) to the
+// ranks that hold them as ghosts (blocking, or posted with overlap).
 int DistributedRhs::begin(const SpmRhs& scheme) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t W = scheme.derived_width();

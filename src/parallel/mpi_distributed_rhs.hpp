@@ -4,9 +4,9 @@
 // within the halo margin of this rank's box, and only the own particles' derivatives,
 // fields and Courant limit are kept (the ghosts are inactive there: SPM skips their
 // forces, SchemeSetup::active). SPM (without the resistivity switch) runs in two stages:
-// the ghosts' positions and velocities come over, the scheme computes the own particles'
-// densities and state, then the ghosts' derived records (h, rho, P, B, ...) come from
-// their owners (SpmHaloHook) before the force pass; the margin is one support. Otherwise
+// the ghosts' state rows come over, the scheme computes the own particles' densities and
+// h, then the ghosts' (h, rho, Omega) come from their owners (SpmHaloHook), from which the
+// scheme derives their P, c_f, B, ... before the force pass; the margin is one support. Otherwise
 // (GSPM, the switch) one stage: the ghosts' whole state rows, and a margin of 2 or 3
 // supports. The ghost set (and with it the scheme over own + ghosts) is rebuilt when the
 // particles have moved, or h has grown, so far that the margin might miss one.
@@ -79,7 +79,6 @@ class DistributedRhs final : public RightHandSide, private SpmHaloHook {
   bool covers(double h_max) const;
   double halo_hops() const;
   void exchange(const double* y);
-  void exchange_motion(const double* y);
   // The second stage (SpmHaloHook): the own records out, the ghosts' in.
   int begin(const SpmRhs& scheme) override;
   int finish(SpmRhs& scheme) override;

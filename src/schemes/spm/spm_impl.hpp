@@ -217,42 +217,20 @@ class Spm final : public SpmRhs {
     hook_ = hook;
   }
 
-  // The record's last two places: psi (cleaning), alpha_visc (the viscosity switch's state).
-  std::size_t derived_width() const override {
-    return 9 + (layout_.has_cleaning ? 1 : 0) + (layout_.has_alpha_visc ? 1 : 0);
-  }
+  std::size_t derived_width() const override { return 3; }
 
   void pack_derived(std::size_t a, double* out) const override {
-    const ParticleData& P = core_.particles()[a];
-    const double rec[9] = {core_.fields().h[a], P.rho, P.g, P.p, P.cf, P.B[0], P.B[1], P.B[2], xi_[a]};
-    out = std::copy(rec, rec + 9, out);
-    if (layout_.has_cleaning) *out++ = psi_[a];
-    if (layout_.has_alpha_visc) *out = alpha_v_[a];
+    const ParticleFields& f = core_.fields();
+    out[0] = f.h[a];
+    out[1] = f.rho[a];
+    out[2] = f.omega[a];
   }
 
-  // As particle_state sets them (1/h from h: the same bits). alpha_B is the constant
-  // alpha_resist (no switch with two stages). Also adds the record's B, xi and psi to the
-  // flags that pick the force loop.
   void unpack_derived(std::size_t a, const double* in) override {
-    ParticleData& P = core_.particles()[a];
     ParticleFields& f = core_.fields();
     f.h[a] = in[0];
-    P.hinv = 1.0 / in[0];
-    P.rho = f.rho[a] = in[1];
-    P.g = in[2];
-    P.p = in[3];
-    P.cf = in[4];
-    for (int k = 0; k < 3; ++k) P.B[k] = in[5 + k];
-    P.alpha_b = physics_.alpha_resist;
-    xi_[a] = in[8];
-    any_field_ = any_field_ || P.B[0] * P.B[0] + P.B[1] * P.B[1] + P.B[2] * P.B[2] > 0.0;
-    any_xi_ = any_xi_ || in[8] != 0.0;
-    in += 9;
-    if (layout_.has_cleaning) {
-      psi_[a] = *in++;
-      any_psi_ = any_psi_ || psi_[a] != 0.0;
-    }
-    if (layout_.has_alpha_visc) alpha_v_[a] = *in;
+    f.rho[a] = in[1];
+    f.omega[a] = in[2];
   }
 
   int evaluate(double /*t*/, const double* y, double* ydot) override {
@@ -344,6 +322,7 @@ class Spm final : public SpmRhs {
       forces(ydot, Phase::interior);
     }
     if (int rc = hook_->finish(*this); rc != 0) return rc;
+    if (int rc = particle_state(state_, true); rc != 0) return rc;  // the inactive ones' P, c_f, ... from their rho, h
     core_.cover_new_h(x);
     core_.size_scratch();
     forces(ydot, split ? Phase::rest : Phase::all);
@@ -402,8 +381,10 @@ class Spm final : public SpmRhs {
     }
   }
 
-  // Per-particle P, B, sound and fast speeds, xi; flags for the force loop.
-  int particle_state(const double* y) {
+  // Per-particle P, B, sound and fast speeds, xi; flags for the force loop. Of the
+  // particles whose density was computed, or (inactive, two stages) of the inactive ones,
+  // whose rho, h and Omega came in (unpack_derived): their flags are added.
+  int particle_state(const double* y, bool inactive = false) {
     ParticleData* const pd = core_.particles().data();
     ParticleFields& fields = core_.fields();
     const double* bstate = y + layout_.offset(Block::magnetic);
@@ -425,7 +406,7 @@ class Spm final : public SpmRhs {
 #pragma omp parallel for schedule(static) reduction(| : any_field, any_xi, any_psi) reduction(min : first_bad) \
     reduction(max : tensile) if (core_.parallel())
     for (std::size_t a = 0; a < n_; ++a) {
-      if (!core_.density_needed(a)) continue;  // no density there: read by no sum
+      if (inactive ? active_[a] != 0 : !core_.density_needed(a)) continue;  // no density there: read by no sum
       ParticleData& P = pd[a];
       const double rho = fields.rho[a];
       P.hinv = 1.0 / fields.h[a];
@@ -472,10 +453,10 @@ class Spm final : public SpmRhs {
                     : std::string(" has a non-finite magnetic field, cleaning field or viscosity alpha"));
       return 1;
     }
-    if (physics_.stress_fix == StressFix::max_stress) subtract_stress(tensile);
-    any_field_ = any_field != 0;
-    any_xi_ = any_xi != 0;
-    any_psi_ = any_psi != 0;
+    if (physics_.stress_fix == StressFix::max_stress && !inactive) subtract_stress(tensile);
+    any_field_ = (inactive && any_field_) || any_field != 0;
+    any_xi_ = (inactive && any_xi_) || any_xi != 0;
+    any_psi_ = (inactive && any_psi_) || any_psi != 0;
     return 0;
   }
 

@@ -19,9 +19,9 @@ struct SpmOptions {
   // CPU has AVX-512 (x86-64-v4), whose versions are otherwise taken. The two agree to
   // round-off (FMA contraction, order of the vector sums); each is deterministic.
   bool portable_force_loop = false;
-  // An MPI rank's two-stage halo (docs/parallel.md, "Halo"): the density, h and particle
-  // state of the active particles only; the inactive ones' derived records come from
-  // their owners through the SpmHaloHook between the per-particle and the force pass.
+  // An MPI rank's two-stage halo (docs/parallel.md, "Halo"): the density and h of the
+  // active particles only; the inactive ones' come from their owners through the
+  // SpmHaloHook between the per-particle and the force pass.
   // Needs active flags; not with the resistivity switch (its |grad B| would need a third
   // stage): make_spm throws std::invalid_argument.
   bool two_stage = false;
@@ -67,10 +67,10 @@ class SpmRhs : public RightHandSide {
   virtual Rebuild rebuild_neighbours(const double* y) = 0;
 
   // Two-stage evaluation (SpmOptions::two_stage): the hook called between the passes (not
-  // owned; nullptr: none), and the per-particle record the force pass reads of a
-  // neighbour (h, rho, the pair factor g = sigma h^-(D+1) / (Omega rho^2), P + B^2/2,
-  // c_f, B, xi, and psi with cleaning, alpha_visc with the viscosity switch):
-  // derived_width() doubles, packed from and unpacked into particle a.
+  // owned; nullptr: none), and the per-particle record of what the density pass derives
+  // (h, rho, Omega; the scheme derives P, c_f, B, ... of an inactive particle from these
+  // and its state row, as its owner does): derived_width() doubles, packed from and
+  // unpacked into particle a.
   virtual std::size_t derived_width() const = 0;
   virtual void set_halo_hook(SpmHaloHook* hook) = 0;
   virtual void pack_derived(std::size_t a, double* out) const = 0;
