@@ -590,6 +590,34 @@ TEST_CASE("SPM: active particles get the same bits as in the evaluation of all")
   CHECK_THROWS_WITH_AS(make_rhs(s.setup), doctest::Contains("16 masses but 15 active flags"), std::invalid_argument);
 }
 
+namespace {
+// The active-particle tests' physics: adiabatic, the B form, the xi ramp, viscosity and
+// resistivity.
+PhysicsOptions active_test_physics(bool fixed_h) {
+  PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, Induction::b, 0.0);
+  p.xi_policy = XiPolicy::beta_ramp;
+  p.viscosity = p.resistivity = true;
+  return p;
+}
+// Their scene: a 40^2 lattice with random v and B (seeds seed + 1, seed + 2), u = 0.8, and
+// a skin wide enough that no h outgrows the list.
+Scene active_test_scene(const PhysicsOptions& p, unsigned seed) {
+  Scene s = lattice(2, 40, p, 0.3, 0.2, seed);
+  s.setup.skin_fraction = 0.3;
+  randomise(s, Block::velocity, 0.5, seed + 1);
+  randomise(s, Block::magnetic, 1.0, seed + 2);
+  set_energy(s, 0.8);
+  return s;
+}
+// The scene's setup with the particles at x < x_max active.
+SchemeSetup active_below(const Scene& s, double x_max) {
+  SchemeSetup some = s.setup;
+  some.active.assign(s.n(), 0);
+  for (std::size_t a = 0; a < s.n(); ++a) some.active[a] = s.block(Block::position)[2 * a] < x_max ? 1 : 0;
+  return some;
+}
+}  // namespace
+
 // 7b. The ghosts' density work (docs/parallel.md, "Halo"): with active flags SPM computes
 // the density, h and particle state only of the particles the active ones' sums read (their
 // list neighbours; with the resistivity switch also those's). Active: a slab x < 0.1 of a
@@ -604,20 +632,12 @@ TEST_CASE("SPM: active particles' sums are computed from the densities they read
     std::size_t computed[2] = {0, 0};
     for (bool sw : {false, true}) {
       CAPTURE(fixed_h); CAPTURE(sw);
-      PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, Induction::b, 0.0);
-      p.xi_policy = XiPolicy::beta_ramp;
-      p.viscosity = p.resistivity = true;
+      PhysicsOptions p = active_test_physics(fixed_h);
       p.resistivity_switch = sw;
-      Scene s = lattice(2, 40, p, 0.3, 0.2, 71);
-      s.setup.skin_fraction = 0.3;
-      randomise(s, Block::velocity, 0.5, 72);
-      randomise(s, Block::magnetic, 1.0, 73);
-      set_energy(s, 0.8);
+      const Scene s = active_test_scene(p, 71);
       auto all = make_spm(s.setup, {});
       const auto f_all = evaluate(*all, s.y);
-      SchemeSetup some = s.setup;
-      some.active.assign(s.n(), 0);
-      for (std::size_t a = 0; a < s.n(); ++a) some.active[a] = s.block(Block::position)[2 * a] < 0.1 ? 1 : 0;
+      const SchemeSetup some = active_below(s, 0.1);
       auto part = make_spm(some, {});
       const auto f_part = evaluate(*part, s.y);
       REQUIRE(all->counters().h_rebuild_redos == 0);
@@ -676,21 +696,13 @@ TEST_CASE("SPM: two stages with the neighbours' records from outside give the sa
   for (bool fixed_h : {true, false})
     for (bool cleaning : {false, true}) {
       CAPTURE(fixed_h); CAPTURE(cleaning);
-      PhysicsOptions p = base_physics(fixed_h, EosKind::adiabatic, Induction::b, 0.0);
-      p.xi_policy = XiPolicy::beta_ramp;
-      p.viscosity = p.resistivity = true;
+      PhysicsOptions p = active_test_physics(fixed_h);
       p.cleaning = cleaning;
-      Scene s = lattice(2, 40, p, 0.3, 0.2, 81);
-      s.setup.skin_fraction = 0.3;
-      randomise(s, Block::velocity, 0.5, 82);
-      randomise(s, Block::magnetic, 1.0, 83);
+      Scene s = active_test_scene(p, 81);
       if (cleaning) randomise(s, Block::cleaning, 0.1, 84);
-      set_energy(s, 0.8);
       auto all = make_spm(s.setup, {});
       const auto f_all = evaluate(*all, s.y);
-      SchemeSetup some = s.setup;
-      some.active.assign(s.n(), 0);
-      for (std::size_t a = 0; a < s.n(); ++a) some.active[a] = s.block(Block::position)[2 * a] < 0.5 ? 1 : 0;
+      const SchemeSetup some = active_below(s, 0.5);
       for (int mode = 0; mode < 3; ++mode) {  // blocking, overlapped, records altered
         CAPTURE(mode);
         SpmOptions o;
