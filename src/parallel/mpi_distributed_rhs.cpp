@@ -35,7 +35,7 @@ constexpr int kRecordTag = 23;
 // (a quarter gave twice the rebuilds and a slower run of Orszag-Tang at 128^2 on 2 ranks).
 // Two stages reach one support: a whole one of skin, the length the one-stage SPM halo
 // has (half of one gave 25 halo rebuilds instead of 14 in Orszag-Tang at 256^2 on 2
-// ranks, for 4 % fewer ghosts, and a slower run).
+// ranks, for 4 % fewer ghosts, and no faster run: docs/parallel.md, "Halo").
 constexpr double kHaloSkin = 0.5;
 constexpr double kTwoStageSkin = 1.0;
 
