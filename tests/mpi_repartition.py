@@ -23,7 +23,7 @@ import mpi_same_answers as same  # noqa: E402  (its run, compare and bounds)
 # Variable h, adiabatic, viscosity on (idle in a uniform flow).
 CL = [os.path.join(same.ROOT, "cases/current_loop.toml"), "--set", "scene.n=32", "--set", "scene.t_end=0.3"]
 # In a uniform flow most fields are uniform too, so a row given to the wrong particle might
-# not show. Orszag-Tang at 32^2 to t = 0.2 mixes the particles (2 or 3 re-partitions) with
+# not show. Orszag-Tang at 32^2 to t = 0.2 mixes the particles (1 to 3 re-partitions) with
 # every state block present: x, v, B, u, psi (cleaning) and alpha (viscosity switch).
 OT = [os.path.join(same.ROOT, "cases/orszag_tang.toml"), "--set", "scene.n=32", "--set", "scene.t_end=0.2"]
 OT_ALL = OT + ["--set", "physics.cleaning=true", "--set", "physics.viscosity_switch=true"]

@@ -2,7 +2,7 @@
 # Installs what is missing, builds spmode with its tests, and runs the whole suite (ctest driving doctest).
 # Where the CPU has AVX-512 the SPM passes take their vectorised loops; the suite then runs
 # a second time with SPMODE_PORTABLE_SIMD=1, so the portable loops that other CPUs run are
-# tested too (about 15 s more).
+# tested too (its time: docs/performance.md, "Test suite").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh

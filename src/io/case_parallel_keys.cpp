@@ -18,7 +18,7 @@ const Table& parallel_table() {
                           "its rank held at the split (checked at each halo rebuild)",
                .used_by = "rebalance = true"}),
        boolean("overlap", +[](CaseConfig& c) -> bool& { return c.parallel.overlap; },
-               {.meaning = "send the halo's second stage (the ghosts' densities and state) non-blocking and compute "
+               {.meaning = "send the halo's second stage (the ghosts' h, rho and Omega) non-blocking and compute "
                            "the forces of the particles with no ghost neighbour meanwhile (docs/parallel.md)",
                 .used_by = "SPM without the resistivity switch on several MPI ranks"})},
       nullptr};
