@@ -25,6 +25,10 @@ BW = [os.path.join(ROOT, "cases/briowu.toml"), "--set", "scene.n=800", "--set", 
       "--set", "scene.periodic=false", "--set", "physics.gspm_interpolation=cubic"]
 # The divergence-cleaning test (the psi block) at 32^2.
 DP = [os.path.join(ROOT, "cases/divb_peak.toml"), "--set", "scene.n=32", "--set", "scene.t_end=0.02"]
+# The 2D blast at 32 x 48: beta = 0.2 outside the hot disc, so B^2/2 > P there and
+# max_stress's sigma (the largest B^2/2 - P over all particles) is positive throughout.
+BL = [os.path.join(ROOT, "cases/blast.toml"), "--set", "scene.n=32", "--set", "scene.t_end=0.01"]
+MAX_STRESS = ("--set", 'physics.stress_fix="max_stress"')
 # Round-off: the leapfrog and fixed-step ERK take the same steps on any K, and each
 # particle's pair sums run over the same neighbours in the same (ascending) order; the
 # AVX-512 loops add a list in lanes, so where two ranks rebuilt their lists at different
@@ -280,12 +284,37 @@ def failed_write_on_ranks(spmode, mpiexec, tmp):
         print(f"failed write on 2 ranks (limit {limit_kib} KiB): status {r.returncode}, folder {files}")
 
 
-def max_stress_refused(spmode, mpiexec, tmp):
-    # max_stress's sigma is a maximum over all particles: refused on 2 ranks, once, by name.
-    err = run(spmode, mpiexec, 2, OT, os.path.join(tmp, "max_stress"), "--set", 'physics.stress_fix="max_stress"',
-              status=1)
-    if err.count('physics.stress_fix = "max_stress" is not available on 2 MPI ranks') != 1:
-        failures.append(f"max_stress on 2 ranks: not refused once by name: {err}")
+def largest_tensile_stress(path):
+    # max over the particles of B^2/2 - P (the gas pressure): sigma where it is positive.
+    with h5py.File(path, "r") as f:
+        b, p = np.array(f["PartType0/MagneticField"]), np.array(f["PartType0/Pressure"])
+    return float(np.max(0.5 * np.sum(b * b, axis=1) - p))
+
+
+def max_stress_on_ranks(spmode, mpiexec, tmp):
+    # max_stress's sigma, the largest tensile stress over all particles, is reduced over
+    # the ranks between SPM's two stages (docs/parallel.md, "Halo"): the same answers as
+    # one rank. sigma > 0 is reached: B^2/2 - P of the snapshots (the fields of an
+    # evaluation at their states) is positive somewhere at the start and at the end, and
+    # the run differs from one without the fix.
+    lf = ("--set", "integrator.method=leapfrog")
+    same_on_ranks(spmode, mpiexec, tmp, "max_stress_leapfrog", BL, SAME_STEPS, *lf, *MAX_STRESS, ranks=(1, 2))
+    run(spmode, mpiexec, 1, BL, os.path.join(tmp, "no_stress_fix"), "--set", "output.count=1", *lf)
+    fixed = os.path.join(tmp, "max_stress_leapfrog1")
+    sigma = [largest_tensile_stress(os.path.join(fixed, f"snap_000{i}.h5")) for i in (0, 1)]
+    _, a = particles(os.path.join(fixed, "snap_0001.h5"))
+    _, b = particles(os.path.join(tmp, "no_stress_fix", "snap_0001.h5"))
+    changed = float(np.max(np.abs(a["Velocities"] - b["Velocities"])))
+    print(f"max_stress: largest B^2/2 - P = {sigma[0]:.6g} at the start, {sigma[1]:.6g} at the end; "
+          f"largest |v| change against no fix {changed:.3g}")
+    if not (sigma[0] > 0 and sigma[1] > 0 and changed > 0):
+        failures.append(f"max_stress: sigma not reached or without effect: {sigma}, {changed}")
+    # The resistivity switch's one-stage halo cannot reduce it: refused on 2 ranks, once, by name.
+    err = run(spmode, mpiexec, 2, OT, os.path.join(tmp, "max_stress_switch"), *MAX_STRESS, "--set",
+              "physics.resistivity_switch=true", status=1)
+    if err.count('physics.stress_fix = "max_stress" with physics.resistivity_switch = true is not available on 2 '
+                 'MPI ranks') != 1:
+        failures.append(f"max_stress with the switch on 2 ranks: not refused once by name: {err}")
 
 
 def main(spmode, mpiexec):
@@ -314,7 +343,7 @@ def main(spmode, mpiexec):
         restart_on_other_ranks(spmode, mpiexec, tmp)
         failure_on_ranks(spmode, mpiexec, tmp)
         failed_write_on_ranks(spmode, mpiexec, tmp)
-        max_stress_refused(spmode, mpiexec, tmp)
+        max_stress_on_ranks(spmode, mpiexec, tmp)
     return report("mpi same answers ok")
 
 

@@ -4,10 +4,13 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <numbers>
+#include <numeric>
 
 #include "test_spm_support.hpp"
 
@@ -670,12 +673,21 @@ TEST_CASE("SPM: active particles' sums are computed from the densities they read
 // them). The active particles' derivatives must be those of the scheme over all, bit for
 // bit, with the hook's overlap (the interior particles' forces first) and without; a
 // record altered (rho 0.1 % off) must change them, so the force pass really reads it.
+// With max_stress the hook's sigma is the largest of the active particles' and that of
+// the other particles (`others`: taken by a two-stage scheme with those active, as the
+// other rank would); sigma of the active particles alone must change the answer.
 namespace {
 struct RecordsFrom final : SpmHaloHook {
   const SpmRhs* owner = nullptr;
   const std::vector<unsigned char>* active = nullptr;
   bool split = false, deliver = true;
-  int begins = 0, finishes = 0;
+  double others = 0.0;  // max_stress: the other particles' largest tensile stress
+  int begins = 0, finishes = 0, reductions = 0;
+  double sigma = 0.0;   // what max_stress() returned
+  double max_stress(double active_tensile) override {
+    ++reductions;
+    return sigma = std::max(active_tensile, others);
+  }
   int begin(const SpmRhs&) override { return ++begins, 0; }
   int finish(SpmRhs& scheme) override {
     ++finishes;
@@ -692,43 +704,77 @@ struct RecordsFrom final : SpmHaloHook {
 };
 }  // namespace
 
+namespace {
+// Whether the active particles' derivatives in f are those of f_all, bit for bit.
+bool same_active_rows(const Scene& s, const std::vector<unsigned char>& active, const std::vector<double>& f,
+                      const std::vector<double>& f_all) {
+  bool same = true;
+  for (int b = 0; b < kNumBlocks; ++b) {
+    const std::size_t w = s.layout.width(static_cast<Block>(b)), off = s.layout.offset(static_cast<Block>(b));
+    for (std::size_t a = 0; a < s.n(); ++a)
+      for (std::size_t c = 0; c < w && active[a]; ++c)
+        same = same && std::memcmp(&f[off + a * w + c], &f_all[off + a * w + c], sizeof(double)) == 0;
+  }
+  return same;
+}
+
+// max_stress: the largest tensile stress of the particles that `some` leaves inactive, as
+// a two-stage scheme with those active takes it (the argument of its hook's max_stress).
+double others_tensile(const Scene& s, const SchemeSetup& some, const SpmRhs& all, const SpmOptions& o) {
+  SchemeSetup rest = some;
+  for (unsigned char& f : rest.active) f = f ? 0 : 1;
+  auto other = make_spm(rest, o);
+  RecordsFrom hook;
+  hook.owner = &all;
+  hook.active = &rest.active;
+  hook.others = -std::numeric_limits<double>::infinity();
+  other->set_halo_hook(&hook);
+  evaluate(*other, s.y);
+  return hook.sigma;
+}
+}  // namespace
+
 TEST_CASE("SPM: two stages with the neighbours' records from outside give the same bits") {
-  for (bool fixed_h : {true, false})
-    for (bool cleaning : {false, true}) {
-      CAPTURE(fixed_h); CAPTURE(cleaning);
-      PhysicsOptions p = active_test_physics(fixed_h);
-      p.cleaning = cleaning;
-      Scene s = active_test_scene(p, 81);
-      if (cleaning) randomise(s, Block::cleaning, 0.1, 84);
-      auto all = make_spm(s.setup, {});
-      const auto f_all = evaluate(*all, s.y);
-      const SchemeSetup some = active_below(s, 0.5);
-      for (int mode = 0; mode < 3; ++mode) {  // blocking, overlapped, records altered
-        CAPTURE(mode);
+  for (StressFix fix : {StressFix::none, StressFix::max_stress})
+    for (bool fixed_h : {true, false})
+      for (bool cleaning : {false, true}) {
+        CAPTURE(fixed_h); CAPTURE(cleaning); CAPTURE(static_cast<int>(fix));
+        PhysicsOptions p = active_test_physics(fixed_h);
+        p.cleaning = cleaning;
+        p.stress_fix = fix;
+        Scene s = active_test_scene(p, 81);
+        if (cleaning) randomise(s, Block::cleaning, 0.1, 84);
+        auto all = make_spm(s.setup, {});
+        const auto f_all = evaluate(*all, s.y);
+        const SchemeSetup some = active_below(s, 0.5);
         SpmOptions o;
         o.two_stage = true;
-        auto part = make_spm(some, o);
-        RecordsFrom hook;
-        hook.owner = all.get();
-        hook.active = &some.active;
-        hook.split = mode == 1;
-        hook.deliver = mode != 2;
-        part->set_halo_hook(&hook);
-        const auto f_part = evaluate(*part, s.y);
-        REQUIRE(hook.begins == 1);
-        REQUIRE(hook.finishes == 1);
-        bool same = true;
-        for (int b = 0; b < kNumBlocks; ++b) {
-          const std::size_t w = s.layout.width(static_cast<Block>(b)), off = s.layout.offset(static_cast<Block>(b));
-          for (std::size_t a = 0; a < s.n(); ++a)
-            for (std::size_t c = 0; c < w && some.active[a]; ++c)
-              same = same && std::memcmp(&f_part[off + a * w + c], &f_all[off + a * w + c], sizeof(double)) == 0;
+        const bool max_stress = fix == StressFix::max_stress;
+        const double others = max_stress ? others_tensile(s, some, *all, o) : 0.0;
+        // blocking, overlapped, records altered; max_stress: sigma of the active particles only
+        for (int mode = 0; mode < (max_stress ? 4 : 3); ++mode) {
+          CAPTURE(mode);
+          auto part = make_spm(some, o);
+          RecordsFrom hook;
+          hook.owner = all.get();
+          hook.active = &some.active;
+          hook.split = mode == 1;
+          hook.deliver = mode != 2;
+          hook.others = mode == 3 ? 0.0 : others;
+          part->set_halo_hook(&hook);
+          const auto f_part = evaluate(*part, s.y);
+          REQUIRE(hook.begins == 1);
+          REQUIRE(hook.finishes == 1);
+          REQUIRE(hook.reductions == (max_stress ? 1 : 0));
+          // The scene's random B makes B^2/2 > P somewhere; the largest such stress is
+          // among the inactive particles here, or mode 3 would not differ.
+          if (max_stress) REQUIRE(hook.sigma > 0.0);
+          CHECK(same_active_rows(s, some.active, f_part, f_all) == (mode < 2));
+          // Only the active particles' densities are computed (the others' come in).
+          CHECK(part->counters().density_passes < all->counters().density_passes);
+          CHECK(part->counters().cover_rebuilds == 0);  // the h0 of all: no ghost h outgrows the list
         }
-        CHECK(same == (mode != 2));
-        // Only the active particles' densities are computed (the others' come in).
-        CHECK(part->counters().density_passes < all->counters().density_passes);
       }
-    }
   PhysicsOptions p = base_physics(true, EosKind::adiabatic, Induction::b, 0.0);
   p.resistivity = p.resistivity_switch = true;
   Scene s = lattice(2, 8, p, 0.3, 0.2, 85);
@@ -736,6 +782,50 @@ TEST_CASE("SPM: two stages with the neighbours' records from outside give the sa
   SpmOptions o;
   o.two_stage = true;
   CHECK_THROWS_AS(make_spm(s.setup, o), std::invalid_argument);  // the switch needs a third stage
+}
+
+// The rare path of the two stages with variable h (docs/parallel.md, "Halo"): a ghost's new
+// h from its owner outgrows the list, built with its earlier h, and the list is rebuilt
+// before the forces (SphCore::cover_new_h). Here the inactive particles start from half
+// their h (the list then reaches only half as far around them) and get the scheme over
+// all's converged h in their records: the rebuild must happen once (cover_rebuilds) and
+// the active particles' derivatives be the scheme over all's. Bitwise on the portable
+// loops: the kept pairs (inside the support) and their order are the same whatever list
+// holds them. With the overlap the interior particles' forces, computed before the
+// rebuild, may lack a ghost now within its grown support: computed again (two_stage_forces).
+TEST_CASE("SPM: two stages, a ghost's new h beyond its list's reach rebuilds it: the same bits") {
+  for (bool overlap : {false, true}) {
+    CAPTURE(overlap);
+    const PhysicsOptions p = active_test_physics(false);
+    const Scene s = active_test_scene(p, 91);
+    SpmOptions portable;
+    portable.portable_force_loop = true;
+    auto all = make_spm(s.setup, portable);
+    const auto f_all = evaluate(*all, s.y);
+    REQUIRE(all->counters().h_rebuild_redos == 0);
+    SchemeSetup some = active_below(s, 0.5);
+    for (std::size_t a = 0; a < s.n(); ++a)
+      if (!some.active[a]) some.h0[a] *= 0.5;
+    // The same skin length as the scheme over all's (skin_fraction is of the mean h0), as
+    // an MPI rank's scheme keeps it: no active particle's h outgrows its list either.
+    const auto mean = [](const std::vector<double>& h) { return std::accumulate(h.begin(), h.end(), 0.0) / double(h.size()); };
+    some.skin_fraction = s.setup.skin_fraction * mean(s.setup.h0) / mean(some.h0);
+    SpmOptions o = portable;
+    o.two_stage = true;
+    auto part = make_spm(some, o);
+    RecordsFrom hook;
+    hook.owner = all.get();
+    hook.active = &some.active;
+    hook.split = overlap;
+    part->set_halo_hook(&hook);
+    const auto f_part = evaluate(*part, s.y);
+    REQUIRE(part->counters().h_rebuild_redos == 0);
+    CHECK(part->counters().cover_rebuilds == 1);
+    CHECK(part->counters().neighbour_builds == 2);  // the first build and the one for the new h
+    CHECK(same_active_rows(s, some.active, f_part, f_all));
+    for (std::size_t a = 0; a < s.n(); ++a)
+      if (some.active[a]) REQUIRE(part->fields().vsig[a] == all->fields().vsig[a]);
+  }
 }
 
 // The scenes above are small enough to run serially whatever the thread count; this one

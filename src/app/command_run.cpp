@@ -131,11 +131,15 @@ int run_command(int argc, char** argv) {
   options.distribution = distribution.get();
   const bool root = !mpi || mpi->rank() == 0;
   // max_stress's sigma is a maximum over all particles, which a rank's scheme (its own
-  // particles and ghosts) does not see: refused on every rank alike (docs/parallel.md).
-  if (distribution && config.physics.stress_fix == StressFix::max_stress) {
+  // particles and ghosts) does not see: SPM's two stages reduce it over the ranks between
+  // them; the resistivity switch's one stage cannot, and is refused on every rank alike
+  // (docs/parallel.md).
+  if (distribution && config.physics.stress_fix == StressFix::max_stress && config.physics.resistivity &&
+      config.physics.resistivity_switch) {
     if (root)
-      std::fprintf(stderr, "spmode run: physics.stress_fix = \"max_stress\" is not available on %d MPI ranks: "
-                           "its largest tensile stress is taken over all particles (docs/parallel.md)\n",
+      std::fprintf(stderr, "spmode run: physics.stress_fix = \"max_stress\" with physics.resistivity_switch = true "
+                           "is not available on %d MPI ranks: its largest tensile stress is taken over all "
+                           "particles, which the switch's one-stage halo does not reduce (docs/parallel.md)\n",
                    mpi->size());
     return 1;
   }

@@ -64,6 +64,11 @@ DistributedRhs::DistributedRhs(MPI_Comm comm, const SchemeSetup& global, const s
       overlap_(overlap && two_stage_),
       ids_(std::move(ids)),
       stats_(std::move(stats)) {
+  // max_stress's sigma is reduced over the ranks between SPM's two stages; the one stage
+  // of the resistivity switch has no place for it (a scheme would take its own maximum).
+  if (!two_stage_ && global.physics.stress_fix == StressFix::max_stress)
+    throw std::invalid_argument("physics.stress_fix = \"max_stress\" with physics.resistivity_switch = true is not "
+                                "available on MPI ranks (docs/parallel.md, \"Not done\")");
   stats_->stages = two_stage_ ? 2 : 1;
   stats_->overlap = overlap_;
   MPI_Comm_rank(comm_, &rank_);
@@ -269,6 +274,17 @@ void DistributedRhs::exchange(const double* y) {
   stats_->exchange_seconds += seconds_since(t0);
 }
 
+// max_stress's sigma: the own particles' largest tensile stress, the largest over the
+// ranks (max is exact: the serial run's sigma, bit for bit).
+double DistributedRhs::max_stress(double own_tensile) {
+  const auto t0 = std::chrono::steady_clock::now();
+  double sigma = own_tensile;
+  MPI_Allreduce(MPI_IN_PLACE, &sigma, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  stress_reduced_ = true;
+  stats_->sync_seconds += seconds_since(t0);
+  return sigma;
+}
+
 // The second stage's start: the own particles' derived records (h, rho, Omega) to the
 // ranks that hold them as ghosts (blocking, or posted with overlap).
 int DistributedRhs::begin(const SpmRhs& scheme) {
@@ -382,16 +398,20 @@ int DistributedRhs::evaluate(double t, const double* y, double* ydot) {
     if (!halo_covers(y)) build_halo(y);
     exchange(y);
     const auto t0 = std::chrono::steady_clock::now();
-    stage_two_ran_ = false;
+    stage_two_ran_ = stress_reduced_ = false;
     const double exchanged = stats_->exchange_seconds;  // the second stage's, inside the scheme's evaluation
+    const double synced = stats_->sync_seconds;         // max_stress's reduction, likewise
     const int rc = inner_->evaluate(t, inner_y_.data(), inner_ydot_.data());
-    if (two_stage_ && !stage_two_ran_) {  // failed before it: the peers wait for its messages
+    // Failed before them: the peers wait in max_stress's reduction, then for the records.
+    if (two_stage_ && setup_.physics.stress_fix == StressFix::max_stress && !stress_reduced_) max_stress(0.0);
+    if (two_stage_ && !stage_two_ran_) {
       const std::size_t W = static_cast<const SpmRhs&>(*inner_).derived_width();
       record_out_.assign(W * static_cast<std::size_t>(std::accumulate(send_counts_.begin(), send_counts_.end(), 0)), 0.0);
       post_records(W);
       wait_records();
     }
-    stats_->scheme_seconds += seconds_since(t0) - (stats_->exchange_seconds - exchanged);
+    stats_->scheme_seconds +=
+        seconds_since(t0) - (stats_->exchange_seconds - exchanged) - (stats_->sync_seconds - synced);
     if (rc != 0) error_ = inner_->last_error();
     const Outcome o = global_outcome(rc);
     if (o.code != 0) return o.code;

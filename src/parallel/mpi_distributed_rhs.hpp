@@ -8,7 +8,9 @@
 // h, then the ghosts' (h, rho, Omega) come from their owners (SpmHaloHook), from which the
 // scheme derives their P, c_f, B, ... before the force pass; the margin is one support. Otherwise
 // (GSPM, the switch) one stage: the ghosts' whole state rows, and a margin of 2 or 3
-// supports. The ghost set (and with it the scheme over own + ghosts) is rebuilt when the
+// supports. SPM's max_stress sigma (the largest tensile stress of all particles) is
+// reduced over the ranks through the hook; the one-stage path has no such hook and
+// refuses it. The ghost set (and with it the scheme over own + ghosts) is rebuilt when the
 // particles have moved, or h has grown, so far that the margin might miss one.
 #include <mpi.h>
 
@@ -79,7 +81,9 @@ class DistributedRhs final : public RightHandSide, private SpmHaloHook {
   bool covers(double h_max) const;
   double halo_hops() const;
   void exchange(const double* y);
-  // The second stage (SpmHaloHook): the own records out, the ghosts' in.
+  // The second stage (SpmHaloHook): the own records out, the ghosts' in; before it
+  // max_stress's sigma, the largest over the ranks.
+  double max_stress(double own_tensile) override;
   int begin(const SpmRhs& scheme) override;
   int finish(SpmRhs& scheme) override;
   bool overlap() const override { return overlap_; }
@@ -99,6 +103,7 @@ class DistributedRhs final : public RightHandSide, private SpmHaloHook {
   bool two_stage_ = false;          // SPM without the resistivity switch
   bool overlap_ = false;
   bool stage_two_ran_ = false;      // in this evaluation (a failed scheme skips it)
+  bool stress_reduced_ = false;     // max_stress's sigma, in this evaluation (likewise)
   std::vector<std::size_t> ids_;    // own particles' global indices, ascending
   StateLayout layout_;
   std::vector<double> masses_, h0_, h_;  // own: masses, initial and last h

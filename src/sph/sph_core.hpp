@@ -254,9 +254,11 @@ class SphCore {
   }
 
   // Variable h: the lists rebuilt if some h, set from outside since the density pass (an
-  // MPI rank's ghosts' h from their owners), outgrew them.
-  void cover_new_h(std::span<const double> x) {
-    if (!physics_.fixed_h && list_is_stale(x)) rebuild_lists(x);
+  // MPI rank's ghosts' h from their owners), outgrew them. Returns whether they were.
+  bool cover_new_h(std::span<const double> x) {
+    if (physics_.fixed_h || !list_is_stale(x)) return false;
+    rebuild_lists(x);
+    return true;
   }
 
   // Scratch for the pair passes: one per thread, as long as the longest list. Resized

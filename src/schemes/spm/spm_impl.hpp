@@ -312,7 +312,9 @@ class Spm final : public SpmRhs {
   // The inactive particles' records from the hook (variable h: their new h may need a
   // wider list, which the own sums then also get: they stay the same, the pairs inside
   // the support being the same), then the forces; with the hook's overlap the interior
-  // particles' forces first, while the records travel.
+  // particles' forces first, while the records travel. A list rebuilt for a new h may
+  // give an interior particle an inactive neighbour its earlier list lacked (within the
+  // neighbour's grown support): then every active particle's force is computed again.
   int two_stage_forces(std::span<const double> x, double* ydot) {
     if (int rc = hook_->begin(*this); rc != 0) return rc;
     const bool split = hook_->overlap();
@@ -323,9 +325,10 @@ class Spm final : public SpmRhs {
     }
     if (int rc = hook_->finish(*this); rc != 0) return rc;
     if (int rc = particle_state(state_, true); rc != 0) return rc;  // the inactive ones' P, c_f, ... from their rho, h
-    core_.cover_new_h(x);
+    const bool rebuilt = core_.cover_new_h(x);
+    counters_.cover_rebuilds += rebuilt ? 1 : 0;
     core_.size_scratch();
-    forces(ydot, split ? Phase::rest : Phase::all);
+    forces(ydot, split && !rebuilt ? Phase::rest : Phase::all);
     return 0;
   }
 
@@ -453,7 +456,12 @@ class Spm final : public SpmRhs {
                     : std::string(" has a non-finite magnetic field, cleaning field or viscosity alpha"));
       return 1;
     }
-    if (physics_.stress_fix == StressFix::max_stress && !inactive) subtract_stress(tensile);
+    if (physics_.stress_fix == StressFix::max_stress) {
+      // sigma over all particles: an MPI rank's hook reduces it over the ranks (the
+      // inactive particles, the ghosts, then get the sigma of the active pass).
+      if (!inactive) sigma_ = hook_ ? hook_->max_stress(tensile) : tensile;
+      subtract_stress(sigma_, inactive);
+    }
     any_field_ = (inactive && any_field_) || any_field != 0;
     any_xi_ = (inactive && any_xi_) || any_xi != 0;
     any_psi_ = (inactive && any_psi_) || any_psi != 0;
@@ -465,11 +473,14 @@ class Spm final : public SpmRhs {
   // terms. sigma is one number per evaluation, so the momentum equation stays symmetric; it
   // is a max over particles, so f is not smooth where the argmax particle changes
   // (docs/method.md §2, "Stress fixes").
-  void subtract_stress(double sigma) {
+  // Added to every particle, or (inactive) to the inactive ones only, whose records the
+  // pass after the hook's finish() has just set.
+  void subtract_stress(double sigma, bool inactive) {
     if (!(sigma > 0.0)) return;
     ParticleData* const pd = core_.particles().data();
 #pragma omp parallel for schedule(static) if (core_.parallel())
-    for (std::size_t a = 0; a < n_; ++a) pd[a].p += sigma;
+    for (std::size_t a = 0; a < n_; ++a)
+      if (!inactive || !active_[a]) pd[a].p += sigma;
   }
 
   // Tricco & Price (2013) switch: alpha_B,a = min(h_a |grad B|_a / |B_a|, alpha_resist),
@@ -833,6 +844,7 @@ class Spm final : public SpmRhs {
   std::vector<unsigned char> active_;  // empty: every particle's forces
   bool two_stage_ = false;             // SpmOptions::two_stage
   SpmHaloHook* hook_ = nullptr;        // the two-stage exchange (not owned)
+  double sigma_ = 0.0;                 // max_stress: this evaluation's largest tensile stress
   Phase phase_ = Phase::all;           // of the force pass in progress
   std::vector<unsigned char> interior_;  // mark_interior
   std::size_t interior_builds_ = std::numeric_limits<std::size_t>::max();  // core_.builds() at mark_interior

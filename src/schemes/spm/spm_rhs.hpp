@@ -35,9 +35,15 @@ class SpmRhs;
 // force on the particles that read them. With overlap() the scheme computes the forces of
 // the active particles whose listed neighbours are all active between the two calls.
 // A non-zero return ends the evaluation with that code.
+// max_stress(): with physics.stress_fix = "max_stress", the largest tensile stress over
+// every rank's particles, given the active particles' (docs/method.md §2): called once per
+// evaluation, after the active particles' state and before begin() (on an MPI rank a
+// collective, MPI_Allreduce max); the scheme adds it to the active and the inactive
+// particles' isotropic stress alike, as a scheme over all particles does.
 class SpmHaloHook {
  public:
   virtual ~SpmHaloHook() = default;
+  virtual double max_stress(double active_tensile) = 0;
   virtual int begin(const SpmRhs& scheme) = 0;
   virtual int finish(SpmRhs& scheme) = 0;
   virtual bool overlap() const = 0;
@@ -50,6 +56,8 @@ struct SpmCounters {
   std::size_t density_passes = 0;     // neighbour sums per particle summed over particles
   std::size_t neighbour_builds = 0;   // total list builds so far
   int h_rebuild_redos = 0;            // h iterations redone after an h-driven list rebuild
+  std::size_t cover_rebuilds = 0;     // two stages: list builds so far for the inactive
+                                      // particles' new h from the hook (SphCore::cover_new_h)
   bool threaded = false;              // the passes ran in OpenMP regions (enough work for it)
 };
 
