@@ -791,19 +791,32 @@ TEST_CASE("SPM: two stages with the neighbours' records from outside give the sa
 // all's converged h in their records: the rebuild must happen once (cover_rebuilds) and
 // the active particles' derivatives be the scheme over all's. Bitwise on the portable
 // loops: the kept pairs (inside the support) and their order are the same whatever list
-// holds them. With the overlap the interior particles' forces, computed before the
-// rebuild, may lack a ghost now within its grown support: computed again (two_stage_forces).
+// holds them. The lattice is stretched along x (spacing 1 + A cos 2 pi x), so h grows
+// across x = 3/4 into the inactive side: there an active particle's list, reaching
+// support h_a + skin, lacks ghosts within their own grown support unless rebuilt. With
+// the overlap the interior particles' forces, computed before the rebuild, may lack such a
+// ghost too: computed again (two_stage_forces).
 TEST_CASE("SPM: two stages, a ghost's new h beyond its list's reach rebuilds it: the same bits") {
   for (bool overlap : {false, true}) {
     CAPTURE(overlap);
     const PhysicsOptions p = active_test_physics(false);
-    const Scene s = active_test_scene(p, 91);
+    Scene s = active_test_scene(p, 91);
+    constexpr double kStretch = 0.8;  // A: monotone and periodic for A < 1
+    double* x = s.block(Block::position);
+    for (std::size_t a = 0; a < s.n(); ++a)
+      x[2 * a] += kStretch / (2 * std::numbers::pi) * std::sin(2 * std::numbers::pi * x[2 * a]);
     SpmOptions portable;
     portable.portable_force_loop = true;
+    {  // h0: the converged h, so no h outgrows a list in the density passes (a thin skin)
+      auto first = make_spm(s.setup, portable);
+      evaluate(*first, s.y);
+      s.setup.h0 = first->fields().h;
+    }
+    s.setup.skin_fraction = 0.1;
     auto all = make_spm(s.setup, portable);
     const auto f_all = evaluate(*all, s.y);
     REQUIRE(all->counters().h_rebuild_redos == 0);
-    SchemeSetup some = active_below(s, 0.5);
+    SchemeSetup some = active_below(s, 0.75);
     for (std::size_t a = 0; a < s.n(); ++a)
       if (!some.active[a]) some.h0[a] *= 0.5;
     // The same skin length as the scheme over all's (skin_fraction is of the mean h0), as
