@@ -48,7 +48,8 @@ ADAPTIVE = 1e-6
 # are added, so a column differs from one rank's by the reordering of its sum even where
 # the states are bitwise the same: at most about N eps of the sum of |terms| (2304
 # particles: 2.6e-13; measured up to 3.4e-14, the thermal energy of Orszag-Tang at 48^2
-# on 2 ranks), to which the states' own difference (the snapshots' bound) adds.
+# on 2 ranks, and 6.0e-14 in the max_stress blast's), to which the states' own
+# difference (the snapshots' bound) adds.
 SUM_ORDER = 1e-12
 
 failures = []
