@@ -65,8 +65,9 @@ DistributedRhs::DistributedRhs(MPI_Comm comm, const SchemeSetup& global, const s
       ids_(std::move(ids)),
       stats_(std::move(stats)) {
   // max_stress's sigma is reduced over the ranks between SPM's two stages; the one stage
-  // of the resistivity switch has no place for it (a scheme would take its own maximum).
-  if (!two_stage_ && global.physics.stress_fix == StressFix::max_stress)
+  // of the resistivity switch has no place for it (a scheme would take its own maximum;
+  // GSPM refuses a stress fix itself).
+  if (!two_stage_ && global.physics.scheme == Scheme::spm && global.physics.stress_fix == StressFix::max_stress)
     throw std::invalid_argument("physics.stress_fix = \"max_stress\" with physics.resistivity_switch = true is not "
                                 "available on MPI ranks (docs/parallel.md, \"Not done\")");
   stats_->stages = two_stage_ ? 2 : 1;
