@@ -321,20 +321,21 @@ void DistributedRhs::post_records(std::size_t W) {
     return;
   }
   requests_.clear();
-  for (int r = 0; r < size_; ++r) {
-    const std::size_t k = static_cast<std::size_t>(r);
-    if (recv_counts_[k] == 0) continue;
-    requests_.emplace_back();
-    MPI_Irecv(record_in_.data() + W * static_cast<std::size_t>(recv_displs_[k]), recv_counts_[k] * static_cast<int>(W),
-              MPI_DOUBLE, r, kRecordTag, comm_, &requests_.back());
-  }
-  for (int r = 0; r < size_; ++r) {
-    const std::size_t k = static_cast<std::size_t>(r);
-    if (send_counts_[k] == 0) continue;
-    requests_.emplace_back();
-    MPI_Isend(record_out_.data() + W * static_cast<std::size_t>(send_displs_[k]), send_counts_[k] * static_cast<int>(W),
-              MPI_DOUBLE, r, kRecordTag, comm_, &requests_.back());
-  }
+  // One request per peer with rows to exchange: post(rows at W * displs[r], counts[r] rows, r, request).
+  const auto per_peer = [&](const std::vector<int>& counts, const std::vector<int>& displs, auto post) {
+    for (int r = 0; r < size_; ++r) {
+      const std::size_t k = static_cast<std::size_t>(r);
+      if (counts[k] == 0) continue;
+      requests_.emplace_back();
+      post(W * static_cast<std::size_t>(displs[k]), counts[k] * static_cast<int>(W), r, &requests_.back());
+    }
+  };
+  per_peer(recv_counts_, recv_displs_, [&](std::size_t at, int count, int r, MPI_Request* q) {
+    MPI_Irecv(record_in_.data() + at, count, MPI_DOUBLE, r, kRecordTag, comm_, q);
+  });
+  per_peer(send_counts_, send_displs_, [&](std::size_t at, int count, int r, MPI_Request* q) {
+    MPI_Isend(record_out_.data() + at, count, MPI_DOUBLE, r, kRecordTag, comm_, q);
+  });
 }
 
 void DistributedRhs::wait_records() {
